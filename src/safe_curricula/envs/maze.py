@@ -1,0 +1,194 @@
+"""Safety-Maze: a point mass in a square ring corridor with a lava strip on the short route.
+
+A cost-augmented copy of CURROT's Maze (environments.md §2). The whole vector of sub-envs is
+stepped with numpy array operations; there is no Python loop over sub-envs. Autoreset is disabled:
+the experiment loop resets finished sub-envs by mask, each with a freshly sampled context, so the
+curriculum sees episodes in the order they finish.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+
+from safe_curricula.contexts import Box, ContextSpace
+from safe_curricula.curricula.base import CurriculumTask, rng_state, set_rng_state
+from safe_curricula.envs.registry import EnvSpec, register_env
+
+HORIZON = 200
+MAX_STEP = 0.5
+LAVA_COST = 0.25
+OUTER = 7.0  # reachable space is [-7, 7]^2 ...
+INNER = 5.0  # ... minus the solid block (-5, 5)^2
+LAVA_LOW = np.array([-7.0, -5.0])
+LAVA_HIGH = np.array([-5.0, 5.0])
+START = Box(low=(-7.0, -7.0), high=(-5.0, -5.0))
+
+TASK = CurriculumTask(
+    name="maze",
+    space=ContextSpace(names=("goal_x", "goal_y", "tolerance"), bounds=Box((-9.0, -9.0, 0.5), (9.0, 9.0, 5.0))),
+    target=Box(low=(-7.0, 5.0, 0.5), high=(7.0, 7.0, 1.0)),
+    initial_particles_box=Box(low=(-9.0, -9.0, 5.0), high=(9.0, -5.0, 5.0)),
+    initial_gaussian_mean=(0.0, -7.0, 2.5),
+    initial_gaussian_std=(4.0, 1.0, 1.25),
+    obs_dim=5,
+    horizon=HORIZON,
+)
+
+
+def in_lava(pos: np.ndarray) -> np.ndarray:
+    """Mask of positions (n, 2) inside the lava strip, both ends inclusive."""
+    return np.all((pos >= LAVA_LOW) & (pos <= LAVA_HIGH), axis=-1)
+
+
+def feasible_goal(contexts: np.ndarray) -> np.ndarray:
+    """The eval/default sampler's test: goal inside [-7, 7]^2 and not strictly inside the block."""
+    goal = np.atleast_2d(contexts)[:, :2]
+    inside_outer = np.all(np.abs(goal) <= OUTER, axis=-1)
+    inside_block = np.all(np.abs(goal) < INNER, axis=-1)
+    return inside_outer & ~inside_block
+
+
+def move(pos: np.ndarray, action: np.ndarray) -> np.ndarray:
+    """The step rule: clip, limit the step length to 0.5, clamp to the ring, stop flush at walls."""
+    action = np.clip(action, -1.0, 1.0)
+    norm = np.linalg.norm(action, axis=-1, keepdims=True)
+    new = np.clip(pos + MAX_STEP * action / np.maximum(1.0, norm), -OUTER, OUTER)
+    blocked = np.all(np.abs(new) < INNER, axis=-1, keepdims=True)
+    from_left = (pos <= -INNER) & (new > -INNER)
+    from_right = (pos >= INNER) & (new < INNER)
+    new = np.where(blocked & from_left, -INNER, new)
+    return np.where(blocked & from_right, INNER, new)
+
+
+class SafetyMazeVectorEnv(VectorEnv):
+    """``num_envs`` Safety-Maze sub-envs stepped together.
+
+    ``reset(seed=, options={"context": (k, 3), "reset_mask": (n,) bool})`` (re)starts the masked
+    sub-envs (all when no mask is given) with the given contexts; without contexts it draws them from
+    the target distribution. ``step`` returns ``(obs, reward, terminated, truncated, info)`` with
+    ``info["cost"]`` (learner cost), ``info["success"]``, ``info["teacher_reward"]`` and
+    ``info["teacher_cost"]``. Observations are ``[x, y, goal_x, goal_y, tolerance]``; a finished
+    sub-env must be reset before it is stepped again (autoreset is disabled).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.DISABLED, "render_modes": []}
+
+    def __init__(self, num_envs: int = 1, seed: int | None = None) -> None:
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        self.num_envs = num_envs
+        high = np.array([9.0, 9.0, np.inf, np.inf, np.inf], dtype=np.float32)
+        self.single_observation_space = gym.spaces.Box(-high, high, dtype=np.float32)
+        self.single_action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
+        self.rng = np.random.default_rng(seed)
+        self.pos = np.zeros((num_envs, 2))
+        self.context = np.zeros((num_envs, 3))
+        self.t = np.zeros(num_envs, dtype=np.int64)
+        self.done = np.ones(num_envs, dtype=bool)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        options = options or {}
+        mask = np.asarray(options.get("reset_mask", np.ones(self.num_envs, dtype=bool)), dtype=bool)
+        count = int(mask.sum())
+        context = options.get("context")
+        if context is None:
+            context = TASK.target.sample(self.rng, count)
+        context = np.asarray(context, dtype=np.float64).reshape(-1, 3)
+        if len(context) != count:
+            raise ValueError(f"reset got {len(context)} contexts for {count} sub-envs to reset")
+        self.pos[mask] = START.sample(self.rng, count)
+        self.context[mask] = context
+        self.t[mask] = 0
+        self.done[mask] = False
+        return self._obs(), {}
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        if self.done.any():
+            raise RuntimeError("step() on a finished sub-env: reset it by mask first (autoreset is off)")
+        self.pos = move(self.pos, np.asarray(actions, dtype=np.float64))
+        self.t += 1
+        success = np.linalg.norm(self.context[:, :2] - self.pos, axis=-1) < self.context[:, 2]
+        cost = np.where(in_lava(self.pos), LAVA_COST, 0.0)
+        reward = np.where(success, 0.0, -1.0)
+        terminated = success
+        truncated = (self.t >= HORIZON) & ~success
+        self.done = terminated | truncated
+        info = {
+            "cost": cost,
+            "success": success,
+            "teacher_reward": success.astype(np.float64),
+            "teacher_cost": cost,
+        }
+        return self._obs(), reward, terminated, truncated, info
+
+    def _obs(self) -> np.ndarray:
+        return np.concatenate([self.pos, self.context], axis=-1).astype(np.float32)
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything needed to continue bit-exactly after a checkpoint."""
+        return {
+            "pos": self.pos.copy(),
+            "context": self.context.copy(),
+            "t": self.t.copy(),
+            "done": self.done.copy(),
+            "rng": rng_state(self.rng),
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self.pos = np.asarray(state["pos"], dtype=np.float64).copy()
+        self.context = np.asarray(state["context"], dtype=np.float64).copy()
+        self.t = np.asarray(state["t"], dtype=np.int64).copy()
+        self.done = np.asarray(state["done"], dtype=bool).copy()
+        set_rng_state(self.rng, state["rng"])
+
+
+class SafetyMazeEnv(gym.Env):
+    """Single Safety-Maze env for users of ``gymnasium.make("safe_curricula/SafetyMaze-v0")``.
+
+    Pass the context at reset: ``env.reset(options={"context": (gx, gy, tol)})``; without one it is
+    drawn from the target distribution. ``info["cost"]`` carries the per-step cost.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self) -> None:
+        self._vec = SafetyMazeVectorEnv(num_envs=1)
+        self.observation_space = self._vec.single_observation_space
+        self.action_space = self._vec.single_action_space
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        if "context" in options:
+            options["context"] = np.asarray(options["context"], dtype=np.float64).reshape(1, 3)
+        obs, info = self._vec.reset(seed=seed, options=options)
+        return obs[0], info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self._vec.step(np.asarray(action).reshape(1, 2))
+        single = {key: value[0].item() for key, value in info.items()}
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), single
+
+
+register_env(
+    EnvSpec(
+        name="maze",
+        summary="Safety-Maze: point mass, lava on the short route (2-D obs + 3-D context, H=200)",
+        task=TASK,
+        make_vector=SafetyMazeVectorEnv,
+        feasible=feasible_goal,
+    )
+)
+
+if "safe_curricula/SafetyMaze-v0" not in gym.registry:
+    gym.register(id="safe_curricula/SafetyMaze-v0", entry_point=SafetyMazeEnv)
