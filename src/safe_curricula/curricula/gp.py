@@ -1,0 +1,187 @@
+"""A small exact Gaussian-process regressor: the return and cost estimators of the particle teachers.
+
+Zero mean, ``k(x, x') = s2 exp(-||x - x'||^2 / (2 l^2))`` with one isotropic lengthscale on raw
+(unnormalised) contexts, Gaussian noise ``sn2 >= 1e-4``. Hyper-parameters live as softplus-raw
+values that are warm-started across fits; every fit takes a few Adam steps on the mean negative
+marginal log-likelihood with analytic gradients (spec curricula.md §2.7, §10.2). This replaces the
+reference's gpytorch model with the same parameterisation, in float64.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any, Callable, TypeVar
+
+import numpy as np
+from scipy.linalg import LinAlgError, lapack, solve_triangular
+from threadpoolctl import ThreadpoolController
+
+#: noise-variance floor of the Gaussian likelihood (gpytorch's GreaterThan(1e-4) constraint).
+NOISE_FLOOR = 1e-4
+#: diagonal jitter retried when a Cholesky factorisation fails (gpytorch's schedule from 0.1).
+JITTER_SCHEDULE = (0.0, 0.1, 1.0, 10.0)
+
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+@functools.cache
+def _blas_controller() -> ThreadpoolController:
+    return ThreadpoolController()
+
+
+def single_threaded_blas(func: F) -> F:
+    """Run ``func`` with one BLAS thread.
+
+    The matrices here are at most a few hundred rows: threading never pays off, and when the
+    learner keeps the other cores busy a multi-threaded OpenBLAS runs them ~100x slower.
+    """
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        with _blas_controller().limit(limits=1, user_api="blas"):
+            return func(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
+
+
+def softplus(raw: np.ndarray) -> np.ndarray:
+    return np.logaddexp(0.0, raw)
+
+
+def sigmoid(raw: np.ndarray) -> np.ndarray:
+    return 0.5 * (1.0 + np.tanh(0.5 * raw))
+
+
+def squared_distances(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Pairwise ``||x_i - y_j||^2`` (clamped at 0 against round-off of the expanded form)."""
+    sq = np.sum(x * x, axis=1)[:, None] + np.sum(y * y, axis=1)[None, :] - 2.0 * x @ y.T
+    return np.maximum(sq, 0.0)
+
+
+@dataclass(frozen=True)
+class Hyperparameters:
+    """Constrained values of the raw parameter vector ``(raw lengthscale, raw scale, raw noise)``."""
+
+    lengthscale: float
+    outputscale: float
+    noise: float
+
+    @classmethod
+    def from_raw(cls, raw: np.ndarray) -> "Hyperparameters":
+        length, scale, noise = softplus(raw)
+        return cls(float(length), float(scale), float(NOISE_FLOOR + noise))
+
+
+def _cholesky(k: np.ndarray) -> tuple[np.ndarray, float]:
+    """Lower Cholesky factor of ``k + jitter I`` with the smallest jitter of the schedule that works."""
+    eye = np.eye(k.shape[0])
+    for jitter in JITTER_SCHEDULE:
+        factor, info = lapack.dpotrf(k + jitter * eye, lower=1, clean=1)
+        if info == 0:
+            return factor, jitter
+    raise LinAlgError("GP kernel matrix is not positive definite even with jitter 10")
+
+
+def _trace_of_product(inv_lower: np.ndarray, sym: np.ndarray) -> float:
+    """``tr(K^-1 S)`` for symmetric ``S`` from the lower triangle of ``K^-1`` (upper part zero)."""
+    return float(2.0 * np.sum(inv_lower * sym) - np.dot(np.diag(inv_lower), np.diag(sym)))
+
+
+def _neg_mll_gradient(raw: np.ndarray, sq_dist: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Gradient of the mean negative marginal log-likelihood w.r.t. the raw parameters.
+
+    With ``W = K^-1 - a a^T`` (``a = K^-1 y``), ``dL/dtheta = tr(W dK/dtheta) / (2N)``. The inverse
+    comes from LAPACK ``potri`` on the Cholesky factor (the dominant cost of a fit).
+    """
+    hp = Hyperparameters.from_raw(raw)
+    n = y.shape[0]
+    unit = np.exp(sq_dist * (-0.5 / hp.lengthscale**2))
+    factor, jitter = _cholesky(hp.outputscale * unit + hp.noise * np.eye(n))
+    inv_lower, _ = lapack.dpotri(factor, lower=1)
+    weights, _ = lapack.dpotrs(factor, y, lower=1)
+    unit_dist = unit * sq_dist
+    w_unit = _trace_of_product(inv_lower, unit) - weights @ unit @ weights
+    w_length = _trace_of_product(inv_lower, unit_dist) - weights @ unit_dist @ weights
+    w_noise = np.trace(inv_lower) - weights @ weights
+    grad = np.array(
+        [hp.outputscale * w_length / hp.lengthscale**3, w_unit, w_noise]
+    ) / (2.0 * n)
+    return grad * sigmoid(raw)
+
+
+class ExactGP:
+    """Exact GP posterior mean with warm-started, Adam-trained hyper-parameters.
+
+    ``fit`` keeps the raw parameters of the previous fit as the starting point (warm start) and
+    resets the Adam moments, as the reference does with a fresh optimiser per update.
+    """
+
+    def __init__(self, adam_steps: int = 5, learning_rate: float = 0.1) -> None:
+        self.adam_steps = adam_steps
+        self.learning_rate = learning_rate
+        self.raw = np.zeros(3)
+        self._inputs = np.zeros((0, 0))
+        self._targets = np.zeros(0)
+        self._weights = np.zeros(0)
+
+    @property
+    def hyperparameters(self) -> Hyperparameters:
+        return Hyperparameters.from_raw(self.raw)
+
+    @property
+    def is_fitted(self) -> bool:
+        return self._targets.shape[0] > 0
+
+    @single_threaded_blas
+    def fit(self, inputs: np.ndarray, targets: np.ndarray) -> None:
+        """Train the hyper-parameters for ``adam_steps`` steps, then condition on the data."""
+        inputs = np.asarray(inputs, dtype=np.float64)
+        targets = np.asarray(targets, dtype=np.float64)
+        sq_dist = squared_distances(inputs, inputs)
+        self.raw = self._adam(self.raw, sq_dist, targets)
+        self._condition(inputs, targets, sq_dist)
+
+    def _adam(self, raw: np.ndarray, sq_dist: np.ndarray, y: np.ndarray) -> np.ndarray:
+        beta1, beta2, eps = 0.9, 0.999, 1e-8
+        first, second = np.zeros_like(raw), np.zeros_like(raw)
+        for step in range(1, self.adam_steps + 1):
+            grad = _neg_mll_gradient(raw, sq_dist, y)
+            first = beta1 * first + (1 - beta1) * grad
+            second = beta2 * second + (1 - beta2) * grad**2
+            first_hat = first / (1 - beta1**step)
+            second_hat = second / (1 - beta2**step)
+            raw = raw - self.learning_rate * first_hat / (np.sqrt(second_hat) + eps)
+        return raw
+
+    def _condition(self, inputs: np.ndarray, targets: np.ndarray, sq_dist: np.ndarray) -> None:
+        hp = self.hyperparameters
+        kernel = hp.outputscale * np.exp(sq_dist * (-0.5 / hp.lengthscale**2))
+        factor, _ = _cholesky(kernel + hp.noise * np.eye(targets.shape[0]))
+        half = solve_triangular(factor, targets, lower=True)
+        self._weights = solve_triangular(factor, half, lower=True, trans="T")
+        self._inputs, self._targets = inputs, targets
+
+    @single_threaded_blas
+    def predict(self, points: np.ndarray) -> np.ndarray:
+        """Posterior mean at ``points`` (m, d); the zero prior mean before any fit."""
+        points = np.atleast_2d(points)
+        if not self.is_fitted:
+            return np.zeros(points.shape[0])
+        hp = self.hyperparameters
+        cross = np.exp(squared_distances(points, self._inputs) * (-0.5 / hp.lengthscale**2))
+        return hp.outputscale * (cross @ self._weights)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"raw": self.raw.copy(), "inputs": self._inputs.copy(), "targets": self._targets.copy()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore parameters and data; the posterior is recomputed (deterministically) from them."""
+        self.raw = np.asarray(state["raw"], dtype=np.float64).copy()
+        inputs = np.asarray(state["inputs"], dtype=np.float64)
+        targets = np.asarray(state["targets"], dtype=np.float64)
+        if targets.shape[0] == 0:
+            self._inputs, self._targets, self._weights = inputs, targets, np.zeros(0)
+            return
+        self._condition(inputs.copy(), targets.copy(), squared_distances(inputs, inputs))

@@ -1,0 +1,115 @@
+"""The closed-form interpolation against a general-purpose solver (scipy SLSQP)."""
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from safe_curricula.curricula.interpolation import frontier_fractions, interpolate, water_fill
+
+
+def slsqp_fractions(weights, budget, constraints, n):
+    """Generic solve of min sum a (1-x)^2 s.t. sum a x^2 <= b, per-particle constraints, from x=0."""
+    scale = np.sum(weights)  # normalised objective and budget keep SLSQP's line search healthy
+    cons = [{"type": "ineq", "fun": lambda x: (budget - np.sum(weights * x**2)) / scale}] + constraints
+    res = minimize(
+        lambda x: np.sum(weights * (1 - x) ** 2) / scale,
+        np.zeros(n),
+        jac=lambda x: -2 * weights * (1 - x) / scale,
+        bounds=[(0.0, 1.0)] * n,
+        constraints=cons,
+        method="SLSQP",
+        options={"ftol": 1e-10, "maxiter": 500},
+    )
+    assert res.success, res.message
+    return res.x
+
+
+def objective(weights, x):
+    return np.sum(weights * (1 - x) ** 2)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_water_fill_matches_slsqp_on_box_feasible_sets(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 9))
+    weights = rng.uniform(0.1, 5.0, n)
+    caps = np.where(rng.random(n) < 0.3, 1.0, rng.uniform(0.0, 1.0, n))
+    budget = rng.uniform(0.05, 1.2) * np.sum(weights * caps**2)
+    box = [{"type": "ineq", "fun": lambda x, i=i: caps[i] - x[i]} for i in range(n)]
+    reference = slsqp_fractions(weights, budget, box, n)
+    closed = water_fill(weights, caps, budget)
+    assert objective(weights, closed) == pytest.approx(objective(weights, reference), abs=1e-6)
+    assert np.all(closed <= caps + 1e-12) and np.all(closed >= 0)
+    used = np.sum(weights * closed**2)
+    assert used <= budget * (1 + 1e-12)
+    if np.sum(weights * caps**2) > budget:
+        assert used == pytest.approx(budget, rel=1e-10)  # budget tight when G(1) > b
+    else:
+        np.testing.assert_array_equal(closed, caps)
+
+
+def ball_margin(center, radius):
+    """Feasible inside a ball: a convex set, so the feasible part of every path is one interval."""
+    return lambda p: radius**2 - np.sum((p - center) ** 2, axis=-1)
+
+
+def halfspace_margin(normal, offset):
+    return lambda p: offset - p @ normal
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_interpolation_matches_slsqp_with_nonlinear_constraints(seed):
+    rng = np.random.default_rng(100 + seed)
+    n, eps = 6, float(rng.uniform(0.05, 1.0))
+    ball, half = ball_margin(np.zeros(3), 2.0), halfspace_margin(rng.normal(size=3), 1.0)
+    margin = lambda p: np.minimum(ball(p), half(p))  # noqa: E731
+    particles = rng.uniform(-0.6, 0.6, size=(n, 3))
+    movable = margin(particles) > 0
+    displacement = rng.normal(scale=2.0, size=(n, 3))
+    moved = interpolate(particles, displacement, movable, margin, eps)
+    x = np.zeros(n)
+    idx = np.flatnonzero(movable)
+    x[idx] = np.linalg.norm(moved[idx] - particles[idx], axis=1) / np.linalg.norm(displacement[idx], axis=1)
+    weights = np.sum(displacement**2, axis=1)
+    # budget counts all particles; constraints hold at the new positions; non-movable stay put
+    assert 0.5 * np.mean(np.sum((moved - particles) ** 2, axis=1)) <= eps * (1 + 1e-9)
+    assert np.all(margin(moved[idx]) >= -1e-9)
+    np.testing.assert_array_equal(moved[~movable], particles[~movable])
+    cons = [
+        {"type": "ineq", "fun": lambda z, k=k, i=i: margin(particles[i] + z[k] * displacement[i])}
+        for k, i in enumerate(idx)
+    ]
+    ref = slsqp_fractions(weights[idx], 2 * n * eps, cons, idx.size)
+    assert objective(weights[idx], x[idx]) == pytest.approx(objective(weights[idx], ref), abs=1e-5)
+
+
+def test_frontier_stops_at_the_first_infeasible_gap():
+    # feasible |p| <= 1 or |p| >= 2 along the x axis: the frontier is the first boundary (A1)
+    margin = lambda p: np.maximum(1.0 - np.abs(p[:, 0]), np.abs(p[:, 0]) - 2.0)  # noqa: E731
+    caps = frontier_fractions(margin, np.zeros((1, 3)), np.array([[4.0, 0.0, 0.0]]))
+    assert caps[0] == pytest.approx(0.25, abs=1e-6)
+    assert margin(np.array([[4.0 * caps[0], 0, 0]]))[0] >= 0
+
+
+def test_early_stop_gives_the_same_steps_as_a_full_scan():
+    rng = np.random.default_rng(7)
+    starts, directions = rng.uniform(-0.5, 0.5, (50, 3)), rng.normal(scale=3.0, size=(50, 3))
+    margin = ball_margin(np.zeros(3), 2.5)
+    weights = np.sum(directions**2, axis=1)
+    budget = 0.05 * np.sum(weights)
+    full = frontier_fractions(margin, starts, directions)
+    early = frontier_fractions(margin, starts, directions, weights, budget)
+    np.testing.assert_allclose(water_fill(weights, early, budget), water_fill(weights, full, budget))
+    assert np.any(early != full)  # the budget bound did cut the scan short
+
+
+def test_no_movable_particle_means_no_movement():
+    particles = np.ones((4, 3))
+    moved = interpolate(particles, np.ones((4, 3)), np.zeros(4, bool), lambda p: np.ones(len(p)), 1.0)
+    np.testing.assert_array_equal(moved, particles)
+
+
+def test_unconstrained_large_budget_reaches_the_partners():
+    particles, displacement = np.zeros((5, 3)), np.eye(5, 3)
+    moved = interpolate(particles, displacement, np.ones(5, bool), lambda p: np.ones(len(p)), 10.0)
+    np.testing.assert_allclose(moved, displacement)
