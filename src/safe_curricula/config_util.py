@@ -30,6 +30,8 @@ def build_dataclass(cls: type[T], values: Mapping[str, Any], prefix: str = "") -
         return cls(**kwargs)
     except ConfigError:
         raise
+    except FieldError as exc:
+        raise ConfigError(f"config key '{prefix}{exc.field}' {exc.message}") from None
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{prefix.rstrip('.') or cls.__name__}: {exc}") from None
 
@@ -96,7 +98,16 @@ def to_plain(obj: Any) -> Any:
     return obj
 
 
+class FieldError(ValueError):
+    """A validation failure of one named field (turned into a ConfigError with the full key)."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"'{field}' {message}")
+        self.field = field
+        self.message = message
+
+
 def check(condition: bool, field: str, message: str) -> None:
-    """Raise a ValueError naming ``field`` unless ``condition`` holds (for ``__post_init__``)."""
+    """Raise a :class:`FieldError` naming ``field`` unless ``condition`` holds (for ``__post_init__``)."""
     if not condition:
-        raise ValueError(f"'{field}' {message}")
+        raise FieldError(field, message)

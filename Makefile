@@ -1,0 +1,37 @@
+# Quick start: `make demo` and `make test` (each creates .venv and installs the package first).
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+DEMO_OUT ?= runs/demo
+DEMO_STEPS ?= 200000
+DEMO_CURRICULUM ?= default
+
+.PHONY: install demo test bench clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python >= 3.11 is required"'
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev]'
+	@touch $(STAMP)
+
+# A short real Safety-Maze run; re-running it reuses the finished run (or resumes an interrupted one).
+demo: $(STAMP)
+	$(VENV)/bin/safe-curricula train --env maze --curriculum $(DEMO_CURRICULUM) --seed 1 \
+		--total-steps $(DEMO_STEPS) --out $(DEMO_OUT) --resume
+	@echo "summary: $$(ls -d $(DEMO_OUT)/*/summary.json)"
+
+# pytest exit code 5 means "no tests collected": that is a failure, not a pass.
+test: $(STAMP)
+	@$(PY) -m pytest -q; status=$$?; \
+	if [ $$status -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
+	exit $$status
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench_maze_run.py
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache

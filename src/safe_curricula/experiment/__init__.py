@@ -1,0 +1,1 @@
+"""Experiment layer: configs and presets, the training loop, evaluation, checkpoints, logs."""

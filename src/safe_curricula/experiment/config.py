@@ -1,0 +1,165 @@
+"""Run configuration: a frozen dataclass resolved from an env preset plus overrides, then validated.
+
+Resolution order: the env's preset (``presets/<env>.yaml``: loop settings and learner hyperparameters
+from the paper's tables), then a user YAML file, then ``key=value`` overrides from the command line
+(``learner.x=..`` and ``curriculum.x=..`` reach into ``learner_params`` / ``curriculum_params``). The resolved config is written to the
+run directory and its hash names the run, so a run is reproducible from its config and seed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from safe_curricula.config_util import build_dataclass, check, coerce, to_plain
+from safe_curricula.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One training run: which env, curriculum and learner, the budget, and the loop schedule.
+
+    ``num_envs`` sub-envs are stepped together to amortise the jitted acting call; the budget
+    (``total_steps``) and ``learner.steps_per_epoch`` count env steps across all sub-envs, so the
+    meaning of a budget never changes with ``num_envs`` (the paper's protocol is ``num_envs=1``).
+    """
+
+    env: str = "maze"
+    curriculum: str = "default"
+    learner: str = "ppo_lag"
+    seed: int = 0
+    total_steps: int = 2_000_000
+    num_envs: int = 8
+    steps_per_iteration: int = 4000
+    eval_every: int = 5
+    eval_deterministic: bool = True
+    tensorboard: bool = False
+    learner_params: dict = field(default_factory=dict)
+    curriculum_params: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check(self.seed >= 0, "seed", "must be >= 0")
+        check(self.total_steps > 0, "total_steps", "must be > 0")
+        check(self.num_envs >= 1, "num_envs", "must be >= 1")
+        check(self.steps_per_iteration > 0, "steps_per_iteration", "must be > 0")
+        check(self.eval_every >= 1, "eval_every", "must be >= 1 (iterations)")
+
+    def run_name(self) -> str:
+        return f"{self.env}-{self.curriculum}-{self.learner}-s{self.seed}-{self.digest()[:8]}"
+
+    def digest(self) -> str:
+        text = json.dumps(to_plain(self), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+#: ``learner.x=1`` on the command line means ``learner_params: {x: 1}`` (``learner`` is the name).
+SECTIONS = {"learner": "learner_params", "curriculum": "curriculum_params"}
+
+
+def preset_names() -> list[str]:
+    return sorted(p.name[: -len(".yaml")] for p in resources.files(__package__).joinpath("presets").iterdir() if p.name.endswith(".yaml"))
+
+
+def load_yaml(path: Path | str, what: str) -> dict[str, Any]:
+    """Read a YAML mapping; any problem becomes a one-line ConfigError naming the file."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ConfigError(f"cannot read {what} '{path}': {exc.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark else ""
+        raise ConfigError(f"malformed YAML in {what} '{path}'{where}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{what} '{path}' must contain a mapping of config keys")
+    return data
+
+
+def env_preset(env: str) -> dict[str, Any]:
+    path = resources.files(__package__).joinpath("presets").joinpath(f"{env}.yaml")
+    if not path.is_file():
+        return {}
+    return load_yaml(Path(str(path)), f"preset for env '{env}'")
+
+
+def parse_overrides(pairs: list[str]) -> dict[str, Any]:
+    """``["learner.update_iters=10", "num_envs=4"]`` -> nested mapping (values parsed as YAML)."""
+    nested: dict[str, Any] = {}
+    for pair in pairs:
+        if "=" not in pair:
+            raise ConfigError(f"override '{pair}' must look like key=value")
+        key, raw = pair.split("=", 1)
+        try:
+            value = yaml.safe_load(raw) if raw else ""
+        except yaml.YAMLError:
+            value = raw
+        target = nested
+        parts = key.strip().split(".")
+        parts[0] = SECTIONS.get(parts[0], parts[0]) if len(parts) > 1 else parts[0]
+        for part in parts[:-1]:
+            target = target.setdefault(part, {})
+            if not isinstance(target, dict):
+                raise ConfigError(f"override '{pair}' conflicts with another override of '{part}'")
+        target[parts[-1]] = value
+    return nested
+
+
+def _merge(base: dict[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
+    merged = dict(base)
+    for key, value in extra.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+            merged[key] = _merge(dict(merged[key]), value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def resolve_config(
+    base: Mapping[str, Any] | None = None, overrides: Mapping[str, Any] | None = None
+) -> RunConfig:
+    """Merge the env preset, ``base`` and ``overrides`` into a validated :class:`RunConfig`."""
+    from safe_curricula.curricula import make_curriculum
+    from safe_curricula.envs.registry import get_env_spec
+    from safe_curricula.learners import learner_config
+
+    raw = _merge(dict(base or {}), dict(overrides or {}))
+    env = coerce(str, raw.get("env", RunConfig.env), "env")
+    get_env_spec(env)  # unknown env -> clear error before anything else
+    raw = _merge(env_preset(env), raw)
+    cfg = build_dataclass(RunConfig, raw)
+    learner_cfg = learner_config(cfg.learner, cfg.learner_params)
+    cfg = replace(cfg, learner_params=to_plain(learner_cfg))
+    validate_schedule(cfg, learner_cfg)
+    make_curriculum(cfg.curriculum, get_env_spec(env).task, cfg.seed, cfg.curriculum_params)  # validates name and params
+    return cfg
+
+
+def validate_schedule(cfg: RunConfig, learner_cfg: Any) -> None:
+    """Epochs, iterations and sub-envs must tile the budget exactly, so no step is lost or added."""
+    epoch = learner_cfg.steps_per_epoch
+    if epoch % cfg.num_envs:
+        raise ConfigError(f"learner.steps_per_epoch ({epoch}) must be divisible by num_envs ({cfg.num_envs})")
+    if cfg.steps_per_iteration % epoch:
+        raise ConfigError(f"steps_per_iteration ({cfg.steps_per_iteration}) must be a multiple of learner.steps_per_epoch ({epoch})")
+    if cfg.total_steps % cfg.steps_per_iteration:
+        raise ConfigError(f"total_steps ({cfg.total_steps}) must be a multiple of steps_per_iteration ({cfg.steps_per_iteration})")
+
+
+def write_config(cfg: RunConfig, path: Path) -> None:
+    from safe_curricula.experiment.io import atomic_write_text
+
+    atomic_write_text(path, yaml.safe_dump(to_plain(cfg), sort_keys=False))
+
+
+def read_run_config(path: Path) -> RunConfig:
+    return build_dataclass(RunConfig, load_yaml(path, "run config"))

@@ -1,0 +1,74 @@
+"""Atomic file writes and append-only CSV logs that can be rolled back to a checkpoint."""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Mapping
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write via a temp file in the same directory and ``os.replace``: readers never see half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode())
+
+
+class CsvLog:
+    """A CSV file written row by row; ``truncate(n)`` drops rows written after a checkpoint."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.fields: list[str] | None = None
+        self.rows = 0
+        if path.exists():
+            with path.open(newline="") as handle:
+                reader = csv.reader(handle)
+                header = next(reader, None)
+                self.fields = header
+                self.rows = sum(1 for _ in reader)
+
+    def write(self, row: Mapping[str, Any]) -> None:
+        if self.fields is None:
+            self.fields = list(row)
+            atomic_write_text(self.path, ",".join(self.fields) + "\n")
+        missing = [key for key in row if key not in self.fields]
+        if missing:
+            raise RuntimeError(f"{self.path.name}: new columns {missing} after the header was written")
+        buffer = io.StringIO()
+        csv.DictWriter(buffer, self.fields, restval="").writerow({k: _fmt(v) for k, v in row.items()})
+        with self.path.open("a", newline="") as handle:
+            handle.write(buffer.getvalue())
+        self.rows += 1
+
+    def truncate(self, rows: int) -> None:
+        """Keep the header and the first ``rows`` rows (used when resuming from a checkpoint)."""
+        if not self.path.exists():
+            self.rows = 0
+            return
+        lines = self.path.read_text().splitlines(keepends=True)
+        atomic_write_text(self.path, "".join(lines[: rows + 1]) if rows or lines else "")
+        if rows == 0 and lines:
+            atomic_write_text(self.path, lines[0])
+        self.rows = min(rows, max(len(lines) - 1, 0))
+
+
+def _fmt(value: Any) -> Any:
+    if isinstance(value, float):
+        return repr(value)
+    return value

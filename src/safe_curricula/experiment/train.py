@@ -1,0 +1,411 @@
+"""The experiment loop: wires env, curriculum and learner; evaluates, logs and checkpoints.
+
+Per step the learner acts on all sub-envs at once; every finished episode is reported to the
+curriculum in the order episodes finish and its sub-env restarts with a freshly sampled context
+(event-driven teacher, experiments.md §3). Episodes run on across epoch boundaries and are
+bootstrapped at the cut, so the teacher never sees a cut episode (reference defect §3.3 fixed).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import jax
+import numpy as np
+from tqdm import tqdm
+
+from safe_curricula.config_util import to_plain
+from safe_curricula.curricula import EpisodeResult, make_curriculum
+from safe_curricula.envs.registry import get_env_spec
+from safe_curricula.errors import CheckpointError, UserError
+from safe_curricula.experiment import checkpoint as ckpt
+from safe_curricula.experiment.config import RunConfig, read_run_config, write_config
+from safe_curricula.experiment.episodes import EpisodeTracker
+from safe_curricula.experiment.evaluation import EvalResult, evaluate
+from safe_curricula.experiment.io import CsvLog, atomic_write_text
+from safe_curricula.learners import learner_config, make_learner
+from safe_curricula.learners.rollout import RolloutBuffer
+
+TRACE_FIELDS = ("return", "discounted_return", "cost", "discounted_cost", "teacher_return", "teacher_cost", "length", "success")
+TIMERS = ("env", "act", "update", "curriculum", "eval", "io")
+
+
+@dataclass
+class LoopState:
+    """Counters and accumulators of the loop; all of it goes into the checkpoint."""
+
+    epoch: int = 0
+    env_steps: int = 0
+    iteration: int = 0
+    episodes: int = 0
+    iteration_episodes: list = field(default_factory=list)  # finished in the current iteration
+    trace: list = field(default_factory=list)  # finished since the last teacher snapshot
+    regret_per_iteration: float = 0.0
+    regret_reference: float = 0.0
+    regret_eval: float = 0.0
+    last_learner_metrics: dict = field(default_factory=dict)
+    timers: dict = field(default_factory=lambda: dict.fromkeys(TIMERS, 0.0))
+    wall_time: float = 0.0
+
+
+def seeds_for(seed: int) -> dict[str, int]:
+    """Independent streams for env, curriculum, learner and evaluation, derived from one seed."""
+    children = np.random.SeedSequence(seed).spawn(4)
+    names = ("env", "curriculum", "learner", "eval")
+    return {name: int(child.generate_state(1)[0]) for name, child in zip(names, children)}
+
+
+class Trainer:
+    def __init__(self, cfg: RunConfig, run_dir: Path, progress: bool = True) -> None:
+        self.cfg = cfg
+        self.run_dir = run_dir
+        self.progress = progress
+        self.spec = get_env_spec(cfg.env)
+        self.seeds = seeds_for(cfg.seed)
+        self.learner_cfg = learner_config(cfg.learner, cfg.learner_params)
+        self.epoch_steps = self.learner_cfg.steps_per_epoch
+        self.total_epochs = cfg.total_steps // self.epoch_steps
+        self.epochs_per_iteration = cfg.steps_per_iteration // self.epoch_steps
+        self.env = self.spec.make_vector(cfg.num_envs, seed=self.seeds["env"])
+        self.curriculum = make_curriculum(cfg.curriculum, self.spec.task, self.seeds["curriculum"], cfg.curriculum_params)
+        act_dim = self.env.single_action_space.shape[0]
+        self.learner = make_learner(cfg.learner, self.learner_cfg, self.spec.task.obs_dim, act_dim, self.total_epochs)
+        self.learner_state = self.learner.init(jax.random.PRNGKey(self.seeds["learner"]))
+        self.tracker = EpisodeTracker(cfg.num_envs, self.learner_cfg.gamma, self.curriculum.needs_trajectories)
+        self.eval_contexts = self.spec.eval_contexts()
+        self.loop = LoopState()
+        self.contexts = self.curriculum.sample(cfg.num_envs)
+        self.obs, _ = self.env.reset(options={"context": self.contexts})
+        self.tracker.start(self.obs, np.ones(cfg.num_envs, dtype=bool))
+        self.metrics_log = CsvLog(run_dir / "metrics.csv")
+        self.eval_log = CsvLog(run_dir / "eval.csv")
+        self.eval_context_log = CsvLog(run_dir / "eval_contexts.csv")
+        self.tensorboard = _tensorboard_writer(run_dir) if cfg.tensorboard else None
+
+    # ------------------------------------------------------------------ public
+    def run(self) -> dict[str, Any]:
+        if self.loop.iteration == 0 and self.loop.env_steps == 0:
+            self._evaluate()
+        bar = tqdm(total=self.cfg.total_steps, initial=self.loop.env_steps, unit="step", unit_scale=True,
+                   disable=not self.progress, desc=self.cfg.run_name(), dynamic_ncols=True)
+        start = time.perf_counter() - self.loop.wall_time
+        while self.loop.epoch < self.total_epochs:
+            self._epoch()
+            self.loop.wall_time = time.perf_counter() - start
+            bar.update(self.epoch_steps)
+            if self.loop.epoch % self.epochs_per_iteration == 0:
+                self._end_iteration(bar)
+        bar.close()
+        return self._write_summary()
+
+    # ------------------------------------------------------------------ rollout
+    def _epoch(self) -> None:
+        steps = self.epoch_steps // self.cfg.num_envs
+        n = self.cfg.num_envs
+        buf = RolloutBuffer.allocate(steps, n, self.spec.task.obs_dim, self.env.single_action_space.shape[0])
+        truncated_values = np.zeros((2, steps, n), dtype=np.float32)
+        terminated_all = np.zeros((steps, n), dtype=bool)
+        costs_finished: list[float] = []
+        timers = self.loop.timers
+        for t in range(steps):
+            tick = time.perf_counter()
+            self.learner_state, out = self.learner.act(self.learner_state, self.obs)
+            action, log_prob, reward_value, cost_value, norm_obs = jax.device_get(out)
+            tock = time.perf_counter()
+            next_obs, reward, terminated, truncated, info = self.env.step(action)
+            self.tracker.step(next_obs, reward, info)
+            timers["act"] += tock - tick
+            timers["env"] += time.perf_counter() - tock
+            buf.obs[t], buf.actions[t], buf.log_probs[t] = norm_obs, action, log_prob
+            buf.rewards[t], buf.costs[t] = reward, info["cost"]
+            buf.reward_values[t], buf.cost_values[t] = reward_value, cost_value
+            ended = terminated | truncated
+            buf.episode_ends[t], terminated_all[t] = ended, terminated
+            if truncated.any():
+                truncated_values[:, t] = np.asarray(self.learner.values(self.learner_state, next_obs))
+            if ended.any():
+                next_obs = self._restart(ended, truncated, costs_finished)
+            self.obs = next_obs
+        self.loop.env_steps += self.epoch_steps
+        self._fill_bootstrap(buf, truncated_values, terminated_all)
+        tick = time.perf_counter()
+        self.learner_state, metrics = self.learner.update(self.learner_state, buf, costs_finished)
+        timers["update"] += time.perf_counter() - tick
+        self.loop.last_learner_metrics = metrics
+        self.loop.epoch += 1
+
+    def _fill_bootstrap(self, buf: RolloutBuffer, truncated_values: np.ndarray, terminated: np.ndarray) -> None:
+        """Successor values: next step's value, V(final obs) at time-outs, 0 at terminations."""
+        last_r, last_c = (np.asarray(v) for v in self.learner.values(self.learner_state, self.obs))
+        for values, next_values, final, last in (
+            (buf.reward_values, buf.next_reward_value, truncated_values[0], last_r),
+            (buf.cost_values, buf.next_cost_value, truncated_values[1], last_c),
+        ):
+            next_values[:-1] = values[1:]
+            next_values[-1] = last
+            next_values[buf.episode_ends] = final[buf.episode_ends]
+            next_values[terminated] = 0.0
+
+    def _restart(self, ended: np.ndarray, truncated: np.ndarray, costs_finished: list[float]) -> np.ndarray:
+        """Report finished episodes in order, sample each a new context, reset those sub-envs."""
+        tick = time.perf_counter()
+        new_contexts = []
+        for i in np.flatnonzero(ended):
+            record = self.tracker.pop(i)
+            record["context"] = self.contexts[i].copy()
+            record["truncated"] = bool(truncated[i])
+            self.curriculum.observe(_episode_result(record))
+            costs_finished.append(record["cost"])
+            self.loop.iteration_episodes.append(_trace_row(record))
+            self.loop.episodes += 1
+            new_contexts.append(self.curriculum.sample(1)[0])
+        self.contexts[ended] = np.stack(new_contexts)
+        self.loop.timers["curriculum"] += time.perf_counter() - tick
+        tick = time.perf_counter()
+        obs, _ = self.env.reset(options={"context": self.contexts[ended], "reset_mask": ended})
+        self.tracker.start(obs, ended)
+        self.loop.timers["env"] += time.perf_counter() - tick
+        return obs
+
+    # ------------------------------------------------------------------ iteration bookkeeping
+    def _end_iteration(self, bar: tqdm) -> None:
+        loop = self.loop
+        loop.iteration += 1
+        episodes = loop.iteration_episodes
+        stats = _episode_stats(episodes)
+        if episodes:
+            loop.regret_per_iteration += max(0.0, stats["discounted_cost"])
+        loop.trace.extend(episodes)
+        loop.iteration_episodes = []
+        snapshot = loop.iteration % self.cfg.eval_every == 0 or loop.epoch == self.total_epochs
+        if snapshot and loop.trace:
+            loop.regret_reference += max(0.0, _episode_stats(loop.trace)["discounted_cost"])
+        row = {
+            "iteration": loop.iteration,
+            "env_steps": loop.env_steps,
+            "epoch": loop.epoch,
+            "episodes": len(episodes),
+            **{f"train_{k}": v for k, v in stats.items()},
+            "cv_regret": loop.regret_per_iteration,
+            "cv_regret_reference": loop.regret_reference,
+            **{f"learner_{k}": v for k, v in loop.last_learner_metrics.items()},
+            **{f"curriculum_{k}": v for k, v in _scalars(self.curriculum.diagnostics()).items()},
+            "wall_time": loop.wall_time,
+            "steps_per_s": loop.env_steps / max(loop.wall_time, 1e-9),
+        }
+        self.metrics_log.write(row)
+        self._tensorboard(row, "train")
+        bar.set_postfix(success=f"{stats['success']:.2f}", cost=f"{stats['cost']:.2f}",
+                        lam=f"{loop.last_learner_metrics.get('lagrange_multiplier', 0):.3f}", refresh=False)
+        if snapshot:
+            self._evaluate()
+            self._save_snapshot()
+            self._save_checkpoint()
+
+    def _evaluate(self) -> None:
+        tick = time.perf_counter()
+        modes = [("stochastic", False)] + ([("deterministic", True)] if self.cfg.eval_deterministic else [])
+        for mode, deterministic in modes:
+            key = jax.random.fold_in(jax.random.PRNGKey(self.seeds["eval"]), self.loop.iteration)
+            result = evaluate(self.learner, self.learner_state, self.spec, self.eval_contexts, key, deterministic,
+                              self.learner_cfg.gamma, env_seed=self.seeds["eval"] + self.loop.iteration)
+            summary = result.summary()
+            if mode == "stochastic" and self.loop.iteration > 0:
+                self.loop.regret_eval += max(0.0, summary["cost"])
+            row = {"iteration": self.loop.iteration, "env_steps": self.loop.env_steps, "mode": mode, **summary,
+                   "cv_regret_eval": self.loop.regret_eval}
+            self.eval_log.write(row)
+            self._tensorboard({k: v for k, v in row.items() if k != "mode"}, f"eval_{mode}")
+            self._log_eval_contexts(result, mode)
+        self.loop.timers["eval"] += time.perf_counter() - tick
+
+    def _log_eval_contexts(self, result: EvalResult, mode: str) -> None:
+        names = self.spec.task.space.names
+        for j in range(len(result.contexts)):
+            self.eval_context_log.write({
+                "iteration": self.loop.iteration, "mode": mode, "context_index": j,
+                **{name: float(result.contexts[j, d]) for d, name in enumerate(names)},
+                "target": bool(self.spec.task.target.contains(result.contexts[j])[0]),
+                "return": float(result.return_[j]), "cost": float(result.cost[j]),
+                "success": bool(result.success[j]), "length": int(result.length[j]),
+            })
+
+    def _save_snapshot(self) -> None:
+        """Teacher diagnostics (particles, ...) and the training-episode trace since the last one."""
+        tick = time.perf_counter()
+        arrays = {f"trace_{name}": np.asarray([row[name] for row in self.loop.trace]) for name in TRACE_FIELDS}
+        arrays["trace_context"] = np.asarray([row["context"] for row in self.loop.trace]).reshape(-1, self.spec.task.space.dim)
+        for name, value in self.curriculum.diagnostics().items():
+            if isinstance(value, np.ndarray):
+                arrays[f"curriculum_{name}"] = value
+        path = self.run_dir / "curriculum" / f"iteration-{self.loop.iteration:04d}.npz"
+        path.parent.mkdir(exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez_compressed(tmp, **arrays)
+        tmp.replace(path)
+        self.loop.trace = []
+        self.loop.timers["io"] += time.perf_counter() - tick
+
+    # ------------------------------------------------------------------ checkpoint / resume
+    def _save_checkpoint(self) -> None:
+        tick = time.perf_counter()
+        loop = {k: v for k, v in vars(self.loop).items()}
+        payload = {
+            "config_digest": self.cfg.digest(),
+            "learner": ckpt.pytree_to_plain(self.learner_state),
+            "curriculum": self.curriculum.state_dict(),
+            "env": self.env.get_state(),
+            "tracker": self.tracker.state_dict(),
+            "contexts": self.contexts,
+            "obs": self.obs,
+            "loop": loop,
+            "logs": {"metrics": self.metrics_log.rows, "eval": self.eval_log.rows, "eval_contexts": self.eval_context_log.rows},
+        }
+        ckpt.save_checkpoint(self.run_dir / "checkpoint", payload)
+        self.loop.timers["io"] += time.perf_counter() - tick
+
+    def restore(self) -> None:
+        payload = ckpt.load_checkpoint(self.run_dir / "checkpoint")
+        if payload.get("config_digest") != self.cfg.digest():
+            raise CheckpointError(f"checkpoint in '{self.run_dir}' was written by a different config")
+        try:
+            self.learner_state = ckpt.pytree_from_plain(self.learner_state, payload["learner"])
+            self.curriculum.load_state_dict(payload["curriculum"])
+            self.env.set_state(payload["env"])
+            self.tracker.load_state_dict(payload["tracker"])
+            self.contexts = np.asarray(payload["contexts"]).copy()
+            self.obs = np.asarray(payload["obs"]).copy()
+            self.loop = LoopState(**payload["loop"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CheckpointError(f"checkpoint in '{self.run_dir}' is incomplete or incompatible ({exc})") from None
+        self.metrics_log.truncate(payload["logs"]["metrics"])
+        self.eval_log.truncate(payload["logs"]["eval"])
+        self.eval_context_log.truncate(payload["logs"]["eval_contexts"])
+
+    # ------------------------------------------------------------------ outputs
+    def _write_summary(self) -> dict[str, Any]:
+        loop = self.loop
+        final = {}
+        for mode in ("stochastic", "deterministic"):
+            rows = [r for r in _read_csv(self.run_dir / "eval.csv") if r["mode"] == mode]
+            if rows:
+                last = rows[-1]
+                final[mode] = {k: float(last[k]) for k in ("success", "return", "cost", "undiscounted_cost")}
+        summary = {
+            "run": self.cfg.run_name(),
+            "env": self.cfg.env,
+            "curriculum": self.cfg.curriculum,
+            "learner": self.cfg.learner,
+            "seed": self.cfg.seed,
+            "env_steps": loop.env_steps,
+            "episodes": loop.episodes,
+            "final_success": final["stochastic"]["success"],
+            "final_return": final["stochastic"]["return"],
+            "final_cost": final["stochastic"]["cost"],
+            "cv_regret": loop.regret_per_iteration,
+            "cv_regret_reference": loop.regret_reference,
+            "cv_regret_eval": loop.regret_eval,
+            "final_eval": final,
+            "final_lagrange_multiplier": loop.last_learner_metrics.get("lagrange_multiplier"),
+            "wall_time_s": loop.wall_time,
+            "steps_per_s": loop.env_steps / max(loop.wall_time, 1e-9),
+            "time_breakdown_s": dict(loop.timers),
+        }
+        atomic_write_text(self.run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+        return summary
+
+    def _tensorboard(self, row: dict[str, Any], prefix: str) -> None:
+        if self.tensorboard is None:
+            return
+        for key, value in row.items():
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                self.tensorboard.add_scalar(f"{prefix}/{key}", value, self.loop.env_steps)
+        self.tensorboard.flush()
+
+
+def train(cfg: RunConfig, out: Path, resume: bool = False, progress: bool = True) -> tuple[Path, dict[str, Any]]:
+    """Train one run in ``out/<run name>``; with ``resume`` continue from its checkpoint.
+
+    Never overwrites finished work: an existing run directory needs ``resume``; a finished run
+    (one with ``summary.json``) is not retrained.
+    """
+    run_dir = Path(out) / cfg.run_name()
+    summary_path = run_dir / "summary.json"
+    if summary_path.exists():
+        if not resume:
+            raise UserError(f"run '{run_dir}' is already complete (summary.json exists); choose another --out")
+        return run_dir, json.loads(summary_path.read_text())
+    if run_dir.exists() and any(run_dir.iterdir()) and not resume:
+        raise UserError(f"run directory '{run_dir}' already exists: pass --resume to continue it")
+    if resume and not (run_dir / "checkpoint" / ckpt.FILENAME).exists():
+        if run_dir.exists() and any(p.name != "config.yaml" for p in run_dir.iterdir()):
+            raise CheckpointError(f"cannot resume '{run_dir}': it has no checkpoint yet; delete the directory to restart")
+        resume = False  # nothing to resume: start fresh
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if resume:
+        stored = read_run_config(run_dir / "config.yaml")
+        if stored.digest() != cfg.digest():
+            raise CheckpointError(f"'{run_dir}/config.yaml' differs from the requested config")
+    else:
+        write_config(cfg, run_dir / "config.yaml")
+    trainer = Trainer(cfg, run_dir, progress=progress)
+    if resume:
+        trainer.restore()
+    return run_dir, trainer.run()
+
+
+def _episode_result(record: dict[str, Any]) -> EpisodeResult:
+    return EpisodeResult(
+        context=record["context"],
+        success=record["success"],
+        teacher_return=record["teacher_return"],
+        teacher_cost=record["teacher_cost"],
+        learner_return=record["return"],
+        learner_discounted_return=record["discounted_return"],
+        learner_cost=record["cost"],
+        learner_discounted_cost=record["discounted_cost"],
+        length=record["length"],
+        truncated=record["truncated"],
+        observations=record.get("observations"),
+        rewards=record.get("rewards"),
+    )
+
+
+def _trace_row(record: dict[str, Any]) -> dict[str, Any]:
+    return {name: record[name] for name in (*TRACE_FIELDS, "context")}
+
+
+def _episode_stats(rows: list[dict[str, Any]]) -> dict[str, float]:
+    if not rows:
+        return {name: float("nan") for name in TRACE_FIELDS}
+    return {name: float(np.mean([row[name] for row in rows])) for name in TRACE_FIELDS}
+
+
+def _scalars(diagnostics: dict[str, Any]) -> dict[str, float]:
+    return {k: float(v) for k, v in diagnostics.items() if isinstance(v, (int, float, np.integer, np.floating, bool))}
+
+
+def _read_csv(path: Path) -> list[dict[str, str]]:
+    import csv
+
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def _tensorboard_writer(run_dir: Path):
+    try:
+        from tensorboardX import SummaryWriter
+    except ImportError:
+        raise UserError("tensorboard=true needs the extra: pip install 'safe-curricula[tensorboard]'") from None
+    return SummaryWriter(str(run_dir / "tensorboard"))
+
+
+def config_of(run_dir: Path) -> RunConfig:
+    return read_run_config(run_dir / "config.yaml")
+
+
+__all__ = ["Trainer", "train", "config_of", "to_plain"]

@@ -1,0 +1,41 @@
+"""Constrained RL learners behind one interface (``init`` / ``act`` / ``values`` / ``policy`` / ``update``).
+
+The registry maps a learner name to its config dataclass and class, so the experiment loop builds
+any learner from a name plus a mapping of overrides.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from safe_curricula.config_util import build_dataclass
+from safe_curricula.errors import ConfigError
+from safe_curricula.learners.ppo_lag import PPOLagConfig, PPOLagrangian
+
+
+@dataclass(frozen=True)
+class LearnerEntry:
+    name: str
+    summary: str
+    config_cls: type
+    learner_cls: type
+
+
+LEARNERS: dict[str, LearnerEntry] = {
+    "ppo_lag": LearnerEntry("ppo_lag", "PPO-Lagrangian (the paper's learner; OmniSafe PPOLag)", PPOLagConfig, PPOLagrangian),
+}
+
+
+def learner_entry(name: str) -> LearnerEntry:
+    if name not in LEARNERS:
+        raise ConfigError(f"unknown learner '{name}' (known: {', '.join(sorted(LEARNERS))})")
+    return LEARNERS[name]
+
+
+def learner_config(name: str, values: Mapping[str, Any]) -> Any:
+    return build_dataclass(learner_entry(name).config_cls, values, prefix="learner.")
+
+
+def make_learner(name: str, cfg: Any, obs_dim: int, act_dim: int, total_epochs: int) -> Any:
+    return learner_entry(name).learner_cls(cfg, obs_dim, act_dim, total_epochs)
