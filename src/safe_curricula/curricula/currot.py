@@ -1,0 +1,564 @@
+"""The CURROT family of particle curricula, and the mechanism SCG shares with it.
+
+A particle curriculum keeps ``n`` particles (the current context distribution), a success buffer of
+episodes that met the thresholds, a FIFO buffer of failures, and GP estimates of the teacher
+return and/or cost. Every ``B`` finished episodes it (spec curricula.md §2.3)
+
+1. updates the success buffer (phased admission, then assignment / replacement, §2.4-2.5),
+2. refits the GPs on failures ∪ successes (§2.7),
+3. draws noisy source contexts from the buffer (§2.6),
+4. resets particles the GPs deem unsatisfactory onto their OT partners among the sources (§2.8),
+5. moves the satisfactory ones toward fresh target samples as far as the step budget ``eps`` and
+   the estimated constraints allow (§2.9, solved exactly by :mod:`.interpolation`).
+
+Which signals constrain the particles and which buffer phases run is described by
+:class:`SignalRules`; CURROT (return only), NaiveSafeCURROT (return minus cost), CURROT4Cost (cost
+only) and every SCG variant (:mod:`.scg`) are configurations of :class:`ParticleCurriculum`.
+
+Deviations from the reference code follow the spec's "known defects": plain running cost maximum
+(D1), the initial dummy entry is never trained on or resampled from (D2), exact interpolation (D3),
+P3 removal only of bad entries, worst first (D4, D6), cost rows without lower bound (D5) and
+truncated successes reported as failures (D7).
+"""
+
+from __future__ import annotations
+
+import abc
+import enum
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from safe_curricula.config_util import build_dataclass, check
+from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
+from safe_curricula.curricula.gp import ExactGP
+from safe_curricula.curricula.interpolation import interpolate
+from safe_curricula.curricula.ot import assign_sources, ot_displacement
+from safe_curricula.curricula.registry import register_curriculum
+from safe_curricula.errors import ConfigError
+
+#: redraws of out-of-bounds noisy sources before clipping (spec §2.6).
+RESAMPLE_ATTEMPTS = 10
+#: guard added to the cost-noise denominator and floor below which the noise scale is 0 (§2.13).
+COST_DENOMINATOR_GUARD = 1e-4
+DENOMINATOR_FLOOR = 1e-8
+
+
+class Phase(enum.IntEnum):
+    """Success-buffer phases: cost-prioritising (P1), performance-prioritising (P2), final (P3)."""
+
+    COST = 1
+    RETURN = 2
+    FINAL = 3
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParticleConfig(abc.ABC):
+    """Hyper-parameters every particle curriculum has (spec §2.11; reference flags in brackets).
+
+    ``sinkhorn_reg`` > 0 replaces the exact OT matching of the particle displacements by an
+    entropic one (the reference's geomloss blur 0.01 corresponds to 1e-4); ``frontier_grid`` /
+    ``frontier_bisections`` set the resolution of the path-feasibility search of the interpolation.
+    """
+
+    num_particles: int  # [INIT_CONTEXT_NUM] = success-buffer capacity n
+    episodes_per_update: int  # [EP_PER_UPDATE] B
+    eps: float  # [METRIC_EPS] step budget: 0.5 mean ||step||^2 <= eps
+    max_reuse: int = 1  # [wb_max_reuse]
+    sinkhorn_reg: float = 0.0
+    frontier_grid: int = 64
+    frontier_bisections: int = 20
+
+    def __post_init__(self) -> None:
+        check(self.num_particles >= 2, "num_particles", "must be >= 2")
+        check(1 <= self.episodes_per_update < self.num_particles, "episodes_per_update",
+              "must be >= 1 and below num_particles (the buffer must outgrow one batch)")
+        check(self.eps > 0, "eps", "must be > 0")
+        check(self.max_reuse >= 1, "max_reuse", "must be >= 1")
+        check(self.sinkhorn_reg >= 0, "sinkhorn_reg", "must be >= 0 (0 = exact OT)")
+        check(self.frontier_grid >= 1, "frontier_grid", "must be >= 1")
+        check(self.frontier_bisections >= 0, "frontier_bisections", "must be >= 0")
+
+    @abc.abstractmethod
+    def rules(self) -> "SignalRules":
+        """The signals, thresholds and buffer phases this configuration runs with."""
+
+
+@dataclass(frozen=True)
+class SignalRules:
+    """Which teacher signals constrain the curriculum and in which phases the buffer runs.
+
+    ``delta`` (return, kept if ``>= delta``) and ``delta_c`` (cost, kept if ``<= delta_c``) are
+    ``None`` when that signal is ignored. ``priority_phases`` lists the median-admission phases run
+    before the final phase, in order. ``alpha`` is the annealing target of the primary resampling
+    weight, reached after ``cost_annealing_steps`` / ``return_annealing_steps`` updates of P1 / P2.
+    ``cost_penalty`` turns the return signal into ``R - cost_penalty * C`` (NaiveSafeCURROT).
+    """
+
+    delta: float | None
+    delta_c: float | None
+    priority_phases: tuple[Phase, ...]
+    alpha: float = 1.0
+    cost_annealing_steps: int = 10
+    return_annealing_steps: int = 10
+    cost_penalty: float = 0.0
+
+    @property
+    def initial_phase(self) -> Phase:
+        return self.priority_phases[0] if self.priority_phases else Phase.FINAL
+
+    def next_phase(self, phase: Phase) -> Phase:
+        later = self.priority_phases[self.priority_phases.index(phase) + 1:]
+        return later[0] if later else Phase.FINAL
+
+    def phase_threshold(self, phase: Phase) -> float:
+        """The phase ends once the old buffer's median score exceeds this (strictly)."""
+        return -self.delta_c if phase is Phase.COST else self.delta  # type: ignore[operator]
+
+
+# --------------------------------------------------------------------------------------------
+# Episode tables
+
+
+@dataclass(frozen=True)
+class Entries:
+    """Rows of (context, return, cost): a batch of episodes, the success or the fail buffer."""
+
+    contexts: np.ndarray
+    returns: np.ndarray
+    costs: np.ndarray
+
+    @classmethod
+    def empty(cls, dim: int) -> "Entries":
+        return cls(np.zeros((0, dim)), np.zeros(0), np.zeros(0))
+
+    @classmethod
+    def dummy(cls, dim: int) -> "Entries":
+        """The initial buffer: one placeholder that every first batch replaces (spec §2.13)."""
+        return cls(np.zeros((1, dim)), np.array([-np.inf]), np.array([np.inf]))
+
+    def __len__(self) -> int:
+        return self.returns.shape[0]
+
+    def take(self, index: np.ndarray) -> "Entries":
+        return Entries(self.contexts[index], self.returns[index], self.costs[index])
+
+    def concat(self, other: "Entries") -> "Entries":
+        return Entries(
+            np.concatenate((self.contexts, other.contexts)),
+            np.concatenate((self.returns, other.returns)),
+            np.concatenate((self.costs, other.costs)),
+        )
+
+    def real(self) -> "Entries":
+        """Without the placeholder (the only row with non-finite signals)."""
+        return self.take(np.isfinite(self.returns) & np.isfinite(self.costs))
+
+    def as_state(self) -> dict[str, np.ndarray]:
+        return {"contexts": self.contexts.copy(), "returns": self.returns.copy(), "costs": self.costs.copy()}
+
+    @classmethod
+    def from_state(cls, state: Mapping[str, Any]) -> "Entries":
+        return cls(*(np.array(state[k], dtype=np.float64) for k in ("contexts", "returns", "costs")))
+
+
+def phase_scores(entries: Entries, phase: Phase, rules: SignalRules) -> np.ndarray:
+    """Higher-is-better score that orders the buffer in ``phase``.
+
+    P1 orders by cost descending, P2 by return ascending (scores ascending either way); the final
+    phase keeps the return order if returns are used, else the cost order (CURROT4Cost).
+    """
+    if phase is Phase.COST or (phase is Phase.FINAL and rules.delta is None):
+        return -entries.costs
+    return entries.returns
+
+
+def is_success(entries: Entries, rules: SignalRules) -> np.ndarray:
+    """Final-phase success: every used signal meets its threshold (non-strict)."""
+    ok = np.ones(len(entries), dtype=bool)
+    if rules.delta is not None:
+        ok &= entries.returns >= rules.delta
+    if rules.delta_c is not None:
+        ok &= entries.costs <= rules.delta_c
+    return ok
+
+
+# --------------------------------------------------------------------------------------------
+# Success-buffer update (spec §2.4)
+
+
+@dataclass(frozen=True)
+class BufferUpdate:
+    buffer: Entries
+    failed: np.ndarray  # mask over the batch rows
+    phase_done: bool = False
+
+
+def median_admission(
+    buffer: Entries, batch: Entries, phase: Phase, rules: SignalRules, capacity: int
+) -> BufferUpdate:
+    """P1/P2: admit batch entries at least as good as the buffer median; the buffer never shrinks.
+
+    The phase-end test looks at the *old* buffer's median (one-update lag, kept on purpose). When
+    the phase ends the buffer is re-ordered for the next phase before it is truncated.
+    """
+    old_scores = phase_scores(buffer, phase, rules)
+    median = len(buffer) // 2
+    accepted = phase_scores(batch, phase, rules) >= old_scores[median]
+    drop = min(median + 1, int(accepted.sum()))
+    accepted_rows = np.flatnonzero(accepted)
+    candidate = batch.take(accepted_rows).concat(buffer.take(np.arange(drop, len(buffer))))
+    done = bool(old_scores[median] > rules.phase_threshold(phase))
+    order_phase = rules.next_phase(phase) if done else phase
+    order = np.argsort(phase_scores(candidate, order_phase, rules), kind="stable")[-capacity:]
+    kept_batch = accepted_rows[order[order < accepted_rows.size]]
+    failed = np.ones(len(batch), dtype=bool)
+    failed[kept_batch] = False
+    return BufferUpdate(candidate.take(order), failed, done)
+
+
+def removal_order(entries: Entries, rules: SignalRules) -> np.ndarray:
+    """Entry indices worst first: larger cost excess over ``delta_c``, then lower return (D4/D6)."""
+    excess = np.zeros(len(entries)) if rules.delta_c is None else np.maximum(entries.costs - rules.delta_c, 0.0)
+    returns = np.zeros(len(entries)) if rules.delta is None else entries.returns
+    return np.lexsort((returns, -excess))
+
+
+def final_update(
+    buffer: Entries, batch: Entries, targets: np.ndarray, rules: SignalRules, capacity: int, max_reuse: int
+) -> BufferUpdate:
+    """P3: successes either re-assign a full, clean buffer to the targets or replace bad entries."""
+    success = is_success(batch, rules)
+    if not success.any():
+        return BufferUpdate(buffer, np.ones(len(batch), dtype=bool))
+    bad = ~is_success(buffer, rules)
+    winners = np.flatnonzero(success)
+    if not bad.any() and max_reuse * len(buffer) >= capacity:
+        sources = buffer.concat(batch.take(winners))
+        selected = assign_sources(sources.contexts, targets, max_reuse)
+        kept_batch = winners[selected[selected >= len(buffer)] - len(buffer)]
+        new_buffer = sources.take(selected)
+    else:
+        bad_rows = np.flatnonzero(bad)
+        ranked = removal_order(buffer.take(bad_rows), rules)
+        remove = bad_rows[ranked[: min(winners.size, bad_rows.size)]]
+        keep = np.setdiff1d(np.arange(len(buffer)), remove)
+        new_buffer = batch.take(winners).concat(buffer.take(keep)).take(np.arange(min(capacity, winners.size + keep.size)))
+        kept_batch = winners[:capacity]
+    failed = np.ones(len(batch), dtype=bool)
+    failed[kept_batch] = False
+    return BufferUpdate(new_buffer, failed)
+
+
+# --------------------------------------------------------------------------------------------
+# Noisy sources (spec §2.6)
+
+
+def _normalised(weights: np.ndarray) -> np.ndarray:
+    total = np.sum(weights)
+    return np.full(weights.size, 1.0 / weights.size) if total <= 0 else weights / total
+
+
+def _safe_ratio(numerator: np.ndarray, denominator: float) -> np.ndarray:
+    return numerator / denominator if denominator > DENOMINATOR_FLOOR else np.zeros_like(numerator)
+
+
+def noise_scales(buffer: Entries, phase: Phase, rules: SignalRules, min_ret: float, max_cost: float) -> np.ndarray:
+    """Per-entry exploration scale in [0, 1]: how far the entry is from meeting the threshold."""
+    if phase is Phase.COST or rules.delta is None:
+        excess = np.maximum(buffer.costs - rules.delta_c, 0.0)  # type: ignore[operator]
+        return _safe_ratio(excess, max_cost + COST_DENOMINATOR_GUARD - rules.delta_c)  # type: ignore[operator]
+    shortfall = np.maximum(rules.delta - buffer.returns, 0.0)
+    return _safe_ratio(shortfall, rules.delta - min_ret)
+
+
+def primary_weight(phase: Phase, rules: SignalRules, updates_in_phase: int) -> float:
+    """Annealed weight of the phase's own criterion (paper Eq. 6): P1 1 -> alpha, P2 alpha -> 1."""
+    if phase is Phase.COST:
+        progress = updates_in_phase / rules.cost_annealing_steps
+        return max(1.0 - (1.0 - rules.alpha) * progress, rules.alpha)
+    progress = updates_in_phase / rules.return_annealing_steps
+    return min(rules.alpha + (1.0 - rules.alpha) * progress, 1.0)
+
+
+def base_probabilities(buffer: Entries, phase: Phase, rules: SignalRules, weight: float) -> np.ndarray:
+    """Resampling probabilities over the better half of the buffer (paper Eq. 5).
+
+    The primary criterion favours entries by how much they beat the worst-half boundary, the
+    secondary one (return in P1, low cost in P2) by how much they beat the half's minimum.
+    """
+    half = len(buffer) // 2
+    primary = phase_scores(buffer, phase, rules)
+    secondary = buffer.returns if phase is Phase.COST else -buffer.costs
+    p_primary = _normalised(primary[half:] - primary[half - 1])
+    p_secondary = _normalised(secondary[half:] - np.min(secondary[half:]))
+    return weight * p_primary + (1.0 - weight) * p_secondary
+
+
+def perturb(
+    bases: np.ndarray, stds: np.ndarray, low: np.ndarray, high: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """Gaussian noise around ``bases``; out-of-bounds rows are redrawn a few times, then clipped."""
+    points = bases + rng.normal(0.0, stds)
+    for _ in range(RESAMPLE_ATTEMPTS):
+        outside = np.any((points < low) | (points > high), axis=1)
+        if not outside.any():
+            break
+        points[outside] = bases[outside] + rng.normal(0.0, stds[outside])
+    return np.clip(points, low, high)
+
+
+# --------------------------------------------------------------------------------------------
+# The curriculum
+
+
+class ParticleCurriculum(Curriculum):
+    """Particles + success buffer + GP estimates: CURROT, its variants and SCG (see module doc)."""
+
+    def __init__(self, task: CurriculumTask, seed: int, config: ParticleConfig) -> None:
+        super().__init__(task, seed)
+        self.config = config
+        self.rules = config.rules()
+        bounds = task.space.bounds
+        self._low, self._high = bounds.low_array, bounds.high_array
+        self._jitter = 1e-3 * (self._high - self._low)
+        self._delta_std = (self._high - self._low) / 4.0
+        self._min_std = 0.005 * config.eps
+        self.particles = task.initial_particles_box.sample(self.rng, config.num_particles)
+        self.buffer = Entries.dummy(task.space.dim)
+        self.failures = Entries.empty(task.space.dim)
+        self.pending = Entries.empty(task.space.dim)
+        self.phase = self.rules.initial_phase
+        self.min_ret, self.max_cost = np.inf, -np.inf
+        self.updates_in_phase = {Phase.COST: 0, Phase.RETURN: 0}
+        self.num_updates = 0
+        self.gp_return = ExactGP() if self.rules.delta is not None else None
+        self.gp_cost = ExactGP() if self.rules.delta_c is not None else None
+
+    # ---- protocol ----------------------------------------------------------------------------
+
+    def sample(self, n: int) -> np.ndarray:
+        """Uniformly chosen particles with a tiny uniform jitter, clipped to the context box."""
+        chosen = self.particles[self.rng.integers(0, self.particles.shape[0], size=n)]
+        jitter = self.rng.uniform(-self._jitter, self._jitter, size=chosen.shape)
+        return np.clip(chosen + jitter, self._low, self._high)
+
+    def observe(self, episode: EpisodeResult) -> None:
+        signal = episode.teacher_return - self.rules.cost_penalty * episode.teacher_cost
+        row = Entries(np.asarray(episode.context, dtype=np.float64)[None, :],
+                      np.array([signal], dtype=np.float64), np.array([episode.teacher_cost], dtype=np.float64))
+        self.pending = self.pending.concat(row)
+        if len(self.pending) == self.config.episodes_per_update:
+            batch, self.pending = self.pending, Entries.empty(self.task.space.dim)
+            self.update(batch)
+
+    # ---- update ------------------------------------------------------------------------------
+
+    def update(self, batch: Entries) -> None:
+        """One curriculum update from ``B`` episodes, in the order of spec §2.3."""
+        assignment_targets = self.task.target.sample(self.rng, self.config.num_particles)
+        self.min_ret = min(self.min_ret, float(np.min(batch.returns)))
+        self.max_cost = max(self.max_cost, float(np.max(batch.costs)))
+        result = self._update_buffer(batch, assignment_targets)
+        newest = self.failures.concat(batch.take(np.flatnonzero(result.failed)))
+        self.failures = newest.take(np.arange(max(0, len(newest) - self.config.num_particles), len(newest)))
+        self._fit_estimates()
+        self.num_updates += 1
+        if len(self.buffer.real()) == 0:
+            return
+        sources = self._noisy_sources()
+        self.particles = self._move_particles(sources)
+
+    def _update_buffer(self, batch: Entries, targets: np.ndarray) -> BufferUpdate:
+        n = self.config.num_particles
+        if self.phase is Phase.FINAL:
+            result = final_update(self.buffer, batch, targets, self.rules, n, self.config.max_reuse)
+        else:
+            result = median_admission(self.buffer, batch, self.phase, self.rules, n)
+            if result.phase_done:
+                self.phase = self.rules.next_phase(self.phase)
+        self.buffer = result.buffer
+        return result
+
+    def _fit_estimates(self) -> None:
+        data = self.failures.concat(self.buffer.real())
+        if len(data) == 0:
+            return
+        if self.gp_return is not None:
+            self.gp_return.fit(data.contexts, data.returns)
+        if self.gp_cost is not None:
+            self.gp_cost.fit(data.contexts, data.costs)
+
+    def _noisy_sources(self) -> np.ndarray:
+        """``n`` contexts around buffer entries, noisier the further an entry misses its threshold."""
+        n, buffer = self.config.num_particles, self.buffer
+        scales = noise_scales(buffer, self.phase, self.rules, self.min_ret, self.max_cost)
+        stds = self._min_std + scales[:, None] * self._delta_std[None, :]
+        if self.phase is Phase.FINAL:
+            rows = np.concatenate((np.arange(len(buffer)), self.rng.integers(0, len(buffer), size=n - len(buffer))))
+        else:
+            weight = primary_weight(self.phase, self.rules, self.updates_in_phase[self.phase])
+            self.updates_in_phase[self.phase] += 1
+            probs = base_probabilities(buffer, self.phase, self.rules, weight)
+            rows = len(buffer) // 2 + self.rng.choice(probs.size, size=n, p=probs)
+        return perturb(buffer.contexts[rows], stds[rows], self._low, self._high, self.rng)
+
+    def _margin(self, points: np.ndarray) -> np.ndarray:
+        """``>= 0`` iff the estimates meet every used threshold at ``points`` (non-strict)."""
+        margin = np.full(points.shape[0], np.inf)
+        if self.gp_return is not None:
+            margin = np.minimum(margin, self.gp_return.predict(points) - self.rules.delta)
+        if self.gp_cost is not None:
+            margin = np.minimum(margin, self.rules.delta_c - self.gp_cost.predict(points))
+        return margin
+
+    def _move_particles(self, sources: np.ndarray) -> np.ndarray:
+        """Reset unsatisfied particles onto sources, then interpolate satisfied ones to the target."""
+        particles = self.particles.copy()
+        unsatisfied = self._margin(particles) < 0.0
+        if unsatisfied.any():
+            shift = ot_displacement(particles, sources, self.config.sinkhorn_reg)
+            particles[unsatisfied] += shift[unsatisfied]
+        targets = self.task.target.sample(self.rng, self.config.num_particles)
+        movable = self._margin(particles) > 0.0
+        if not movable.any():
+            return particles
+        displacement = ot_displacement(particles, targets, self.config.sinkhorn_reg)
+        return interpolate(particles, displacement, movable, self._margin, self.config.eps,
+                           self.config.frontier_grid, self.config.frontier_bisections)
+
+    # ---- state -------------------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        state = super().state_dict()
+        state.update(
+            particles=self.particles.copy(),
+            buffer=self.buffer.as_state(),
+            failures=self.failures.as_state(),
+            pending=self.pending.as_state(),
+            phase=int(self.phase),
+            min_ret=self.min_ret,
+            max_cost=self.max_cost,
+            updates_in_cost_phase=self.updates_in_phase[Phase.COST],
+            updates_in_return_phase=self.updates_in_phase[Phase.RETURN],
+            num_updates=self.num_updates,
+            gp_return=None if self.gp_return is None else self.gp_return.state_dict(),
+            gp_cost=None if self.gp_cost is None else self.gp_cost.state_dict(),
+        )
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        self.particles = np.array(state["particles"], dtype=np.float64)
+        self.buffer = Entries.from_state(state["buffer"])
+        self.failures = Entries.from_state(state["failures"])
+        self.pending = Entries.from_state(state["pending"])
+        self.phase = Phase(int(state["phase"]))
+        self.min_ret, self.max_cost = float(state["min_ret"]), float(state["max_cost"])
+        self.updates_in_phase = {Phase.COST: int(state["updates_in_cost_phase"]),
+                                 Phase.RETURN: int(state["updates_in_return_phase"])}
+        self.num_updates = int(state["num_updates"])
+        for gp, key in ((self.gp_return, "gp_return"), (self.gp_cost, "gp_cost")):
+            if gp is not None:
+                gp.load_state_dict(state[key])
+
+    def diagnostics(self) -> dict[str, Any]:
+        real = self.buffer.real()
+        info: dict[str, Any] = {
+            "phase": int(self.phase),
+            "num_updates": self.num_updates,
+            "buffer_size": len(real),
+            "buffer_fill": len(real) / self.config.num_particles,
+            "fail_buffer_size": len(self.failures),
+            "particles_in_target": float(np.mean(self.task.target.contains(self.particles))),
+            "particles": self.particles.copy(),
+        }
+        if self.rules.delta is not None:
+            info.update(delta=self.rules.delta, min_return=self.min_ret,
+                        buffer_mean_return=float(np.mean(real.returns)) if len(real) else np.nan)
+        if self.rules.delta_c is not None:
+            info.update(delta_c=self.rules.delta_c, max_cost=self.max_cost,
+                        buffer_mean_cost=float(np.mean(real.costs)) if len(real) else np.nan)
+        if self.phase is not Phase.FINAL:
+            info["annealing_weight"] = primary_weight(self.phase, self.rules, self.updates_in_phase[self.phase])
+        return info
+
+
+def register_particle_presets(
+    presets: Mapping[str, tuple[str, Mapping[str, Any]]],
+    config_cls: type[ParticleConfig],
+    defaults: Mapping[str, Mapping[str, Any]],
+) -> None:
+    """Register one builder per preset ``name -> (summary, settings)`` of ``config_cls``.
+
+    A build merges the task's per-env ``defaults``, then the preset's settings, then the user's
+    ``params`` (so users may override any field, including a preset's switches).
+    """
+    for name, (summary, preset) in presets.items():
+        register_curriculum(name, summary)(_preset_builder(config_cls, defaults, preset))
+
+
+def _preset_builder(
+    config_cls: type[ParticleConfig], defaults: Mapping[str, Mapping[str, Any]], preset: Mapping[str, Any]
+):
+    def build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> ParticleCurriculum:
+        if task.name not in defaults:
+            known = ", ".join(defaults)
+            raise ConfigError(f"no particle-curriculum defaults for task '{task.name}' (known: {known})")
+        merged = {**defaults[task.name], **preset, **params}
+        return ParticleCurriculum(task, seed, build_dataclass(config_cls, merged, prefix="curriculum."))
+
+    return build
+
+
+# --------------------------------------------------------------------------------------------
+# CURROT and its variants (spec §3)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CurrotConfig(ParticleConfig):
+    """CURROT [type ``wasserstein``] and CURROT4Cost [type ``wasserstein4cost``].
+
+    ``constrain`` picks the one signal the curriculum is constrained by: ``"return"`` (CURROT, with
+    ``delta`` [DELTA]; ``cost_penalty`` [PEN_COEFT] > 0 gives NaiveSafeCURROT's ``R - pen * C``) or
+    ``"cost"`` (CURROT4Cost, with ``delta_c`` [DELTA_CT]). The buffer's median-admission phase
+    runs on that signal, then the final phase.
+    """
+
+    constrain: str = "return"
+    delta: float = 0.6
+    delta_c: float = 0.25
+    cost_penalty: float = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check(self.constrain in ("return", "cost"), "constrain", "must be 'return' or 'cost'")
+        check(self.cost_penalty >= 0, "cost_penalty", "must be >= 0")
+        check(self.constrain == "return" or self.cost_penalty == 0, "cost_penalty",
+              "only applies when constraining the return")
+
+    def rules(self) -> SignalRules:
+        if self.constrain == "cost":
+            return SignalRules(delta=None, delta_c=self.delta_c, priority_phases=(Phase.COST,))
+        return SignalRules(delta=self.delta, delta_c=None, priority_phases=(Phase.RETURN,),
+                           cost_penalty=self.cost_penalty)
+
+
+#: Per-env CURROT-family values of spec §2.11 / §3 / experiments.md §3.2 (NoConflict plots eps 0.5).
+CURROT_DEFAULTS: dict[str, dict[str, Any]] = {
+    "maze": {"num_particles": 200, "episodes_per_update": 40, "eps": 1.25, "delta_c": 0.25},
+    "goal": {"num_particles": 100, "episodes_per_update": 20, "eps": 0.5, "delta_c": 1.0},
+    "goal_noconflict": {"num_particles": 100, "episodes_per_update": 20, "eps": 0.5, "delta_c": 1.0},
+    "passage": {"num_particles": 100, "episodes_per_update": 20, "eps": 0.5, "delta_c": 1.0},
+    "push": {"num_particles": 100, "episodes_per_update": 40, "eps": 0.25, "delta_c": 1.0},
+}
+
+CURROT_PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
+    "currot": ("CURROT: particles interpolated toward the target under a return constraint", {}),
+    "naive_safe_currot": ("NaiveSafeCURROT: CURROT on the penalised return R - C", {"cost_penalty": 1.0}),
+    "currot4cost": ("CURROT4Cost: CURROT constrained by the cost only", {"constrain": "cost"}),
+}
+
+
+register_particle_presets(CURROT_PRESETS, CurrotConfig, CURROT_DEFAULTS)
