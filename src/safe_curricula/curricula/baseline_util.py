@@ -1,0 +1,70 @@
+"""Helpers shared by the baseline curricula (SPDL, PLR, ALP-GMM, GoalGAN).
+
+* :func:`build_config` turns a per-environment preset plus user overrides into a validated config.
+* :class:`PendingContexts` remembers what a curriculum handed out so that a finished episode (which
+  only carries its context) can be matched back to it, e.g. PLR's buffer slot or GoalGAN's goal.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, TypeVar
+
+import numpy as np
+
+from safe_curricula.config_util import build_dataclass
+from safe_curricula.errors import ConfigError
+
+T = TypeVar("T")
+
+#: Task names of the paper's environments (and the two extra variants) that presets are keyed on.
+TASK_NAMES = ("maze", "goal", "goal_noconflict", "passage", "push")
+
+
+def build_config(
+    method: str, cls: type[T], presets: Mapping[str, Mapping[str, Any]], task_name: str, params: Mapping[str, Any]
+) -> T:
+    """``cls`` from the preset of ``task_name`` overridden by ``params`` (errors name the bad key)."""
+    if task_name not in presets:
+        known = ", ".join(sorted(presets))
+        raise ConfigError(f"curriculum '{method}' has no preset for task '{task_name}' (known: {known})")
+    return build_dataclass(cls, {**presets[task_name], **params}, prefix="curriculum.")
+
+
+class PendingContexts:
+    """Contexts handed out and not yet observed, each with an integer tag (FIFO per context).
+
+    Matching uses a small tolerance instead of exact bytes so that a context that went through a
+    float32 round trip in the experiment loop still finds its entry.
+    """
+
+    def __init__(self, dim: int) -> None:
+        self.contexts = np.zeros((0, dim))
+        self.tags = np.zeros(0, dtype=np.int64)
+
+    def add(self, contexts: np.ndarray, tags: np.ndarray) -> None:
+        self.contexts = np.concatenate([self.contexts, np.atleast_2d(contexts)])
+        self.tags = np.concatenate([self.tags, np.asarray(tags, dtype=np.int64).reshape(-1)])
+
+    def pop(self, context: np.ndarray) -> int | None:
+        """Remove and return the tag of the oldest entry equal to ``context``, or None."""
+        if len(self.tags) == 0:
+            return None
+        scale = np.maximum(np.abs(self.contexts), 1.0)
+        hits = np.flatnonzero(np.all(np.abs(self.contexts - context) <= 1e-5 * scale, axis=1))
+        if len(hits) == 0:
+            return None
+        index = hits[0]
+        tag = int(self.tags[index])
+        self.contexts = np.delete(self.contexts, index, axis=0)
+        self.tags = np.delete(self.tags, index)
+        return tag
+
+    def __len__(self) -> int:
+        return len(self.tags)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"contexts": self.contexts.copy(), "tags": self.tags.copy()}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.contexts = np.array(state["contexts"], dtype=np.float64).reshape(-1, self.contexts.shape[1])
+        self.tags = np.array(state["tags"], dtype=np.int64).reshape(-1)
