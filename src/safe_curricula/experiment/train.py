@@ -28,7 +28,7 @@ from safe_curricula.experiment.episodes import EpisodeTracker
 from safe_curricula.experiment.evaluation import EvalResult, evaluate
 from safe_curricula.experiment.io import CsvLog, atomic_write_text
 from safe_curricula.learners import learner_config, make_learner
-from safe_curricula.learners.rollout import RolloutBuffer
+from safe_curricula.learners.rollout import RolloutBuffer, successor_values
 
 TRACE_FIELDS = ("return", "discounted_return", "cost", "discounted_cost", "teacher_return", "teacher_cost", "length", "success")
 TIMERS = ("env", "act", "update", "curriculum", "eval", "io")
@@ -139,16 +139,9 @@ class Trainer:
         self.loop.epoch += 1
 
     def _fill_bootstrap(self, buf: RolloutBuffer, truncated_values: np.ndarray, terminated: np.ndarray) -> None:
-        """Successor values: next step's value, V(final obs) at time-outs, 0 at terminations."""
         last_r, last_c = (np.asarray(v) for v in self.learner.values(self.learner_state, self.obs))
-        for values, next_values, final, last in (
-            (buf.reward_values, buf.next_reward_value, truncated_values[0], last_r),
-            (buf.cost_values, buf.next_cost_value, truncated_values[1], last_c),
-        ):
-            next_values[:-1] = values[1:]
-            next_values[-1] = last
-            next_values[buf.episode_ends] = final[buf.episode_ends]
-            next_values[terminated] = 0.0
+        buf.next_reward_value[:] = successor_values(buf.reward_values, last_r, truncated_values[0], buf.episode_ends, terminated)
+        buf.next_cost_value[:] = successor_values(buf.cost_values, last_c, truncated_values[1], buf.episode_ends, terminated)
 
     def _restart(self, ended: np.ndarray, truncated: np.ndarray, costs_finished: list[float]) -> np.ndarray:
         """Report finished episodes in order, sample each a new context, reset those sub-envs."""

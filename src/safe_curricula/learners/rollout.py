@@ -67,3 +67,17 @@ def gae(
 
     _, advantages = jax.lax.scan(backward, jnp.zeros_like(rewards[0]), (deltas, carry_on), reverse=True)
     return advantages
+
+
+def successor_values(
+    values: np.ndarray, last_values: np.ndarray, final_values: np.ndarray, episode_ends: np.ndarray, terminated: np.ndarray
+) -> np.ndarray:
+    """Bootstrap value of each step's successor state, (T, N).
+
+    The next step's value while an episode goes on; ``last_values`` (of the observation after the
+    epoch) where the epoch cuts an episode; ``final_values`` (V of the final observation) where an
+    episode is truncated by the time limit; 0 where it truly terminated.
+    """
+    successor = np.concatenate([values[1:], last_values[None]], axis=0)
+    successor = np.where(episode_ends, final_values, successor)
+    return np.where(terminated, 0.0, successor).astype(values.dtype)
