@@ -1,0 +1,202 @@
+"""SCG semantics: presets and defaults, phase transitions, annealing, cost constraint, resume."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from particle_support import TOY_TASK, always, assert_plain_state, run_updates
+
+from safe_curricula.contexts import Box, ContextSpace
+from safe_curricula.curricula import currot as currot_module
+from safe_curricula.curricula import make_curriculum
+from safe_curricula.curricula.currot import CurrotConfig, ParticleCurriculum, Phase, primary_weight
+from safe_curricula.curricula.scg import SCG_PRESETS, SCGConfig
+from safe_curricula.envs.registry import curriculum_task
+
+PUSH_TASK = dataclasses.replace(
+    curriculum_task("maze"),
+    name="push",
+    space=ContextSpace(("goal_x", "goal_y", "tolerance"), Box((-2.0, -2.0, 0.25), (2.0, 2.0, 0.75))),
+    target=Box((-2.0, 1.5, 0.25), (2.0, 2.0, 0.30)),
+    initial_particles_box=Box((-2.0, -2.0, 0.75), (2.0, -1.5, 0.75)),
+)
+
+
+def toy_scg(seed=0, **overrides) -> ParticleCurriculum:
+    fields = dict(num_particles=20, episodes_per_update=10, eps=2.0, delta_c=0.25, alpha=1.0)
+    return ParticleCurriculum(TOY_TASK, seed, SCGConfig(**{**fields, **overrides}))
+
+
+# ---- configuration --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "name, ps, pp, alpha",
+    [("scg", True, True, 0.75), ("scg_noann", True, True, 1.0), ("scg_nopp", True, False, 1.0),
+     ("scg_nops", False, True, 1.0), ("scg_noppps", False, False, 1.0)],
+)
+def test_presets_are_the_papers_ablations(name, ps, pp, alpha):
+    cur = make_curriculum(name, PUSH_TASK, 0)
+    cfg = cur.config
+    assert (cfg.prioritise_safety, cfg.prioritise_performance, cfg.alpha) == (ps, pp, alpha)
+    assert (cfg.num_particles, cfg.episodes_per_update, cfg.eps, cfg.delta, cfg.delta_c) == (100, 40, 0.25, 0.6, 1.0)
+    expected_start = Phase.COST if ps else (Phase.RETURN if pp else Phase.FINAL)
+    assert cur.phase is expected_start and cur.gp_cost is not None and cur.gp_return is not None
+
+
+def test_maze_defaults_and_sensitivity_overrides():
+    maze = make_curriculum("scg", curriculum_task("maze"), 0)
+    cfg = maze.config
+    assert (cfg.num_particles, cfg.episodes_per_update, cfg.eps, cfg.delta_c, cfg.alpha) == (200, 40, 1.25, 0.25, 1.0)
+    assert (cfg.cost_annealing_steps, cfg.return_annealing_steps, cfg.max_reuse) == (10, 10, 1)
+    tuned = make_curriculum("scg", PUSH_TASK, 0, {"alpha": 0.5, "cost_annealing_steps": 20, "delta_c": 2.0})
+    assert (tuned.rules.alpha, tuned.rules.cost_annealing_steps, tuned.rules.delta_c) == (0.5, 20, 2.0)
+    assert set(SCG_PRESETS) == {"scg", "scg_nops", "scg_nopp", "scg_noppps", "scg_noann"}
+
+
+def test_annealing_weights_match_the_reference_values():
+    rules = make_curriculum("scg", PUSH_TASK, 0).rules
+    cost = [primary_weight(Phase.COST, rules, k) for k in range(13)]
+    ret = [primary_weight(Phase.RETURN, rules, k) for k in range(13)]
+    np.testing.assert_allclose(cost, [1.0 - 0.025 * k for k in range(11)] + [0.75, 0.75])
+    np.testing.assert_allclose(ret, [0.75 + 0.025 * k for k in range(11)] + [1.0, 1.0])
+    flat = make_curriculum("scg_noann", PUSH_TASK, 0).rules
+    assert all(primary_weight(p, flat, k) == 1.0 for p in (Phase.COST, Phase.RETURN) for k in range(12))
+
+
+# ---- phases ---------------------------------------------------------------------------------
+
+
+def improving_outcome(seed):
+    """Success probability and safety improve over calls, so every phase transition happens."""
+    rng = np.random.default_rng(seed)
+    calls = [0]
+
+    def outcome(contexts):
+        calls[0] += 1
+        progress = min(1.0, calls[0] / 15)
+        success = rng.random(len(contexts)) < 0.2 + 0.8 * progress
+        unsafe = rng.random(len(contexts)) < 0.9 * (1 - progress)
+        return success.astype(float), np.where(unsafe, rng.choice([0.5, 1.0], len(contexts)), 0.0)
+
+    return outcome
+
+
+@pytest.mark.parametrize("ps, pp", [(True, True), (True, False), (False, True)])
+def test_phase_changes_exactly_when_the_old_median_crosses_and_never_goes_back(ps, pp):
+    cur = toy_scg(prioritise_safety=ps, prioritise_performance=pp, alpha=0.75)
+    history = []
+
+    def record(c):
+        history.append((c.phase, c.buffer))
+
+    run_updates(cur, improving_outcome(3), 25, hook=record)
+    history.append((cur.phase, cur.buffer))
+    for (phase, buffer), (next_phase, _) in zip(history, history[1:]):
+        median = len(buffer) // 2
+        if phase is Phase.COST:
+            crossed = buffer.costs[median] < 0.25
+        elif phase is Phase.RETURN:
+            crossed = buffer.returns[median] > 0.6
+        else:
+            crossed = False
+        assert next_phase is (cur.rules.next_phase(phase) if crossed else phase)
+    phases = [int(p) for p, _ in history]
+    assert phases == sorted(phases) and phases[-1] == int(Phase.FINAL)
+
+
+def test_buffer_invariants_in_the_prioritising_phases():
+    cur = toy_scg(alpha=0.75)
+    sizes = []
+    run_updates(cur, improving_outcome(4), 12, hook=lambda c: sizes.append((c.phase, len(c.buffer))))
+    assert sizes[1][1] == 10  # after the first update the buffer holds exactly one batch
+    prioritising = [s for p, s in sizes if p is not Phase.FINAL]
+    assert prioritising == sorted(prioritising) and max(s for _, s in sizes) <= 20
+
+
+def test_cost_phase_counts_annealing_updates():
+    cur = toy_scg(alpha=0.75, cost_annealing_steps=4)
+    run_updates(cur, always(0.0, 1.0), 3)  # costly: P1 never ends
+    assert cur.phase is Phase.COST and cur.updates_in_phase[Phase.COST] == 3
+    assert cur.diagnostics()["annealing_weight"] == pytest.approx(1.0 - 0.25 * 3 / 4)
+
+
+# ---- particle movement ----------------------------------------------------------------------
+
+
+def test_all_success_at_no_cost_reaches_the_target():
+    cur = toy_scg()
+    run_updates(cur, always(1.0, 0.0), 40)
+    assert cur.phase is Phase.FINAL
+    assert np.all(TOY_TASK.target.contains(cur.particles))
+    np.testing.assert_allclose(cur.particles.mean(0), 9.0, atol=0.4)
+
+
+def test_without_prioritising_phases_failures_leave_particles_exactly_in_place():
+    cur = toy_scg(prioritise_safety=False, prioritise_performance=False)
+    start = cur.particles.copy()
+    run_updates(cur, always(0.0, 0.0), 5)
+    # the placeholder entry is never resampled from (D2): no update of the particles at all
+    assert np.array_equal(cur.particles, start) and len(cur.buffer.real()) == 0
+    assert len(cur.failures) == 20  # the GP still learns from the failures
+
+
+def lava_band(contexts):
+    """Always successful, but costly while crossing the band 3 <= x <= 7 toward the target."""
+    cost = ((contexts[:, 0] >= 3.0) & (contexts[:, 0] <= 7.0)).astype(float)
+    return np.ones(len(contexts)), cost
+
+
+def test_interpolated_particles_meet_the_cost_estimate(monkeypatch):
+    real_interpolate = currot_module.interpolate
+    checked = []
+
+    def checking(particles, displacement, movable, margin, eps, *args):
+        moved = real_interpolate(particles, displacement, movable, margin, eps, *args)
+        checked.append(movable.sum())
+        assert np.all(scg.gp_cost.predict(moved[movable]) <= 0.25 + 1e-9)
+        assert np.all(scg.gp_return.predict(moved[movable]) >= 0.6 - 1e-9)
+        return moved
+
+    monkeypatch.setattr(currot_module, "interpolate", checking)
+    scg = toy_scg(eps=0.5)
+    run_updates(scg, lava_band, 15)
+    assert sum(checked) > 0
+
+
+def test_cost_constraint_holds_scg_back_at_a_costly_band_that_currot_crosses():
+    scg = toy_scg(eps=0.5)
+    currot = ParticleCurriculum(TOY_TASK, 0, CurrotConfig(num_particles=20, episodes_per_update=10, eps=0.5))
+    beyond = {"scg": [], "currot": []}
+    for _ in range(15):
+        for name, cur in (("scg", scg), ("currot", currot)):
+            run_updates(cur, lava_band, 1)
+            beyond[name].append(np.mean(cur.particles[:, 0] >= 3.0))
+    # the cost-blind CURROT walks into the band; SCG is held back until the GP forgets it
+    assert np.mean(beyond["scg"]) < np.mean(beyond["currot"]) - 0.2
+    assert currot.particles[:, 0].max() > 9.0
+
+
+# ---- state ----------------------------------------------------------------------------------
+
+
+def test_resumed_scg_continues_identically():
+    original = toy_scg(alpha=0.75)
+    run_updates(original, improving_outcome(5), 5)
+    state = original.state_dict()
+    assert_plain_state(state)
+    resumed = toy_scg(seed=7, alpha=0.75)
+    resumed.load_state_dict(state)
+    for cur in (original, resumed):
+        run_updates(cur, improving_outcome(6), 6)
+    assert np.array_equal(original.particles, resumed.particles)
+    np.testing.assert_equal(original.state_dict(), resumed.state_dict())
+
+
+@pytest.mark.parametrize("name", sorted(SCG_PRESETS) + ["currot", "currot4cost", "naive_safe_currot"])
+def test_every_preset_runs_on_maze(name):
+    cur = make_curriculum(name, curriculum_task("maze"), 0, {"num_particles": 60, "episodes_per_update": 20})
+    rng = np.random.default_rng(0)
+    run_updates(cur, lambda c: (rng.random(len(c)) < 0.5, rng.choice([0.0, 0.25], len(c))), 3)
+    assert cur.num_updates == 3
+    assert np.all(curriculum_task("maze").space.bounds.contains(cur.sample(100)))
