@@ -87,7 +87,12 @@ class Trainer:
         self.tensorboard = _tensorboard_writer(run_dir) if cfg.tensorboard else None
 
     # ------------------------------------------------------------------ public
-    def run(self) -> dict[str, Any]:
+    def run(self, stop_after_iteration: int | None = None) -> dict[str, Any] | None:
+        """Train to the end and write ``summary.json`` (returned).
+
+        ``stop_after_iteration`` stops early, as an interruption would, and returns None; the run
+        continues from its last checkpoint with ``train(..., resume=True)``.
+        """
         if self.loop.iteration == 0 and self.loop.env_steps == 0:
             self._evaluate()
         bar = tqdm(total=self.cfg.total_steps, initial=self.loop.env_steps, unit="step", unit_scale=True,
@@ -99,6 +104,9 @@ class Trainer:
             bar.update(self.epoch_steps)
             if self.loop.epoch % self.epochs_per_iteration == 0:
                 self._end_iteration(bar)
+                if self.loop.iteration == stop_after_iteration:
+                    bar.close()
+                    return None
         bar.close()
         return self._write_summary()
 

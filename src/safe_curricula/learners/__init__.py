@@ -6,6 +6,7 @@ any learner from a name plus a mapping of overrides.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -37,5 +38,8 @@ def learner_config(name: str, values: Mapping[str, Any]) -> Any:
     return build_dataclass(learner_entry(name).config_cls, values, prefix="learner.")
 
 
+@functools.lru_cache(maxsize=16)
 def make_learner(name: str, cfg: Any, obs_dim: int, act_dim: int, total_epochs: int) -> Any:
+    """Build (or reuse) a learner. Learners are stateless — their state is the pytree ``init``
+    returns — so identical arguments share one instance and its compiled functions."""
     return learner_entry(name).learner_cls(cfg, obs_dim, act_dim, total_epochs)

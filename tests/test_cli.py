@@ -1,0 +1,82 @@
+"""The command line: one-line errors with exit status 2, list, and a tiny end-to-end train."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from safe_curricula.cli import main
+
+SMALL = ["--total-steps", "1600", "--num-envs", "4", "steps_per_iteration=800", "eval_every=1",
+         "learner.steps_per_epoch=800", "learner.update_iters=2", "--quiet"]
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["train", "--env", "nope"], "unknown env 'nope'"),
+    (["train", "--curriculum", "nope"], "unknown curriculum 'nope'"),
+    (["train", "--learner", "nope"], "unknown learner 'nope'"),
+    (["train", "learner.clip_ratio=2"], "learner.clip_ratio"),
+    (["train", "learner.no_such_field=1"], "unknown config key 'learner.no_such_field'"),
+    (["train", "no_such_field=1"], "unknown config key 'no_such_field'"),
+    (["train", "num_envs=many"], "'num_envs' must be int"),
+    (["train", "--seed", "-3"], "'seed' must be >= 0"),
+    (["train", "--num-envs", "7"], "divisible by num_envs"),
+    (["train", "curriculum.context=[0,6]", "--curriculum", "fixed"], "curriculum.context"),
+    (["train", "--curriculum", "default", "curriculum.alpha=1"], "takes no parameters"),
+])
+def test_bad_input_is_one_line_with_exit_status_2(argv, fragment, capsys, tmp_path):
+    assert main([*argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and fragment in err, err
+    assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_malformed_and_missing_config_files(capsys, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("learner_params: [1,\n")
+    assert main(["train", "--config", str(bad)]) == 2
+    assert "malformed YAML" in capsys.readouterr().err
+    assert main(["train", "--config", str(tmp_path / "missing.yaml")]) == 2
+    assert "cannot read config file" in capsys.readouterr().err
+    listing = tmp_path / "list.yaml"
+    listing.write_text("- 1\n- 2\n")
+    assert main(["train", "--config", str(listing)]) == 2
+    assert "must contain a mapping" in capsys.readouterr().err
+
+
+def test_train_then_resume_a_finished_run_and_refuse_to_overwrite(capsys, tmp_path):
+    argv = ["train", "--env", "maze", "--curriculum", "uniform", "--seed", "2", "--out", str(tmp_path), *SMALL]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "run directory:" in out
+    run_dir = next(tmp_path.iterdir())
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["env_steps"] == 1600 and 0.0 <= summary["final_success"] <= 1.0
+    assert main(argv) == 2
+    assert "already complete" in capsys.readouterr().err
+    assert main([*argv, "--resume"]) == 0
+
+
+def test_missing_checkpoint_on_resume_of_a_partial_run(capsys, tmp_path):
+    argv = ["train", "--curriculum", "default", "--out", str(tmp_path), *SMALL]
+    assert main(argv) == 0
+    run_dir = next(tmp_path.iterdir())
+    (run_dir / "summary.json").unlink()
+    (run_dir / "checkpoint" / "state.msgpack").unlink()
+    assert main([*argv, "--resume"]) == 2
+    assert "no checkpoint" in capsys.readouterr().err
+
+
+def test_list_names_envs_curricula_learners_and_presets(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for word in ("maze", "default", "uniform", "ppo_lag", "presets"):
+        assert word in out
+
+
+def test_console_entry_point_runs():
+    result = subprocess.run([sys.executable, "-m", "safe_curricula.cli", "train", "--env", "x"],
+                            capture_output=True, text=True, check=False)
+    assert result.returncode == 2
+    assert result.stderr.strip().startswith("safe-curricula: error: unknown env 'x' (known: ")
