@@ -24,7 +24,8 @@ class MLP(nn.Module):
 
     ``output_activation`` (e.g. ``tanh`` for GoalGAN's generator) is applied to the last layer;
     ``xavier`` switches weights to Xavier-uniform with zero biases (GoalGAN's init), otherwise the
-    flax defaults are used.
+    flax defaults are used. Modules are passed to jitted functions as static arguments, so
+    activations must be module-level functions (hashable, equal across instances), not lambdas.
     """
 
     hidden: Sequence[int]
@@ -42,11 +43,6 @@ class MLP(nn.Module):
             x = self.activation(nn.Dense(width, **dense_kwargs)(x))
         x = nn.Dense(self.out_dim, **dense_kwargs)(x)
         return x if self.output_activation is None else self.output_activation(x)
-
-
-def leaky_relu(slope: float) -> Activation:
-    """LeakyReLU with a fixed negative ``slope`` (GoalGAN's discriminator uses 0.1)."""
-    return lambda x: jnp.where(x >= 0, x, slope * x)
 
 
 def init_params(model: nn.Module, rng: np.random.Generator, in_dim: int) -> Any:
