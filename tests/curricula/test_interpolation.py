@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from safe_curricula.curricula.interpolation import frontier_fractions, interpolate, water_fill
+from safe_curricula.curricula.interpolation import frontier_fractions, grid_sizes, interpolate, water_fill
 
 
 def slsqp_fractions(weights, budget, constraints, n):
@@ -101,6 +101,16 @@ def test_early_stop_gives_the_same_steps_as_a_full_scan():
     early = frontier_fractions(margin, starts, directions, weights, budget)
     np.testing.assert_allclose(water_fill(weights, early, budget), water_fill(weights, full, budget))
     assert np.any(early != full)  # the budget bound did cut the scan short
+
+
+def test_lengthscale_relative_grid_finds_the_same_frontiers_on_smooth_sets():
+    rng = np.random.default_rng(8)
+    starts, directions = rng.uniform(-0.5, 0.5, (40, 3)), rng.normal(scale=2.0, size=(40, 3))
+    margin = ball_margin(np.zeros(3), 1.5)
+    full = frontier_fractions(margin, starts, directions)
+    coarse = frontier_fractions(margin, starts, directions, max_spacing=0.5)
+    np.testing.assert_allclose(coarse, full, atol=1e-5)
+    assert np.all(grid_sizes(directions, 64, 0.5) < 64)
 
 
 def test_no_movable_particle_means_no_movement():

@@ -58,8 +58,10 @@ class ParticleConfig(abc.ABC):
     """Hyper-parameters every particle curriculum has (spec §2.11; reference flags in brackets).
 
     ``sinkhorn_reg`` > 0 replaces the exact OT matching of the particle displacements by an
-    entropic one (the reference's geomloss blur 0.01 corresponds to 1e-4); ``frontier_grid`` /
-    ``frontier_bisections`` set the resolution of the path-feasibility search of the interpolation.
+    entropic one (the reference's geomloss blur 0.01 corresponds to 1e-4). ``frontier_grid`` /
+    ``frontier_bisections`` set the resolution of the path-feasibility search of the
+    interpolation; ``frontier_spacing`` (in GP lengthscales, 0 = off) lets paths that are short
+    relative to the estimates' smoothness use fewer grid points.
     """
 
     num_particles: int  # [INIT_CONTEXT_NUM] = success-buffer capacity n
@@ -69,6 +71,7 @@ class ParticleConfig(abc.ABC):
     sinkhorn_reg: float = 0.0
     frontier_grid: int = 64
     frontier_bisections: int = 20
+    frontier_spacing: float = 0.125
 
     def __post_init__(self) -> None:
         check(self.num_particles >= 2, "num_particles", "must be >= 2")
@@ -79,6 +82,7 @@ class ParticleConfig(abc.ABC):
         check(self.sinkhorn_reg >= 0, "sinkhorn_reg", "must be >= 0 (0 = exact OT)")
         check(self.frontier_grid >= 1, "frontier_grid", "must be >= 1")
         check(self.frontier_bisections >= 0, "frontier_bisections", "must be >= 0")
+        check(self.frontier_spacing >= 0, "frontier_spacing", "must be >= 0 (0 = full grid)")
 
     @abc.abstractmethod
     def rules(self) -> "SignalRules":
@@ -426,7 +430,14 @@ class ParticleCurriculum(Curriculum):
             return particles
         displacement = ot_displacement(particles, targets, self.config.sinkhorn_reg)
         return interpolate(particles, displacement, movable, self._margin, self.config.eps,
-                           self.config.frontier_grid, self.config.frontier_bisections)
+                           self.config.frontier_grid, self.config.frontier_bisections, self._frontier_spacing())
+
+    def _frontier_spacing(self) -> float | None:
+        """Largest grid spacing the path search needs: a fraction of the shortest GP lengthscale."""
+        if self.config.frontier_spacing == 0:
+            return None
+        scales = [gp.hyperparameters.lengthscale for gp in (self.gp_return, self.gp_cost) if gp is not None]
+        return self.config.frontier_spacing * min(scales)
 
     # ---- state -------------------------------------------------------------------------------
 

@@ -14,13 +14,18 @@ from dataclasses import dataclass
 from typing import Any, Callable, TypeVar
 
 import numpy as np
-from scipy.linalg import LinAlgError, lapack, solve_triangular
+from scipy.linalg import LinAlgError, blas, lapack, solve_triangular
 from threadpoolctl import ThreadpoolController
 
 #: noise-variance floor of the Gaussian likelihood (gpytorch's GreaterThan(1e-4) constraint).
 NOISE_FLOOR = 1e-4
 #: diagonal jitter retried when a Cholesky factorisation fails (gpytorch's schedule from 0.1).
 JITTER_SCHEDULE = (0.0, 0.1, 1.0, 10.0)
+#: kernel values below exp(-UNDERFLOW_EXPONENT) are set to 0: they are far below the precision of
+#: any sum they enter, and as subnormal floats they slow the factorisation down up to 10x.
+UNDERFLOW_EXPONENT = 300.0
+#: block size below which LAPACK inverts a triangular block directly.
+TRIANGULAR_LEAF = 64
 
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -60,6 +65,12 @@ def squared_distances(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.maximum(sq, 0.0)
 
 
+def unit_kernel(sq_dist: np.ndarray, lengthscale: float) -> np.ndarray:
+    """``exp(-sq_dist / (2 l^2))`` with negligible (would-be subnormal) values flushed to zero."""
+    exponent = sq_dist * (-0.5 / lengthscale**2)
+    return np.where(exponent > -UNDERFLOW_EXPONENT, np.exp(np.maximum(exponent, -UNDERFLOW_EXPONENT)), 0.0)
+
+
 @dataclass(frozen=True)
 class Hyperparameters:
     """Constrained values of the raw parameter vector ``(raw lengthscale, raw scale, raw noise)``."""
@@ -74,14 +85,37 @@ class Hyperparameters:
         return cls(float(length), float(scale), float(NOISE_FLOOR + noise))
 
 
-def _cholesky(k: np.ndarray) -> tuple[np.ndarray, float]:
+def _cholesky(k: np.ndarray) -> np.ndarray:
     """Lower Cholesky factor of ``k + jitter I`` with the smallest jitter of the schedule that works."""
-    eye = np.eye(k.shape[0])
+    diagonal = np.diag_indices(k.shape[0])
     for jitter in JITTER_SCHEDULE:
-        factor, info = lapack.dpotrf(k + jitter * eye, lower=1, clean=1)
+        jittered = k.copy()
+        jittered[diagonal] += jitter
+        factor, info = lapack.dpotrf(jittered, lower=1, clean=1)
         if info == 0:
-            return factor, jitter
+            return factor
     raise LinAlgError("GP kernel matrix is not positive definite even with jitter 10")
+
+
+def _triangular_inverse(lower: np.ndarray) -> np.ndarray:
+    """Inverse of a lower-triangular matrix by 2x2 block recursion.
+
+    ``[[A, 0], [C, B]]^-1 = [[A^-1, 0], [-B^-1 C A^-1, B^-1]]`` puts nearly all the work in matrix
+    products; LAPACK's ``trtri`` / ``potri`` run 4-6x slower at the sizes used here (<= 400).
+    """
+    n = lower.shape[0]
+    if n <= TRIANGULAR_LEAF:
+        inverse, info = lapack.dtrtri(lower, lower=1)
+        if info != 0:
+            raise LinAlgError("singular Cholesky factor")
+        return inverse
+    half = n // 2
+    top, bottom = _triangular_inverse(lower[:half, :half]), _triangular_inverse(lower[half:, half:])
+    inverse = np.zeros_like(lower)
+    inverse[:half, :half] = top
+    inverse[half:, half:] = bottom
+    inverse[half:, :half] = -(bottom @ (lower[half:, :half] @ top))
+    return inverse
 
 
 def _trace_of_product(inv_lower: np.ndarray, sym: np.ndarray) -> float:
@@ -92,14 +126,14 @@ def _trace_of_product(inv_lower: np.ndarray, sym: np.ndarray) -> float:
 def _neg_mll_gradient(raw: np.ndarray, sq_dist: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Gradient of the mean negative marginal log-likelihood w.r.t. the raw parameters.
 
-    With ``W = K^-1 - a a^T`` (``a = K^-1 y``), ``dL/dtheta = tr(W dK/dtheta) / (2N)``. The inverse
-    comes from LAPACK ``potri`` on the Cholesky factor (the dominant cost of a fit).
+    With ``W = K^-1 - a a^T`` (``a = K^-1 y``), ``dL/dtheta = tr(W dK/dtheta) / (2N)``. Forming
+    ``K^-1`` from the Cholesky factor is the dominant cost of a fit.
     """
     hp = Hyperparameters.from_raw(raw)
     n = y.shape[0]
-    unit = np.exp(sq_dist * (-0.5 / hp.lengthscale**2))
-    factor, jitter = _cholesky(hp.outputscale * unit + hp.noise * np.eye(n))
-    inv_lower, _ = lapack.dpotri(factor, lower=1)
+    unit = unit_kernel(sq_dist, hp.lengthscale)
+    factor = _cholesky(hp.outputscale * unit + hp.noise * np.eye(n))
+    inv_lower = blas.dsyrk(1.0, _triangular_inverse(factor), trans=1, lower=1)  # K^-1 = L^-T L^-1
     weights, _ = lapack.dpotrs(factor, y, lower=1)
     unit_dist = unit * sq_dist
     w_unit = _trace_of_product(inv_lower, unit) - weights @ unit @ weights
@@ -157,8 +191,8 @@ class ExactGP:
 
     def _condition(self, inputs: np.ndarray, targets: np.ndarray, sq_dist: np.ndarray) -> None:
         hp = self.hyperparameters
-        kernel = hp.outputscale * np.exp(sq_dist * (-0.5 / hp.lengthscale**2))
-        factor, _ = _cholesky(kernel + hp.noise * np.eye(targets.shape[0]))
+        kernel = hp.outputscale * unit_kernel(sq_dist, hp.lengthscale)
+        factor = _cholesky(kernel + hp.noise * np.eye(targets.shape[0]))
         half = solve_triangular(factor, targets, lower=True)
         self._weights = solve_triangular(factor, half, lower=True, trans="T")
         self._inputs, self._targets = inputs, targets
@@ -170,7 +204,7 @@ class ExactGP:
         if not self.is_fitted:
             return np.zeros(points.shape[0])
         hp = self.hyperparameters
-        cross = np.exp(squared_distances(points, self._inputs) * (-0.5 / hp.lengthscale**2))
+        cross = unit_kernel(squared_distances(points, self._inputs), hp.lengthscale)
         return hp.outputscale * (cross @ self._weights)
 
     def state_dict(self) -> dict[str, Any]:

@@ -9,8 +9,9 @@ with ``a_i = ||D_i||^2``, ``b = 2 n eps`` and ``M`` the particles that currently
 thresholds. Each particle may only advance inside the feasible interval ``[0, u_i]`` of its own
 path that contains 0 (assumption A1), so the problem is convex and separable up to the budget.
 Its exact solution is ``x_i = min(s, u_i)`` with one common fraction ``s`` found by water-filling.
-The path frontiers ``u_i`` are found on a grid with bisection refinement, and the scan stops as
-soon as the budget alone already binds, since frontiers beyond ``s`` cannot change the answer.
+The path frontiers ``u_i`` are found on a grid with bisection refinement (spec: 64 points; fewer on
+paths short relative to the estimate's lengthscale), and the scan stops as soon as the budget
+alone already binds, since frontiers beyond ``s`` cannot change the answer.
 """
 
 from __future__ import annotations
@@ -58,12 +59,24 @@ def _refine_crossings(
     margin: Margin, starts: np.ndarray, directions: np.ndarray, lo: np.ndarray, hi: np.ndarray, steps: int
 ) -> np.ndarray:
     """Bisect between feasible ``lo`` and infeasible ``hi`` fractions; returns the feasible side."""
-    for _ in range(steps):
+    for _ in range(steps if lo.size else 0):
         mid = 0.5 * (lo + hi)
         feasible = margin(starts + mid[:, None] * directions) >= 0.0
         lo = np.where(feasible, mid, lo)
         hi = np.where(feasible, hi, mid)
     return lo
+
+
+def grid_sizes(directions: np.ndarray, grid_size: int, max_spacing: float | None) -> np.ndarray:
+    """Grid points per path: ``grid_size``, or fewer where that is finer than ``max_spacing``.
+
+    A smooth estimate (a GP mean with lengthscale ``l``) has no feature much narrower than ``l``,
+    so a spacing of a fraction of ``l`` resolves it; short paths then need only a few points.
+    """
+    if max_spacing is None:
+        return np.full(directions.shape[0], grid_size)
+    needed = np.ceil(np.linalg.norm(directions, axis=1) / max_spacing).astype(int)
+    return np.clip(needed, 1, grid_size)
 
 
 def frontier_fractions(
@@ -74,33 +87,39 @@ def frontier_fractions(
     budget: float = np.inf,
     grid_size: int = 64,
     bisection_steps: int = 20,
+    max_spacing: float | None = None,
 ) -> np.ndarray:
     """``u_i``: end of the feasible interval of ``starts_i + t directions_i`` that contains ``t = 0``.
 
-    The grid ``t_k = k / grid_size`` is scanned in chunks; the first violated grid point of each
-    path is refined by bisection. When ``weights``/``budget`` are given, the scan stops once the
-    budget binds at the scanned fraction; paths still unblocked then keep ``u_i = 1``, which is
-    exact for ``water_fill`` because their step is the common fraction anyway.
+    Path ``i`` is scanned on ``t_k = k / T_i`` (``T_i`` from :func:`grid_sizes`) in chunks of grid
+    indices; the first violated grid point is refined by bisection. When ``weights``/``budget``
+    are given, the scan stops once the budget binds at the smallest fraction scanned on every
+    still-unblocked path; those keep ``u_i = 1``, which is exact for ``water_fill`` because their
+    step is then the common fraction anyway.
     """
     n, dim = starts.shape
     weights = np.zeros(n) if weights is None else weights
+    sizes = grid_sizes(directions, grid_size, max_spacing)
     caps = np.ones(n)
     alive = np.ones(n, dtype=bool)
-    grid = np.arange(1, grid_size + 1) / grid_size
-    for chunk in np.array_split(grid, max(1, grid_size // SCAN_CHUNK)):
+    for first_k in range(1, int(sizes.max()) + 1, SCAN_CHUNK):
         idx = np.flatnonzero(alive)
         if idx.size == 0:
             break
-        points = starts[idx, None, :] + chunk[None, :, None] * directions[idx, None, :]
-        violated = margin(points.reshape(-1, dim)).reshape(idx.size, chunk.size) < 0.0
+        ks = np.arange(first_k, min(first_k + SCAN_CHUNK, int(sizes.max()) + 1))
+        fractions = ks[None, :] / sizes[idx, None]
+        on_grid = ks[None, :] <= sizes[idx, None]
+        points = starts[idx, None, :] + fractions[..., None] * directions[idx, None, :]
+        violated = np.zeros(on_grid.shape, dtype=bool)
+        violated[on_grid] = margin(points[on_grid].reshape(-1, dim)) < 0.0
         hit = np.any(violated, axis=1)
-        first = np.argmax(violated[hit], axis=1)
         hit_idx = idx[hit]
-        hi = chunk[first]
-        lo = hi - 1.0 / grid_size
+        hi = fractions[hit, np.argmax(violated[hit], axis=1)]
+        lo = hi - 1.0 / sizes[hit_idx]
         caps[hit_idx] = _refine_crossings(margin, starts[hit_idx], directions[hit_idx], lo, hi, bisection_steps)
         alive[hit_idx] = False
-        if _budget_binds(weights, caps, alive, float(chunk[-1]), budget):
+        alive[idx[~hit & (sizes[idx] <= ks[-1])]] = False  # scanned to t = 1 without violation
+        if alive.any() and _budget_binds(weights, caps, alive, float(np.min(ks[-1] / sizes[alive])), budget):
             break
     return caps
 
@@ -113,6 +132,7 @@ def interpolate(
     eps: float,
     grid_size: int = 64,
     bisection_steps: int = 20,
+    max_spacing: float | None = None,
 ) -> np.ndarray:
     """New particles ``P + x D`` for the exact step fractions of the eps-budgeted problem.
 
@@ -126,7 +146,7 @@ def interpolate(
     weights = np.sum(displacement[idx] ** 2, axis=1)
     budget = 2.0 * particles.shape[0] * eps
     caps = frontier_fractions(
-        margin, particles[idx], displacement[idx], weights, budget, grid_size, bisection_steps
+        margin, particles[idx], displacement[idx], weights, budget, grid_size, bisection_steps, max_spacing
     )
     fractions[idx] = water_fill(weights, caps, budget)
     return particles + fractions[:, None] * displacement

@@ -1,0 +1,110 @@
+"""Time one particle-curriculum update (SCG, Safety-Maze settings: 200 particles, 3-D contexts).
+
+Not a test. The curriculum is first driven to its steady state — full success buffer (200) and full
+fail buffer (200), so both GPs train on 400 points, final phase, every particle movable — and then
+the same update (same state, same batch) is timed repeatedly after restoring the state. A profile
+of one update shows where the time goes.
+
+    python benchmarks/bench_curricula_update.py [--curriculum scg] [--repeats 30] [--num-particles 200]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import os
+import pstats
+import time
+
+import numpy as np
+
+from safe_curricula.curricula import make_curriculum
+from safe_curricula.curricula.base import EpisodeResult
+from safe_curricula.curricula.currot import Entries, ParticleCurriculum
+from safe_curricula.envs.registry import curriculum_task
+
+#: functions whose cumulative time is reported in the breakdown.
+STAGES = {
+    "ExactGP.fit (both GPs, 5 Adam steps each)": "fit",
+    "ExactGP.predict (thresholds + path frontiers)": "predict",
+    "interpolate (frontier search + water-filling)": "interpolate",
+    "ot_displacement (reset + target matching)": "ot_displacement",
+    "assign_sources (P3 buffer assignment)": "assign_sources",
+    "_noisy_sources": "_noisy_sources",
+}
+
+
+def outcome(contexts: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Mostly successful and safe, with enough failures to keep the fail buffer full."""
+    success = rng.random(len(contexts)) < 0.8
+    cost = np.where(rng.random(len(contexts)) < 0.1, 0.5, 0.0)
+    return success.astype(float), cost
+
+
+def episode(context: np.ndarray, ret: float, cost: float) -> EpisodeResult:
+    return EpisodeResult(context, bool(ret), float(ret), float(cost), 0.0, 0.0, 0.0, 0.0, 1, False)
+
+
+def steady_state(name: str, seed: int, params: dict) -> tuple[ParticleCurriculum, Entries]:
+    cur = make_curriculum(name, curriculum_task("maze"), seed, params)
+    rng = np.random.default_rng(seed)
+    batch_size = cur.config.episodes_per_update
+    while len(cur.buffer) < cur.config.num_particles or len(cur.failures) < cur.config.num_particles:
+        contexts = cur.sample(batch_size)
+        for c, r, k in zip(contexts, *outcome(contexts, rng)):
+            cur.observe(episode(c, r, k))
+    contexts = cur.sample(batch_size)
+    returns, costs = outcome(contexts, rng)
+    return cur, Entries(contexts, returns, costs)
+
+
+def time_updates(cur: ParticleCurriculum, batch: Entries, repeats: int) -> np.ndarray:
+    state = cur.state_dict()
+    times = []
+    for _ in range(repeats):
+        cur.load_state_dict(state)
+        start = time.perf_counter()
+        cur.update(batch)
+        times.append(time.perf_counter() - start)
+    cur.load_state_dict(state)
+    return np.array(times) * 1e3
+
+
+def breakdown(cur: ParticleCurriculum, batch: Entries, repeats: int) -> dict[str, float]:
+    state = cur.state_dict()
+    profile = cProfile.Profile()
+    for _ in range(repeats):
+        cur.load_state_dict(state)
+        profile.runcall(cur.update, batch)
+    stats = pstats.Stats(profile).stats  # type: ignore[attr-defined]
+    per_function: dict[str, float] = {}
+    for (_, _, func), (_, _, _, cumulative, _) in stats.items():
+        per_function[func] = per_function.get(func, 0.0) + cumulative
+    total = per_function.get("update", 0.0)
+    rows = {label: 1e3 * per_function.get(func, 0.0) / repeats for label, func in STAGES.items()}
+    rows["total (profiled, includes profiler overhead)"] = 1e3 * total / repeats
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--curriculum", default="scg")
+    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--num-particles", type=int, default=200, help="100 = the Car tasks' setting")
+    args = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core, as the target says
+    cur, batch = steady_state(args.curriculum, args.seed, {"num_particles": args.num_particles})
+    diag = cur.diagnostics()
+    print(f"{args.curriculum}: {cur.config.num_particles} particles, phase {diag['phase']}, "
+          f"buffer {diag['buffer_size']}, fail buffer {diag['fail_buffer_size']}")
+    times = time_updates(cur, batch, args.repeats)
+    print(f"update: median {np.median(times):.1f} ms, p10 {np.percentile(times, 10):.1f} ms, "
+          f"p90 {np.percentile(times, 90):.1f} ms over {args.repeats} repeats")
+    for label, ms in breakdown(cur, batch, max(3, args.repeats // 5)).items():
+        print(f"  {label:<48s} {ms:7.1f} ms")
+
+
+if __name__ == "__main__":
+    main()
