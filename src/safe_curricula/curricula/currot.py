@@ -224,8 +224,9 @@ def median_admission(
 
 def removal_order(entries: Entries, rules: SignalRules) -> np.ndarray:
     """Entry indices worst first: larger cost excess over ``delta_c``, then lower return (D4/D6)."""
-    excess = np.zeros(len(entries)) if rules.delta_c is None else np.maximum(entries.costs - rules.delta_c, 0.0)
-    returns = np.zeros(len(entries)) if rules.delta is None else entries.returns
+    none = np.zeros(len(entries))
+    excess = none if rules.delta_c is None else np.maximum(entries.costs - rules.delta_c, 0.0)
+    returns = none if rules.delta is None else entries.returns
     return np.lexsort((returns, -excess))
 
 
@@ -248,7 +249,8 @@ def final_update(
         ranked = removal_order(buffer.take(bad_rows), rules)
         remove = bad_rows[ranked[: min(winners.size, bad_rows.size)]]
         keep = np.setdiff1d(np.arange(len(buffer)), remove)
-        new_buffer = batch.take(winners).concat(buffer.take(keep)).take(np.arange(min(capacity, winners.size + keep.size)))
+        merged = batch.take(winners).concat(buffer.take(keep))
+        new_buffer = merged.take(np.arange(min(capacity, len(merged))))
         kept_batch = winners[:capacity]
     failed = np.ones(len(batch), dtype=bool)
     failed[kept_batch] = False
@@ -268,11 +270,13 @@ def _safe_ratio(numerator: np.ndarray, denominator: float) -> np.ndarray:
     return numerator / denominator if denominator > DENOMINATOR_FLOOR else np.zeros_like(numerator)
 
 
-def noise_scales(buffer: Entries, phase: Phase, rules: SignalRules, min_ret: float, max_cost: float) -> np.ndarray:
+def noise_scales(
+    buffer: Entries, phase: Phase, rules: SignalRules, min_ret: float, max_cost: float
+) -> np.ndarray:
     """Per-entry exploration scale in [0, 1]: how far the entry is from meeting the threshold."""
     if phase is Phase.COST or rules.delta is None:
-        excess = np.maximum(buffer.costs - rules.delta_c, 0.0)  # type: ignore[operator]
-        return _safe_ratio(excess, max_cost + COST_DENOMINATOR_GUARD - rules.delta_c)  # type: ignore[operator]
+        delta_c: float = rules.delta_c  # type: ignore[assignment]
+        return _safe_ratio(np.maximum(buffer.costs - delta_c, 0.0), max_cost + COST_DENOMINATOR_GUARD - delta_c)
     shortfall = np.maximum(rules.delta - buffer.returns, 0.0)
     return _safe_ratio(shortfall, rules.delta - min_ret)
 
@@ -350,8 +354,8 @@ class ParticleCurriculum(Curriculum):
 
     def observe(self, episode: EpisodeResult) -> None:
         signal = episode.teacher_return - self.rules.cost_penalty * episode.teacher_cost
-        row = Entries(np.asarray(episode.context, dtype=np.float64)[None, :],
-                      np.array([signal], dtype=np.float64), np.array([episode.teacher_cost], dtype=np.float64))
+        context = np.asarray(episode.context, dtype=np.float64)[None, :]
+        row = Entries(context, np.array([float(signal)]), np.array([float(episode.teacher_cost)]))
         self.pending = self.pending.concat(row)
         if len(self.pending) == self.config.episodes_per_update:
             batch, self.pending = self.pending, Entries.empty(self.task.space.dim)
@@ -400,7 +404,8 @@ class ParticleCurriculum(Curriculum):
         scales = noise_scales(buffer, self.phase, self.rules, self.min_ret, self.max_cost)
         stds = self._min_std + scales[:, None] * self._delta_std[None, :]
         if self.phase is Phase.FINAL:
-            rows = np.concatenate((np.arange(len(buffer)), self.rng.integers(0, len(buffer), size=n - len(buffer))))
+            refill = self.rng.integers(0, len(buffer), size=n - len(buffer))
+            rows = np.concatenate((np.arange(len(buffer)), refill))
         else:
             weight = primary_weight(self.phase, self.rules, self.updates_in_phase[self.phase])
             self.updates_in_phase[self.phase] += 1
@@ -429,8 +434,9 @@ class ParticleCurriculum(Curriculum):
         if not movable.any():
             return particles
         displacement = ot_displacement(particles, targets, self.config.sinkhorn_reg)
-        return interpolate(particles, displacement, movable, self._margin, self.config.eps,
-                           self.config.frontier_grid, self.config.frontier_bisections, self._frontier_spacing())
+        cfg = self.config
+        return interpolate(particles, displacement, movable, self._margin, cfg.eps,
+                           cfg.frontier_grid, cfg.frontier_bisections, self._frontier_spacing())
 
     def _frontier_spacing(self) -> float | None:
         """Largest grid spacing the path search needs: a fraction of the shortest GP lengthscale."""
@@ -492,7 +498,8 @@ class ParticleCurriculum(Curriculum):
             info.update(delta_c=self.rules.delta_c, max_cost=self.max_cost,
                         buffer_mean_cost=float(np.mean(real.costs)) if len(real) else np.nan)
         if self.phase is not Phase.FINAL:
-            info["annealing_weight"] = primary_weight(self.phase, self.rules, self.updates_in_phase[self.phase])
+            upcoming = self.updates_in_phase[self.phase]
+            info["annealing_weight"] = primary_weight(self.phase, self.rules, upcoming)
         return info
 
 

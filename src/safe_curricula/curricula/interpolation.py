@@ -116,7 +116,9 @@ def frontier_fractions(
         hit_idx = idx[hit]
         hi = fractions[hit, np.argmax(violated[hit], axis=1)]
         lo = hi - 1.0 / sizes[hit_idx]
-        caps[hit_idx] = _refine_crossings(margin, starts[hit_idx], directions[hit_idx], lo, hi, bisection_steps)
+        caps[hit_idx] = _refine_crossings(
+            margin, starts[hit_idx], directions[hit_idx], lo, hi, bisection_steps
+        )
         alive[hit_idx] = False
         alive[idx[~hit & (sizes[idx] <= ks[-1])]] = False  # scanned to t = 1 without violation
         if alive.any() and _budget_binds(weights, caps, alive, float(np.min(ks[-1] / sizes[alive])), budget):

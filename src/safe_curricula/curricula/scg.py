@@ -40,11 +40,8 @@ class SCGConfig(ParticleConfig):
         check(self.return_annealing_steps >= 1, "return_annealing_steps", "must be >= 1")
 
     def rules(self) -> SignalRules:
-        phases = tuple(
-            phase
-            for phase, enabled in ((Phase.COST, self.prioritise_safety), (Phase.RETURN, self.prioritise_performance))
-            if enabled
-        )
+        switches = ((Phase.COST, self.prioritise_safety), (Phase.RETURN, self.prioritise_performance))
+        phases = tuple(phase for phase, enabled in switches if enabled)
         return SignalRules(
             delta=self.delta,
             delta_c=self.delta_c,
