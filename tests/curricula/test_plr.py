@@ -44,7 +44,8 @@ def _filled_buffer(returns: list[float]) -> PLRCurriculum:
 def test_high_score_levels_are_replayed_in_the_implied_proportion():
     filler = _filled_buffer([10.0, 20.0, 30.0, 40.0, 50.0])
     assert np.all(np.diff(filler.scores) > 0)  # MaxMC score follows the return (value net ~ 0)
-    replayer = make_curriculum("plr", MAZE, seed=1, params={"replay_rate": 1.0, "buffer_size": 5, "value_hidden": (16,)})
+    params = {"replay_rate": 1.0, "buffer_size": 5, "value_hidden": (16,)}
+    replayer = make_curriculum("plr", MAZE, seed=1, params=params)
     replayer.load_state_dict(filler.state_dict())
     draws = 20_000
     contexts = replayer.sample(draws)

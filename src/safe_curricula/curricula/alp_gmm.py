@@ -22,7 +22,7 @@ from threadpoolctl import threadpool_limits
 
 from safe_curricula.config_util import check
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
-from safe_curricula.curricula.baseline_util import build_config
+from safe_curricula.curricula.baseline_util import TASK_NAMES, build_config
 from safe_curricula.curricula.registry import register_curriculum
 
 
@@ -47,7 +47,7 @@ class ALPGMMConfig:
         check(self.min_neighbours >= 0, "min_neighbours", "must be >= 0")
 
 
-PRESETS: dict[str, dict[str, Any]] = {name: {} for name in ("maze", "goal", "goal_noconflict", "passage", "push")}
+PRESETS: dict[str, dict[str, Any]] = {name: {} for name in TASK_NAMES}
 
 
 @dataclass(frozen=True)

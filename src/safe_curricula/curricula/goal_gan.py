@@ -26,7 +26,7 @@ import optax
 from safe_curricula.config_util import check
 from safe_curricula.curricula import nets
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
-from safe_curricula.curricula.baseline_util import PendingContexts, build_config
+from safe_curricula.curricula.baseline_util import TASK_NAMES, PendingContexts, build_config
 from safe_curricula.curricula.registry import register_curriculum
 
 #: Fixed noise used only to *display* the generator's current distribution in diagnostics.
@@ -62,20 +62,15 @@ class GoalGANConfig:
         check(min(self.generator_hidden + self.discriminator_hidden, default=0) >= 1, "generator_hidden",
               "and discriminator_hidden need positive widths")
         check(self.pretrain_samples >= 1, "pretrain_samples", "must be >= 1")
-        check(self.pretrain_iterations >= 0 and self.train_iterations >= 1, "train_iterations", "must be >= 1")
+        check(self.pretrain_iterations >= 0, "pretrain_iterations", "must be >= 0")
+        check(self.train_iterations >= 1, "train_iterations", "must be >= 1")
         check(self.batch_size >= 1, "batch_size", "must be >= 1")
         check(self.learning_rate > 0, "learning_rate", "must be > 0")
 
 
-PRESETS: dict[str, dict[str, Any]] = {name: {} for name in ("maze", "goal", "goal_noconflict", "passage", "push")}
+PRESETS: dict[str, dict[str, Any]] = {name: {} for name in TASK_NAMES}
 
 _leaky_relu = functools.partial(nn.leaky_relu, negative_slope=0.1)
-
-
-@functools.lru_cache(maxsize=None)
-def _rmsprop(learning_rate: float) -> optax.GradientTransformation:
-    """torch.optim.RMSprop defaults (alpha 0.99, eps 1e-8 outside the square root), one per rate."""
-    return optax.rmsprop(learning_rate, decay=0.99, eps=1e-8, eps_in_sqrt=False)
 
 
 @dataclass(frozen=True)
@@ -140,7 +135,7 @@ class GoalGANCurriculum(Curriculum):
         self.parts = GANParts(
             generator=nets.MLP(config.generator_hidden, self.dim, nn.relu, output_activation=nn.tanh, xavier=True),
             discriminator=nets.MLP(config.discriminator_hidden, 1, _leaky_relu, xavier=True),
-            optimizer=_rmsprop(config.learning_rate),
+            optimizer=nets.torch_rmsprop(config.learning_rate),
         )
         gen, disc = nets.init_params(self.parts.generator, self.rng, self.dim), nets.init_params(
             self.parts.discriminator, self.rng, self.dim)

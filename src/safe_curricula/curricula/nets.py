@@ -14,6 +14,7 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
 from flax import serialization
 
 Activation = Callable[[jax.Array], jax.Array]
@@ -69,3 +70,15 @@ def from_plain(template: Any, state: dict[str, Any]) -> Any:
     """Inverse of :func:`to_plain`, restoring the pytree structure of ``template``."""
     restored = serialization.from_state_dict(template, state)
     return jax.tree_util.tree_map(jnp.asarray, restored)
+
+
+@functools.lru_cache(maxsize=None)
+def adam(learning_rate: float, eps: float) -> optax.GradientTransformation:
+    """One optimiser object per setting: jitted steps take it as a static argument and compile once."""
+    return optax.adam(learning_rate, eps=eps)
+
+
+@functools.lru_cache(maxsize=None)
+def torch_rmsprop(learning_rate: float) -> optax.GradientTransformation:
+    """``torch.optim.RMSprop`` defaults (alpha 0.99, eps 1e-8 added outside the square root)."""
+    return optax.rmsprop(learning_rate, decay=0.99, eps=1e-8, eps_in_sqrt=False)

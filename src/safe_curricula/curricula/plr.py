@@ -26,7 +26,7 @@ from scipy.signal import lfilter
 from safe_curricula.config_util import check
 from safe_curricula.curricula import nets
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
-from safe_curricula.curricula.baseline_util import PendingContexts, build_config
+from safe_curricula.curricula.baseline_util import TASK_NAMES, PendingContexts, build_config
 from safe_curricula.curricula.registry import register_curriculum
 
 #: Tag of a handed-out context that is a new level rather than a replayed buffer slot.
@@ -62,13 +62,7 @@ class PLRConfig:
         check(0.0 <= self.gae_lambda <= 1.0, "gae_lambda", "must be in [0, 1]")
 
 
-PRESETS: dict[str, dict[str, Any]] = {
-    "maze": {},
-    "goal": {},
-    "goal_noconflict": {},
-    "passage": {},
-    "push": {"value_hidden": (256, 256)},
-}
+PRESETS: dict[str, dict[str, Any]] = {name: {} for name in TASK_NAMES} | {"push": {"value_hidden": (256, 256)}}
 
 
 def replay_distribution(scores: np.ndarray, staleness: np.ndarray, beta: float, rho: float) -> np.ndarray:
@@ -125,7 +119,7 @@ class ValueFunction:
     def __init__(self, obs_dim: int, config: PLRConfig, rng: np.random.Generator) -> None:
         self.config = config
         self.model = nets.MLP(hidden=config.value_hidden, out_dim=1)
-        self.optimizer = _adam(config.value_lr, config.value_adam_eps)
+        self.optimizer = nets.adam(config.value_lr, config.value_adam_eps)
         self.params = nets.init_params(self.model, rng, obs_dim)
         self.opt_state = self.optimizer.init(self.params)
         self.states: list[np.ndarray] = []
@@ -172,12 +166,6 @@ class ValueFunction:
         self.states = [np.asarray(s, np.float32) for s in state["states"]]
         self.targets = [np.asarray(t, np.float32) for t in state["targets"]]
         self.last_loss = float(state["last_loss"])
-
-
-@functools.lru_cache(maxsize=None)
-def _adam(lr: float, eps: float) -> optax.GradientTransformation:
-    """One optimiser object per setting, so the jitted train step compiles once per setting."""
-    return optax.adam(lr, eps=eps)
 
 
 class PLRCurriculum(Curriculum):

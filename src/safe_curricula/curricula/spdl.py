@@ -292,8 +292,8 @@ class SPDLCurriculum(Curriculum):
                 result = minimize(objective, x0, method="trust-constr", jac=True, bounds=bounds,
                                   constraints=constraints,
                                   options={"gtol": self.config.gtol, "xtol": self.config.xtol})
-        except (ValueError, np.linalg.LinAlgError, FloatingPointError):
-            return self.theta.copy()
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError, RuntimeError):
+            return self.theta.copy()  # D8: any optimiser failure keeps the old distribution
         if not np.all(np.isfinite(result.x)):
             return self.theta.copy()
         return self._pull_into_trust_region(problem, result.x)
