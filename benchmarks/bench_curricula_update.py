@@ -58,16 +58,18 @@ def steady_state(name: str, seed: int, params: dict) -> tuple[ParticleCurriculum
     return cur, Entries(contexts, returns, costs)
 
 
-def time_updates(cur: ParticleCurriculum, batch: Entries, repeats: int) -> np.ndarray:
+def time_updates(cur: ParticleCurriculum, batch: Entries, repeats: int) -> tuple[np.ndarray, np.ndarray]:
+    """Wall-clock and process CPU times (ms); CPU time is less distorted by other load on the machine."""
     state = cur.state_dict()
-    times = []
+    wall, cpu = [], []
     for _ in range(repeats):
         cur.load_state_dict(state)
-        start = time.perf_counter()
+        start_wall, start_cpu = time.perf_counter(), time.process_time()
         cur.update(batch)
-        times.append(time.perf_counter() - start)
+        wall.append(time.perf_counter() - start_wall)
+        cpu.append(time.process_time() - start_cpu)
     cur.load_state_dict(state)
-    return np.array(times) * 1e3
+    return np.array(wall) * 1e3, np.array(cpu) * 1e3
 
 
 def breakdown(cur: ParticleCurriculum, batch: Entries, repeats: int) -> dict[str, float]:
@@ -99,9 +101,10 @@ def main() -> None:
     diag = cur.diagnostics()
     print(f"{args.curriculum}: {cur.config.num_particles} particles, phase {diag['phase']}, "
           f"buffer {diag['buffer_size']}, fail buffer {diag['fail_buffer_size']}")
-    times = time_updates(cur, batch, args.repeats)
-    print(f"update: median {np.median(times):.1f} ms, p10 {np.percentile(times, 10):.1f} ms, "
-          f"p90 {np.percentile(times, 90):.1f} ms over {args.repeats} repeats")
+    wall, cpu = time_updates(cur, batch, args.repeats)
+    print(f"update over {args.repeats} repeats: wall median {np.median(wall):.1f} ms "
+          f"(p10 {np.percentile(wall, 10):.1f}, p90 {np.percentile(wall, 90):.1f}), "
+          f"CPU median {np.median(cpu):.1f} ms; load average {os.getloadavg()[0]:.2f}")
     for label, ms in breakdown(cur, batch, max(3, args.repeats // 5)).items():
         print(f"  {label:<48s} {ms:7.1f} ms")
 
