@@ -177,6 +177,8 @@ def test_presets_and_per_env_defaults():
         make_curriculum("currot", maze, 0, {"eps": -1})
     with pytest.raises(ConfigError, match="cost_penalty"):
         make_curriculum("currot4cost", maze, 0, {"cost_penalty": 1.0})
+    with pytest.raises(ConfigError, match="toy"):
+        make_curriculum("currot", TOY_TASK, 0)
 
 
 def test_diagnostics_expose_phase_thresholds_fill_and_particles():

@@ -30,13 +30,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from safe_curricula.config_util import build_dataclass, check
+from safe_curricula.config_util import check
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
+from safe_curricula.curricula.baseline_util import build_config
 from safe_curricula.curricula.gp import ExactGP
 from safe_curricula.curricula.interpolation import interpolate
 from safe_curricula.curricula.ot import assign_sources, ot_displacement
 from safe_curricula.curricula.registry import register_curriculum
-from safe_curricula.errors import ConfigError
 
 #: redraws of out-of-bounds noisy sources before clipping (spec §2.6).
 RESAMPLE_ATTEMPTS = 10
@@ -514,18 +514,18 @@ def register_particle_presets(
     ``params`` (so users may override any field, including a preset's switches).
     """
     for name, (summary, preset) in presets.items():
-        register_curriculum(name, summary)(_preset_builder(config_cls, defaults, preset))
+        register_curriculum(name, summary)(_preset_builder(name, config_cls, defaults, preset))
 
 
 def _preset_builder(
-    config_cls: type[ParticleConfig], defaults: Mapping[str, Mapping[str, Any]], preset: Mapping[str, Any]
+    name: str,
+    config_cls: type[ParticleConfig],
+    defaults: Mapping[str, Mapping[str, Any]],
+    preset: Mapping[str, Any],
 ):
     def build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> ParticleCurriculum:
-        if task.name not in defaults:
-            known = ", ".join(defaults)
-            raise ConfigError(f"no particle-curriculum defaults for task '{task.name}' (known: {known})")
-        merged = {**defaults[task.name], **preset, **params}
-        return ParticleCurriculum(task, seed, build_dataclass(config_cls, merged, prefix="curriculum."))
+        config = build_config(name, config_cls, defaults, task.name, {**preset, **params})
+        return ParticleCurriculum(task, seed, config)
 
     return build
 
