@@ -4,12 +4,19 @@ import dataclasses
 
 import numpy as np
 import pytest
-from particle_support import TOY_TASK, always, assert_plain_state, run_updates
+from particle_support import TOY_TASK, always, assert_plain_state, entries, run_updates
 
 from safe_curricula.contexts import Box, ContextSpace
 from safe_curricula.curricula import currot as currot_module
 from safe_curricula.curricula import make_curriculum
-from safe_curricula.curricula.currot import CurrotConfig, ParticleCurriculum, Phase, primary_weight
+from safe_curricula.curricula.currot import (
+    CurrotConfig,
+    ParticleCurriculum,
+    Phase,
+    base_probabilities,
+    noise_scales,
+    primary_weight,
+)
 from safe_curricula.curricula.scg import SCG_PRESETS, SCGConfig
 from safe_curricula.envs.registry import curriculum_task
 
@@ -62,6 +69,26 @@ def test_annealing_weights_match_the_reference_values():
     np.testing.assert_allclose(ret, [0.75 + 0.025 * k for k in range(11)] + [1.0, 1.0])
     flat = make_curriculum("scg_noann", PUSH_TASK, 0).rules
     assert all(primary_weight(p, flat, k) == 1.0 for p in (Phase.COST, Phase.RETURN) for k in range(12))
+
+
+def test_cost_phase_resampling_mixes_cost_and_return_weights():
+    rules = toy_scg(alpha=0.75).rules
+    # P1 order: cost descending; the lower-cost half is entries 2.. with boundary cost 2.0
+    buffer = entries([0.0, 0.0, 0.2, 0.6, 1.0], [3.0, 2.0, 1.0, 0.5, 0.0])
+    probs = base_probabilities(buffer, Phase.COST, rules, weight=0.75)
+    p_cost = np.array([1.0, 1.5, 2.0]) / 4.5  # BC[off-1] - BC[j]
+    p_return = np.array([0.0, 0.4, 0.8]) / 1.2  # Br[j] - min Br
+    np.testing.assert_allclose(probs, 0.75 * p_cost + 0.25 * p_return)
+
+
+def test_noise_scales_follow_the_phase_and_guard_degenerate_denominators():
+    rules = toy_scg().rules
+    buffer = entries([0.0, 0.3, 1.0], [1.0, 0.25, 0.0])
+    np.testing.assert_allclose(noise_scales(buffer, Phase.COST, rules, 0.0, 1.0), [0.75 / (0.75 + 1e-4), 0, 0])
+    np.testing.assert_allclose(noise_scales(buffer, Phase.RETURN, rules, 0.0, 1.0), [1.0, 0.5, 0.0])
+    # every cost ever seen within the threshold, or every return above it: no division by <= 0
+    np.testing.assert_array_equal(noise_scales(buffer, Phase.COST, rules, 0.0, 0.25 - 1e-4), 0.0)
+    np.testing.assert_array_equal(noise_scales(buffer, Phase.FINAL, rules, 0.6, 1.0), 0.0)
 
 
 # ---- phases ---------------------------------------------------------------------------------
@@ -138,7 +165,9 @@ def test_without_prioritising_phases_failures_leave_particles_exactly_in_place()
     run_updates(cur, always(0.0, 0.0), 5)
     # the placeholder entry is never resampled from (D2): no update of the particles at all
     assert np.array_equal(cur.particles, start) and len(cur.buffer.real()) == 0
-    assert len(cur.failures) == 20  # the GP still learns from the failures
+    assert len(cur.failures) == 20  # the GPs still learn from the failures, never from the placeholder
+    assert cur.gp_cost.state_dict()["targets"].shape == (20,)
+    assert np.all(np.isfinite(cur.gp_cost.state_dict()["targets"]))
 
 
 def lava_band(contexts):
