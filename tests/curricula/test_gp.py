@@ -69,3 +69,21 @@ def test_state_round_trip_predicts_bit_exactly():
     gp.fit(x, y)
     clone.fit(x, y)
     assert np.array_equal(clone.raw, gp.raw)
+
+
+def test_adam_steps_match_optax_adam_on_the_same_gradients():
+    import optax
+
+    x, y = data(seed=3)
+    sq = squared_distances(x, x)
+    raw = np.array([0.2, 0.1, -0.3])
+    optimiser = optax.adam(0.1, b1=0.9, b2=0.999, eps=1e-8)
+    state = optimiser.init(raw)
+    expected = raw.copy()
+    for _ in range(5):
+        updates, state = optimiser.update(_neg_mll_gradient(expected, sq, y), state)
+        expected = expected + np.asarray(updates)
+    gp = ExactGP()
+    gp.raw = raw.copy()
+    gp.fit(x, y)
+    np.testing.assert_allclose(gp.raw, expected, atol=2e-5)  # optax works in float32
