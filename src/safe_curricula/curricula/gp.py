@@ -119,8 +119,13 @@ def _triangular_inverse(lower: np.ndarray) -> np.ndarray:
 
 
 def _trace_of_product(inv_lower: np.ndarray, sym: np.ndarray) -> float:
-    """``tr(K^-1 S)`` for symmetric ``S`` from the lower triangle of ``K^-1`` (upper part zero)."""
-    return float(2.0 * np.sum(inv_lower * sym) - np.dot(np.diag(inv_lower), np.diag(sym)))
+    """``tr(K^-1 S)`` for symmetric ``S`` from the lower triangle of ``K^-1`` (upper part zero).
+
+    Both matrices are read in memory order without copies; pairing an entry with its mirror
+    image when the layouts differ is harmless because ``S`` is symmetric.
+    """
+    total = np.dot(inv_lower.ravel(order="K"), sym.ravel(order="K"))
+    return float(2.0 * total - np.dot(np.diag(inv_lower), np.diag(sym)))
 
 
 def _neg_mll_gradient(raw: np.ndarray, sq_dist: np.ndarray, y: np.ndarray) -> np.ndarray:
