@@ -26,6 +26,9 @@ from safe_curricula.envs.registry import curriculum_task
 #: functions whose cumulative time is reported in the breakdown.
 STAGES = {
     "ExactGP.fit (both GPs, 5 Adam steps each)": "fit",
+    "  of which Cholesky factorisations": "_cholesky",
+    "  of which triangular inverses (for K^-1)": "_triangular_inverse",
+    "  of which kernel matrices (exp)": "unit_kernel",
     "ExactGP.predict (thresholds + path frontiers)": "predict",
     "interpolate (frontier search + water-filling)": "interpolate",
     "ot_displacement (reset + target matching)": "ot_displacement",

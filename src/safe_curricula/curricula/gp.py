@@ -24,6 +24,7 @@ JITTER_SCHEDULE = (0.0, 0.1, 1.0, 10.0)
 #: kernel values below exp(-UNDERFLOW_EXPONENT) are set to 0: they are far below the precision of
 #: any sum they enter, and as subnormal floats they slow the factorisation down up to 10x.
 UNDERFLOW_EXPONENT = 300.0
+UNDERFLOW_VALUE = float(np.exp(-UNDERFLOW_EXPONENT))
 #: block size below which LAPACK inverts a triangular block directly.
 TRIANGULAR_LEAF = 64
 
@@ -67,8 +68,11 @@ def squared_distances(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def unit_kernel(sq_dist: np.ndarray, lengthscale: float) -> np.ndarray:
     """``exp(-sq_dist / (2 l^2))`` with negligible (would-be subnormal) values flushed to zero."""
-    exponent = sq_dist * (-0.5 / lengthscale**2)
-    return np.where(exponent > -UNDERFLOW_EXPONENT, np.exp(np.maximum(exponent, -UNDERFLOW_EXPONENT)), 0.0)
+    kernel = sq_dist * (-0.5 / lengthscale**2)
+    np.maximum(kernel, -UNDERFLOW_EXPONENT, out=kernel)
+    np.exp(kernel, out=kernel)
+    kernel[kernel <= UNDERFLOW_VALUE] = 0.0
+    return kernel
 
 
 @dataclass(frozen=True)
@@ -85,12 +89,17 @@ class Hyperparameters:
         return cls(float(length), float(scale), float(NOISE_FLOOR + noise))
 
 
+def kernel_matrix(unit: np.ndarray, hp: Hyperparameters) -> np.ndarray:
+    """``K = s2 E + sn2 I`` from the unit kernel ``E`` of the training inputs."""
+    kernel = unit * hp.outputscale
+    kernel.flat[:: kernel.shape[0] + 1] += hp.noise
+    return kernel
+
+
 def _cholesky(k: np.ndarray) -> np.ndarray:
     """Lower Cholesky factor of ``k + jitter I`` with the smallest jitter of the schedule that works."""
-    diagonal = np.diag_indices(k.shape[0])
     for jitter in JITTER_SCHEDULE:
-        jittered = k.copy()
-        jittered[diagonal] += jitter
+        jittered = k if jitter == 0.0 else k + jitter * np.eye(k.shape[0])
         factor, info = lapack.dpotrf(jittered, lower=1, clean=1)
         if info == 0:
             return factor
@@ -137,7 +146,7 @@ def _neg_mll_gradient(raw: np.ndarray, sq_dist: np.ndarray, y: np.ndarray) -> np
     hp = Hyperparameters.from_raw(raw)
     n = y.shape[0]
     unit = unit_kernel(sq_dist, hp.lengthscale)
-    factor = _cholesky(hp.outputscale * unit + hp.noise * np.eye(n))
+    factor = _cholesky(kernel_matrix(unit, hp))
     inv_lower = blas.dsyrk(1.0, _triangular_inverse(factor), trans=1, lower=1)  # K^-1 = L^-T L^-1
     weights, _ = lapack.dpotrs(factor, y, lower=1)
     unit_dist = unit * sq_dist
@@ -196,8 +205,7 @@ class ExactGP:
 
     def _condition(self, inputs: np.ndarray, targets: np.ndarray, sq_dist: np.ndarray) -> None:
         hp = self.hyperparameters
-        kernel = hp.outputscale * unit_kernel(sq_dist, hp.lengthscale)
-        factor = _cholesky(kernel + hp.noise * np.eye(targets.shape[0]))
+        factor = _cholesky(kernel_matrix(unit_kernel(sq_dist, hp.lengthscale), hp))
         half = solve_triangular(factor, targets, lower=True)
         self._weights = solve_triangular(factor, half, lower=True, trans="T")
         self._inputs, self._targets = inputs, targets
