@@ -105,15 +105,14 @@ def test_update_is_deterministic_and_changes_the_policy():
     b, _ = learner.update(state, buf, [1.0])
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
-    before = jax.tree.leaves(state.actor)
-    after = jax.tree.leaves(a.actor)
-    assert any(not np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(before, after))
+    actor_size = learner._sizes[0]
+    assert not np.array_equal(np.asarray(state.params[:actor_size]), np.asarray(a.params[:actor_size]))
 
 
 def run_fixed_context(tmp_path: Path, context, total_steps):
     cfg = resolve_config({}, {
         "curriculum": "fixed", "curriculum_params": {"context": context}, "seed": 0,
-        "total_steps": total_steps, "eval_every": 100, "eval_deterministic": False,
+        "total_steps": total_steps, "eval_every": 100, "eval_deterministic": False, "num_envs": 8,
     })
     trainer = Trainer(cfg, tmp_path)
     trainer.progress = False

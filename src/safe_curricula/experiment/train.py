@@ -122,7 +122,7 @@ class Trainer:
         for t in range(steps):
             tick = time.perf_counter()
             self.learner_state, out = self.learner.act(self.learner_state, self.obs)
-            action, log_prob, reward_value, cost_value, norm_obs = jax.device_get(out)
+            action, log_prob, reward_value, cost_value, norm_obs = out
             tock = time.perf_counter()
             next_obs, reward, terminated, truncated, info = self.env.step(action)
             self.tracker.step(next_obs, reward, info)

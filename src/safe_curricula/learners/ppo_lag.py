@@ -6,6 +6,13 @@ Lagrange multiplier stepped by Adam on the mean episode cost of the last 100 epi
 policy update, the penalised advantage (A_r - lambda A_c) / (1 + lambda), and per minibatch one
 reward-critic, one cost-critic and one actor step. The whole update — all passes over all
 minibatches, with the target-KL early stop — is a single ``jax.jit`` built from ``lax.scan``.
+
+All parameters (actor, reward critic, cost critic) live in one flat vector. A jitted call then
+passes one array instead of a pytree of dozens (per-leaf dispatch dominated the cost of acting),
+and a minibatch step is a single gradient of the sum of the three losses followed by one Adam step
+on the vector. That is exactly OmniSafe's three sequential steps: the losses depend on disjoint
+parameters (the actor's advantages are fixed before the update), Adam is elementwise, and the
+gradient-norm clipping and learning rate are applied per network segment.
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+from jax.flatten_util import ravel_pytree
 
 from safe_curricula.config_util import check
 from safe_curricula.learners.networks import Critic, GaussianActor, gaussian_kl, gaussian_log_prob
@@ -77,14 +85,13 @@ class PPOLagConfig:
 
 @flax.struct.dataclass
 class LearnerState:
-    """Everything the learner needs to continue bit-exactly: a single pytree, checkpointed as is."""
+    """Everything the learner needs to continue bit-exactly: a single pytree, checkpointed as is.
 
-    actor: Any
-    reward_critic: Any
-    cost_critic: Any
-    actor_opt: Any
-    reward_critic_opt: Any
-    cost_critic_opt: Any
+    ``params`` is the flat vector [actor | reward critic | cost critic] (see the module doc).
+    """
+
+    params: jnp.ndarray
+    opt: Any
     multiplier: jnp.ndarray
     multiplier_opt: Any
     obs_norm: RunningNorm
@@ -95,15 +102,17 @@ class LearnerState:
 
 
 class ActOutput(NamedTuple):
-    action: jnp.ndarray
-    log_prob: jnp.ndarray
-    reward_value: jnp.ndarray
-    cost_value: jnp.ndarray
-    norm_obs: jnp.ndarray
+    """Host-side (numpy) results of one acting call."""
+
+    action: np.ndarray
+    log_prob: np.ndarray
+    reward_value: np.ndarray
+    cost_value: np.ndarray
+    norm_obs: np.ndarray
 
 
 class PPOLagrangian:
-    """The learner: ``init`` -> state, ``act`` (jitted), ``values`` (jitted), ``update`` (jitted core)."""
+    """The learner: ``init`` -> state; ``act`` / ``values`` / ``policy`` (jitted); ``update`` (one jit)."""
 
     name = "ppo_lag"
 
@@ -113,8 +122,11 @@ class PPOLagrangian:
         self.total_epochs = max(1, total_epochs)
         self.actor_net = GaussianActor(cfg.hidden_sizes, act_dim, cfg.activation, cfg.log_std_init)
         self.critic_net = Critic(cfg.hidden_sizes, cfg.activation)
-        # learning rates are applied by hand so the actor's can decay per epoch inside the jit
-        self.tx = optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm), optax.scale_by_adam())
+        dummy = jnp.zeros((1, obs_dim))
+        actor_flat, self._unravel_actor = ravel_pytree(self.actor_net.init(jax.random.PRNGKey(0), dummy))
+        critic_flat, self._unravel_critic = ravel_pytree(self.critic_net.init(jax.random.PRNGKey(0), dummy))
+        self._sizes = (actor_flat.size, critic_flat.size, critic_flat.size)
+        self.adam = optax.scale_by_adam()  # learning rates and clipping are applied per segment
         self.multiplier_tx = optax.adam(cfg.lagrange_lr)
         self._act_core = jax.jit(self._act)
         self._values_core = jax.jit(self._values)
@@ -125,17 +137,15 @@ class PPOLagrangian:
     def init(self, key: jax.Array) -> LearnerState:
         key, k_actor, k_reward, k_cost = jax.random.split(key, 4)
         dummy = jnp.zeros((1, self.obs_dim))
-        actor = self.actor_net.init(k_actor, dummy)
-        reward_critic = self.critic_net.init(k_reward, dummy)
-        cost_critic = self.critic_net.init(k_cost, dummy)
+        params = jnp.concatenate([
+            ravel_pytree(self.actor_net.init(k_actor, dummy))[0],
+            ravel_pytree(self.critic_net.init(k_reward, dummy))[0],
+            ravel_pytree(self.critic_net.init(k_cost, dummy))[0],
+        ])
         multiplier = jnp.asarray(self.cfg.lagrange_init, dtype=jnp.float32)
         return LearnerState(
-            actor=actor,
-            reward_critic=reward_critic,
-            cost_critic=cost_critic,
-            actor_opt=self.tx.init(actor),
-            reward_critic_opt=self.tx.init(reward_critic),
-            cost_critic_opt=self.tx.init(cost_critic),
+            params=params,
+            opt=self.adam.init(params),
             multiplier=multiplier,
             multiplier_opt=self.multiplier_tx.init(multiplier),
             obs_norm=RunningNorm.create(self.obs_dim),
@@ -145,48 +155,56 @@ class PPOLagrangian:
             key=key,
         )
 
-    # ------------------------------------------------------------------ acting
+    def _split(self, params: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+        a, r, _ = self._sizes
+        return params[:a], params[a : a + r], params[a + r :]
+
+    def _actor(self, params: jnp.ndarray, x: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+        return self.actor_net.apply(self._unravel_actor(self._split(params)[0]), x)
+
+    def _critics(self, params: jnp.ndarray, x: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+        _, reward, cost = self._split(params)
+        return self.critic_net.apply(self._unravel_critic(reward), x), self.critic_net.apply(self._unravel_critic(cost), x)
+
     def _normalize(self, norm: RunningNorm, obs: jnp.ndarray) -> jnp.ndarray:
         return norm.normalize(obs) if self.cfg.obs_normalize else obs
 
+    # ------------------------------------------------------------------ acting
     def act(self, state: LearnerState, obs: np.ndarray) -> tuple[LearnerState, ActOutput]:
         """Training-time step: fold ``obs`` into the normaliser, then sample an action.
 
-        Only the pieces acting needs cross the jit boundary: returning the whole state from a
-        jitted call would copy every optimiser buffer on every env step.
+        Only the pieces acting needs cross the jit boundary, and the results come back as one
+        packed array: every extra array in or out of a jitted call costs dispatch time per env step.
         """
-        norm, key, out = self._act_core(state.actor, state.reward_critic, state.cost_critic, state.obs_norm, state.key, obs)
+        norm, key, packed = self._act_core(state.params, state.obs_norm, state.key, obs)
+        packed = np.asarray(packed)
+        a = self.act_dim
+        out = ActOutput(packed[:, :a], packed[:, a], packed[:, a + 1], packed[:, a + 2], packed[:, a + 3 :])
         return state.replace(obs_norm=norm, key=key), out
 
-    def _act(self, actor, reward_critic, cost_critic, norm: RunningNorm, key: jax.Array, obs: jnp.ndarray):
+    def _act(self, params: jnp.ndarray, norm: RunningNorm, key: jax.Array, obs: jnp.ndarray):
         norm = norm.update(obs) if self.cfg.obs_normalize else norm
         x = self._normalize(norm, obs)
         key, sub = jax.random.split(key)
-        mean, log_std = self.actor_net.apply(actor, x)
+        mean, log_std = self._actor(params, x)
         action = mean + jnp.exp(log_std) * jax.random.normal(sub, mean.shape)
-        out = ActOutput(
-            action=action,
-            log_prob=gaussian_log_prob(mean, log_std, action),
-            reward_value=self.critic_net.apply(reward_critic, x),
-            cost_value=self.critic_net.apply(cost_critic, x),
-            norm_obs=x,
-        )
-        return norm, key, out
+        reward_value, cost_value = self._critics(params, x)
+        columns = [action, gaussian_log_prob(mean, log_std, action)[:, None], reward_value[:, None], cost_value[:, None], x]
+        return norm, key, jnp.concatenate(columns, axis=1)
 
     def values(self, state: LearnerState, obs: np.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
         """Reward and cost values with frozen normaliser statistics (for bootstrapping)."""
-        return self._values_core(state.reward_critic, state.cost_critic, state.obs_norm, obs)
+        return self._values_core(state.params, state.obs_norm, obs)
 
     def policy(self, state: LearnerState, obs: np.ndarray, key: jax.Array, deterministic: bool = False) -> jnp.ndarray:
         """Evaluation actions with frozen normaliser statistics; stochastic unless ``deterministic``."""
-        return self._policy_core(state.actor, state.obs_norm, obs, key, deterministic=deterministic)
+        return self._policy_core(state.params, state.obs_norm, obs, key, deterministic=deterministic)
 
-    def _values(self, reward_critic, cost_critic, norm: RunningNorm, obs: jnp.ndarray):
-        x = self._normalize(norm, obs)
-        return self.critic_net.apply(reward_critic, x), self.critic_net.apply(cost_critic, x)
+    def _values(self, params: jnp.ndarray, norm: RunningNorm, obs: jnp.ndarray):
+        return self._critics(params, self._normalize(norm, obs))
 
-    def _policy(self, actor, norm: RunningNorm, obs: jnp.ndarray, key: jax.Array, deterministic: bool) -> jnp.ndarray:
-        mean, log_std = self.actor_net.apply(actor, self._normalize(norm, obs))
+    def _policy(self, params: jnp.ndarray, norm: RunningNorm, obs: jnp.ndarray, key: jax.Array, deterministic: bool):
+        mean, log_std = self._actor(params, self._normalize(norm, obs))
         if deterministic:
             return mean
         return mean + jnp.exp(log_std) * jax.random.normal(key, mean.shape)
@@ -211,46 +229,34 @@ class PPOLagrangian:
         cfg = self.cfg
         multiplier, multiplier_opt = self._step_multiplier(state, mean_cost)
         data = self._prepare_batch(state, batch, multiplier)
-        lr_scale = 1.0 - state.epoch / self.total_epochs if cfg.actor_lr_decay else 1.0
-        actor_lr = cfg.actor_lr * lr_scale
-        nets = (state.actor, state.reward_critic, state.cost_critic)
-        opts = (state.actor_opt, state.reward_critic_opt, state.cost_critic_opt)
+        actor_lr = cfg.actor_lr * (1.0 - state.epoch / self.total_epochs if cfg.actor_lr_decay else 1.0)
+        lrs = self._per_segment(jnp.stack([actor_lr, cfg.critic_lr, cfg.critic_lr]))
         key, *pass_keys = jax.random.split(state.key, cfg.update_iters + 1)
 
         def one_pass(carry, pass_key):
-            nets, opts, stopped, passes, last_kl = carry
+            params, opt, stopped, passes, last_kl = carry
 
             def run(operand):
-                nets, opts = operand
-                nets, opts, losses = self._pass(nets, opts, data, pass_key, actor_lr)
-                mean, log_std = self.actor_net.apply(nets[0], data["obs"])
+                params, opt = operand
+                params, opt, losses = self._pass(params, opt, data, pass_key, lrs)
+                mean, log_std = self._actor(params, data["obs"])
                 kl = jnp.mean(gaussian_kl(data["old_mean"], data["old_log_std"], mean, log_std))
-                return nets, opts, kl, losses
+                return params, opt, kl, losses
 
             def skip(operand):
-                nets, opts = operand
-                return nets, opts, last_kl, jnp.zeros(3)
+                return (*operand, last_kl, jnp.zeros(3))
 
-            nets, opts, kl, losses = jax.lax.cond(stopped, skip, run, (nets, opts))
+            params, opt, kl, losses = jax.lax.cond(stopped, skip, run, (params, opt))
             passes = passes + jnp.where(stopped, 0, 1)
             stopped = stopped | (cfg.kl_early_stop & (kl > cfg.target_kl))
-            return (nets, opts, stopped, passes, kl), losses
+            return (params, opt, stopped, passes, kl), losses
 
-        init = (nets, opts, jnp.array(False), jnp.array(0), jnp.array(0.0))
-        (nets, opts, _, passes, kl), losses = jax.lax.scan(one_pass, init, jnp.stack(pass_keys))
+        init = (state.params, state.opt, jnp.array(False), jnp.array(0), jnp.array(0.0))
+        (params, opt, _, passes, kl), losses = jax.lax.scan(one_pass, init, jnp.stack(pass_keys))
         mean_losses = losses.sum(axis=0) / jnp.maximum(passes, 1)
-        new_state = state.replace(
-            actor=nets[0],
-            reward_critic=nets[1],
-            cost_critic=nets[2],
-            actor_opt=opts[0],
-            reward_critic_opt=opts[1],
-            cost_critic_opt=opts[2],
-            multiplier=multiplier,
-            multiplier_opt=multiplier_opt,
-            epoch=state.epoch + 1,
-            key=key,
-        )
+        new_state = state.replace(params=params, opt=opt, multiplier=multiplier, multiplier_opt=multiplier_opt,
+                                  epoch=state.epoch + 1, key=key)
+        log_std = self._unravel_actor(self._split(params)[0])["params"]["log_std"]
         metrics = {
             "lagrange_multiplier": multiplier,
             "kl": kl,
@@ -259,9 +265,13 @@ class PPOLagrangian:
             "reward_critic_loss": mean_losses[1],
             "cost_critic_loss": mean_losses[2],
             "actor_lr": actor_lr,
-            "policy_std": jnp.mean(jnp.exp(nets[0]["params"]["log_std"])),
+            "policy_std": jnp.mean(jnp.exp(log_std)),
         }
         return new_state, metrics
+
+    def _per_segment(self, values: jnp.ndarray) -> jnp.ndarray:
+        """Broadcast one value per network (actor, reward critic, cost critic) over its parameters."""
+        return jnp.concatenate([jnp.broadcast_to(values[i], (size,)) for i, size in enumerate(self._sizes)])
 
     def _step_multiplier(self, state: LearnerState, mean_cost: jnp.ndarray):
         """Adam step on the loss -lambda (J_c - d), then clamp lambda to [0, upper]."""
@@ -282,7 +292,7 @@ class PPOLagrangian:
         adv_r = (adv_r - adv_r.mean()) / (adv_r.std() + 1e-8)
         adv_c = adv_c - adv_c.mean()
         obs = flat(batch["obs"])
-        old_mean, old_log_std = self.actor_net.apply(state.actor, obs)
+        old_mean, old_log_std = self._actor(state.params, obs)
         return {
             "obs": obs,
             "actions": flat(batch["actions"]),
@@ -294,51 +304,58 @@ class PPOLagrangian:
             "old_log_std": old_log_std,
         }
 
-    def _pass(self, nets, opts, data, key, actor_lr):
-        """One shuffled pass over the epoch in minibatches; the last, short one is masked."""
+    def _pass(self, params, opt, data, key, lrs):
+        """One shuffled pass over the epoch in minibatches; the last, short one is masked.
+
+        The epoch is permuted once per pass and cut into minibatches, so the scan reads
+        contiguous slices instead of gathering rows for every minibatch.
+        """
         n = data["obs"].shape[0]
         mb = self.cfg.minibatch_size
         num_batches = math.ceil(n / mb)
-        order = jnp.concatenate([jax.random.permutation(key, n), jnp.zeros(num_batches * mb - n, dtype=jnp.int32)])
-        weight = jnp.concatenate([jnp.ones(n), jnp.zeros(num_batches * mb - n)])
-        batches = (order.reshape(num_batches, mb), weight.reshape(num_batches, mb))
+        pad = num_batches * mb - n
+        order = jnp.concatenate([jax.random.permutation(key, n), jnp.zeros(pad, dtype=jnp.int32)])
+        weight = jnp.concatenate([jnp.ones(n), jnp.zeros(pad)]).reshape(num_batches, mb)
+        shuffled = jax.tree.map(lambda x: x[order].reshape(num_batches, mb, *x.shape[1:]), data)
 
         def minibatch(carry, inputs):
-            nets, opts = carry
-            idx, w = inputs
-            mb_data = jax.tree.map(lambda x: x[idx], data)
-            nets, opts, losses = self._minibatch_step(nets, opts, mb_data, w, actor_lr)
-            return (nets, opts), losses
+            params, opt = carry
+            mb_data, w = inputs
+            params, opt, losses = self._minibatch_step(params, opt, mb_data, w, lrs)
+            return (params, opt), losses
 
-        (nets, opts), losses = jax.lax.scan(minibatch, (nets, opts), batches)
-        return nets, opts, losses.mean(axis=0)
+        (params, opt), losses = jax.lax.scan(minibatch, (params, opt), (shuffled, weight))
+        return params, opt, losses.mean(axis=0)
 
-    def _minibatch_step(self, nets, opts, mb, weight, actor_lr):
-        """Reward-critic step, cost-critic step, actor step — in OmniSafe's order."""
-        actor, reward_critic, cost_critic = nets
-        actor_opt, reward_opt, cost_opt = opts
+    def _losses(self, params: jnp.ndarray, mb: dict[str, jnp.ndarray], weight: jnp.ndarray) -> jnp.ndarray:
+        """[actor, reward-critic, cost-critic] losses; each depends on its own segment only."""
         cfg = self.cfg
         wmean = lambda x: jnp.sum(weight * x) / jnp.sum(weight)  # noqa: E731
+        _, reward_params, cost_params = self._split(params)
+        reward_value, cost_value = self._critics(params, mb["obs"])
+        reward_loss = wmean((reward_value - mb["target_r"]) ** 2) + cfg.critic_l2 * jnp.sum(reward_params**2)
+        cost_loss = wmean((cost_value - mb["target_c"]) ** 2) + cfg.critic_l2 * jnp.sum(cost_params**2)
+        mean, log_std = self._actor(params, mb["obs"])
+        ratio = jnp.exp(gaussian_log_prob(mean, log_std, mb["actions"]) - mb["log_probs"])
+        clipped = jnp.clip(ratio, 1 - cfg.clip_ratio, 1 + cfg.clip_ratio)
+        surrogate = jnp.minimum(ratio * mb["advantages"], clipped * mb["advantages"])
+        entropy = jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e))
+        actor_loss = -wmean(surrogate) - cfg.entropy_coef * entropy
+        return jnp.stack([actor_loss, reward_loss, cost_loss])
 
-        def critic_loss(params, target):
-            l2 = sum(jnp.sum(p**2) for p in jax.tree.leaves(params))
-            return wmean((self.critic_net.apply(params, mb["obs"]) - target) ** 2) + cfg.critic_l2 * l2
+    def _minibatch_step(self, params, opt, mb, weight, lrs):
+        """The actor, reward-critic and cost-critic steps of one minibatch, as one gradient."""
+        def total(p):
+            losses = self._losses(p, mb, weight)
+            return losses.sum(), losses
 
-        def actor_loss(params):
-            mean, log_std = self.actor_net.apply(params, mb["obs"])
-            ratio = jnp.exp(gaussian_log_prob(mean, log_std, mb["actions"]) - mb["log_probs"])
-            clipped = jnp.clip(ratio, 1 - cfg.clip_ratio, 1 + cfg.clip_ratio)
-            surrogate = jnp.minimum(ratio * mb["advantages"], clipped * mb["advantages"])
-            entropy = jnp.sum(log_std + 0.5 * jnp.log(2 * jnp.pi * jnp.e))
-            return -wmean(surrogate) - cfg.entropy_coef * entropy
+        (_, losses), grads = jax.value_and_grad(total, has_aux=True)(params)
+        grads = self._clip_per_network(grads)
+        updates, opt = self.adam.update(grads, opt, params)
+        return params - lrs * updates, opt, losses
 
-        loss_r, reward_critic, reward_opt = self._sgd(partial(critic_loss, target=mb["target_r"]), reward_critic, reward_opt, cfg.critic_lr)
-        loss_c, cost_critic, cost_opt = self._sgd(partial(critic_loss, target=mb["target_c"]), cost_critic, cost_opt, cfg.critic_lr)
-        loss_a, actor, actor_opt = self._sgd(actor_loss, actor, actor_opt, actor_lr)
-        return (actor, reward_critic, cost_critic), (actor_opt, reward_opt, cost_opt), jnp.stack([loss_a, loss_r, loss_c])
-
-    def _sgd(self, loss_fn, params, opt_state, lr):
-        loss, grads = jax.value_and_grad(loss_fn)(params)
-        updates, opt_state = self.tx.update(grads, opt_state, params)
-        params = jax.tree.map(lambda p, u: p - lr * u, params, updates)
-        return loss, params, opt_state
+    def _clip_per_network(self, grads: jnp.ndarray) -> jnp.ndarray:
+        """torch's ``clip_grad_norm_`` applied to each network's gradient separately."""
+        norms = jnp.sqrt(jnp.stack([jnp.sum(g**2) for g in self._split(grads)]))
+        scale = jnp.minimum(1.0, self.cfg.max_grad_norm / (norms + 1e-6))
+        return grads * self._per_segment(scale)

@@ -2,7 +2,7 @@
 total_steps: 2000000
 steps_per_iteration: 4000   # one curriculum iteration = one PPO epoch here
 eval_every: 5               # evaluate, checkpoint and snapshot the teacher every 5 iterations
-num_envs: 8                 # sub-envs stepped together; budgets count steps across all of them
+num_envs: 16                # sub-envs stepped together; budgets count steps across all of them
 learner_params:
   hidden_sizes: [64, 64]
   activation: tanh
