@@ -33,7 +33,7 @@ import numpy as np
 from safe_curricula.config_util import check
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
 from safe_curricula.curricula.baseline_util import build_config
-from safe_curricula.curricula.gp import ExactGP
+from safe_curricula.curricula.gp import ExactGP, single_threaded_blas
 from safe_curricula.curricula.interpolation import interpolate
 from safe_curricula.curricula.ot import assign_sources, ot_displacement
 from safe_curricula.curricula.registry import register_curriculum
@@ -363,6 +363,7 @@ class ParticleCurriculum(Curriculum):
 
     # ---- update ------------------------------------------------------------------------------
 
+    @single_threaded_blas
     def update(self, batch: Entries) -> None:
         """One curriculum update from ``B`` episodes, in the order of spec §2.3."""
         assignment_targets = self.task.target.sample(self.rng, self.config.num_particles)

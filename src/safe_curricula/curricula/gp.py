@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, TypeVar
 
 import numpy as np
-from scipy.linalg import LinAlgError, blas, lapack, solve_triangular
+from scipy.linalg import LinAlgError, blas, lapack
 from threadpoolctl import ThreadpoolController
 
 #: noise-variance floor of the Gaussian likelihood (gpytorch's GreaterThan(1e-4) constraint).
@@ -206,11 +206,9 @@ class ExactGP:
     def _condition(self, inputs: np.ndarray, targets: np.ndarray, sq_dist: np.ndarray) -> None:
         hp = self.hyperparameters
         factor = _cholesky(kernel_matrix(unit_kernel(sq_dist, hp.lengthscale), hp))
-        half = solve_triangular(factor, targets, lower=True)
-        self._weights = solve_triangular(factor, half, lower=True, trans="T")
+        self._weights, _ = lapack.dpotrs(factor, targets, lower=1)
         self._inputs, self._targets = inputs, targets
 
-    @single_threaded_blas
     def predict(self, points: np.ndarray) -> np.ndarray:
         """Posterior mean at ``points`` (m, d); the zero prior mean before any fit."""
         points = np.atleast_2d(points)
