@@ -1,7 +1,8 @@
 """Run configuration: a frozen dataclass resolved from an env preset plus overrides, then validated.
 
-Resolution order: the env's preset (``presets/<env>.yaml``: loop settings and learner hyperparameters
-from the paper's tables), then a user YAML file, then ``key=value`` overrides from the command line
+Resolution order: the env's preset (``presets/<env>.yaml``: loop settings, and learner
+hyperparameters from the paper's tables under ``learner_defaults`` — ``common`` for every learner
+plus one section per learner name), then a user YAML file, then ``key=value`` overrides from the command line
 (``learner.x=..`` and ``curriculum.x=..`` reach into ``learner_params`` / ``curriculum_params``). The resolved config is written to the
 run directory and its hash names the run, so a run is reproducible from its config and seed.
 """
@@ -135,7 +136,11 @@ def resolve_config(
     raw = _merge(dict(base or {}), dict(overrides or {}))
     env = coerce(str, raw.get("env", RunConfig.env), "env")
     get_env_spec(env)  # unknown env -> clear error before anything else
-    raw = _merge(env_preset(env), raw)
+    preset = env_preset(env)
+    learner_defaults = preset.pop("learner_defaults", {})
+    learner = coerce(str, raw.get("learner", preset.get("learner", RunConfig.learner)), "learner")
+    preset["learner_params"] = _merge(learner_defaults.get("common", {}), learner_defaults.get(learner, {}))
+    raw = _merge(preset, raw)
     cfg = build_dataclass(RunConfig, raw)
     learner_cfg = learner_config(cfg.learner, cfg.learner_params)
     cfg = replace(cfg, learner_params=to_plain(learner_cfg))
