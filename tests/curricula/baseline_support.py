@@ -81,9 +81,10 @@ def assert_resume_matches(
     """A fresh curriculum (other seed) loaded from a mid-run snapshot continues exactly like the original.
 
     The snapshot is taken before the original continues, so state that aliases live buffers shows up
-    as a mismatch too.
+    as a mismatch too. Also checks that the scalar diagnostics keep the columns they start with.
     """
     original = make(0)
+    fresh_columns = scalar_diagnostics(original)
     setup_rng = np.random.default_rng(123)
     run_episodes(original, lambda c: outcome(c, setup_rng), before, batch)
     snapshot = original.state_dict()
@@ -97,3 +98,9 @@ def assert_resume_matches(
     for x, y in zip(tail_a, tail_b):
         np.testing.assert_array_equal(x, y)
     assert_same_state(original.state_dict(), resumed.state_dict())
+    assert scalar_diagnostics(original) == fresh_columns  # the metrics CSV needs fixed columns
+
+
+def scalar_diagnostics(curriculum: Curriculum) -> set[str]:
+    """Names of the scalar diagnostics (the experiment loop writes them as CSV columns)."""
+    return {k for k, v in curriculum.diagnostics().items() if not isinstance(v, np.ndarray)}

@@ -33,6 +33,8 @@ TARGET_KL_SAMPLES = 1000
 SAMPLE_ATTEMPTS = 100
 #: Relative tolerance on the trust-region bound when checking solver output.
 KL_TOLERANCE = 1e-9
+#: Per-update values reported by ``diagnostics`` (as ``last_<name>``; NaN before the first update).
+UPDATE_DIAGNOSTICS = ("accepted", "expected_return", "kl_step", "target_kl")
 
 
 @dataclass(frozen=True)
@@ -197,7 +199,8 @@ class SPDLCurriculum(Curriculum):
         self.batch_contexts: list[np.ndarray] = []
         self.batch_values: list[float] = []
         self.num_updates = 0
-        self.last_update: dict[str, float] = {}
+        # fixed keys from the start: the experiment loop's metrics CSV needs a stable set of columns
+        self.last_update = {name: float("nan") for name in UPDATE_DIAGNOSTICS}
 
     @property
     def distribution(self) -> Gaussian:
