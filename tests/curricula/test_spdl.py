@@ -75,6 +75,15 @@ def test_performance_phase_raises_expected_return_within_the_kl_bound():
     assert curriculum.diagnostics()["last_expected_return"] > 0.0
 
 
+def test_std_lower_bound_lifts_a_collapsed_distribution_while_far_from_the_target():
+    """Car tasks: while KL-to-target > kl_threshold (0 here: always), log diag L >= log 0.1."""
+    curriculum = make_curriculum("spdl", GOAL_TASK, seed=3, params={"kl_threshold": 0.0})
+    curriculum.theta = Gaussian.theta_from(np.array([-0.25, 0.0, 0.5]), np.full(3, 0.05))
+    run_episodes(curriculum, lambda c: episode(c, success=True), 20)
+    assert curriculum.diagnostics()["last_accepted"] == 1.0
+    assert np.all(np.diag(curriculum.distribution.chol) >= 0.1 * (1 - 1e-9))
+
+
 def test_samples_stay_in_bounds_including_both_fallbacks():
     curriculum = make_curriculum("spdl", MAZE, seed=2)
     bounds = MAZE.space.bounds

@@ -5,11 +5,18 @@ Every ``episodes_per_update`` finished episodes the Gaussian is updated in a KL 
 has never reached ``performance_threshold`` it maximises ``J``; afterwards it minimises the KL to
 the target distribution subject to ``J >= performance_threshold``.
 
-Deviations from the reference code, as the spec asks (D8): the trust-region KL is the closed-form
-Gaussian KL (the code uses a Monte-Carlo estimate re-sampled inside the optimiser), every
-candidate is checked against the bound afterwards (pulled back toward the old parameters if the
-solver overshot), and any optimiser exception keeps the old distribution. The target density is the
-corrected, normalised one of §4.5 (:func:`safe_curricula.contexts.uniform_box_log_density`).
+Deviations from the reference code:
+
+* D8 (as the spec asks): the trust-region KL is the closed-form Gaussian KL (the code uses a
+  Monte-Carlo estimate re-sampled inside the optimiser); every candidate is pulled back into the
+  trust region if the solver overshot; any optimiser exception keeps the old distribution.
+* The target density is the corrected one of §4.5, normalised over the context box C
+  (:func:`safe_curricula.contexts.uniform_box_log_density`), and the KL to it is taken for the
+  Gaussian *truncated to C* — the distribution ``sample`` actually produces. Against the
+  untruncated Gaussian the floored density is improper outside C, and the KL then decreases without
+  bound as the Gaussian spreads (observed: std growing ~10x in a few updates while the mean stalls).
+* If projecting onto the Car tasks' std lower bound alone leaves the trust region, the projection
+  is taken (the reference's solver raises on that infeasible start and stays stuck).
 """
 
 from __future__ import annotations
@@ -285,7 +292,14 @@ class SPDLCurriculum(Curriculum):
         return self._problem(no_batch, np.zeros(0)).target_kl(self.theta)[0]
 
     def _solve(self, problem: UpdateProblem, objective: Objective, x0: np.ndarray, bounds: Bounds | None) -> np.ndarray:
-        """trust-constr under the KL bound (and ``J >= delta`` in the KL phase); old theta on failure."""
+        """trust-constr under the KL bound (and ``J >= delta`` in the KL phase); old theta on failure.
+
+        If projecting onto the std bounds alone already leaves the trust region, the projection is the
+        candidate: the reference's solver raises on such an infeasible start and keeps the old,
+        too-narrow distribution forever.
+        """
+        if problem.trust_region_kl(x0)[0] > self.config.kl_bound:
+            return x0.copy()
         constraints = [_constraint(problem.trust_region_kl, -np.inf, self.config.kl_bound, keep_feasible=True)]
         if self.performance_reached:
             constraints.append(_constraint(problem.expected_return, self.config.performance_threshold, np.inf))
@@ -299,18 +313,21 @@ class SPDLCurriculum(Curriculum):
             return self.theta.copy()  # D8: any optimiser failure keeps the old distribution
         if not np.all(np.isfinite(result.x)):
             return self.theta.copy()
-        return self._pull_into_trust_region(problem, result.x)
+        return self._pull_into_trust_region(problem, x0, result.x)
 
-    def _pull_into_trust_region(self, problem: UpdateProblem, theta: np.ndarray) -> np.ndarray:
-        """Bisect along old -> theta until the closed-form KL respects the bound (solver overshoot)."""
+    def _pull_into_trust_region(self, problem: UpdateProblem, start: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """Bisect along start -> theta until the closed-form KL respects the bound (solver overshoot).
+
+        ``start`` (the optimiser's start, inside the trust region) is the fallback.
+        """
         bound = self.config.kl_bound * (1 + KL_TOLERANCE)
         step = 1.0
         for _ in range(30):
-            candidate = self.theta + step * (theta - self.theta)
+            candidate = start + step * (theta - start)
             if problem.trust_region_kl(candidate)[0] <= bound:
                 return candidate
             step *= 0.5
-        return self.theta.copy()
+        return start.copy()
 
     def _acceptable(self, problem: UpdateProblem, objective: Objective, theta: np.ndarray,
                     bounds: Bounds | None) -> bool:
