@@ -8,6 +8,7 @@ see these objects, never the environment itself.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -70,7 +71,9 @@ class ContextSpace:
         return self.bounds.dim
 
 
-def uniform_box_log_density(box: Box, space: ContextSpace, floor: float = 1e-4) -> "callable":
+def uniform_box_log_density(
+    box: Box, space: ContextSpace, floor: float = 1e-4
+) -> Callable[[np.ndarray], np.ndarray]:
     """Log-density of "uniform on ``box``, with a floor elsewhere in ``space``", normalised over C.
 
     Inside the target box the unnormalised density is ``1/vol(box)``; elsewhere in C it is

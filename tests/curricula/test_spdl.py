@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from baseline_support import GOAL_TASK, assert_resume_matches, episode, run_episodes
 
+from safe_curricula.contexts import uniform_box_log_density
 from safe_curricula.curricula.registry import make_curriculum
 from safe_curricula.curricula.spdl import Gaussian, SPDLCurriculum
 from safe_curricula.envs.registry import curriculum_task
@@ -41,6 +42,14 @@ def test_truncated_target_kl_gradient_matches_finite_differences():
     value, grad = problem.target_kl(theta)
     assert np.isfinite(value)
     np.testing.assert_allclose(grad, _finite_difference(lambda t: problem.target_kl(t)[0], theta), atol=1e-6)
+
+
+def test_target_density_is_normalised_over_the_context_box_with_a_floor():
+    log_density = uniform_box_log_density(MAZE.target, MAZE.space)
+    points = MAZE.space.bounds.sample(np.random.default_rng(0), 400_000)
+    assert np.mean(np.exp(log_density(points))) * MAZE.space.bounds.volume == pytest.approx(1.0, rel=0.02)
+    inside, outside = log_density(np.array([[0.0, 6.0, 0.5], [0.0, 6.0, 1.01]]))
+    assert outside - inside == pytest.approx(np.log(1e-4))  # the tolerance lower/upper ends count
 
 
 def _distance_to_target(curriculum: SPDLCurriculum) -> float:
