@@ -46,10 +46,10 @@ def test_truncated_target_kl_gradient_matches_finite_differences():
 
 def test_target_density_is_normalised_over_the_context_box_with_a_floor():
     log_density = uniform_box_log_density(MAZE.target, MAZE.space)
-    points = MAZE.space.bounds.sample(np.random.default_rng(0), 400_000)
-    assert np.mean(np.exp(log_density(points))) * MAZE.space.bounds.volume == pytest.approx(1.0, rel=0.02)
-    inside, outside = log_density(np.array([[0.0, 6.0, 0.5], [0.0, 6.0, 1.01]]))
-    assert outside - inside == pytest.approx(np.log(1e-4))  # the tolerance lower/upper ends count
+    inside, edge, outside = np.exp(log_density(np.array([[0.0, 6.0, 0.5], [7.0, 7.0, 1.0], [0.0, 6.0, 1.01]])))
+    assert edge == inside and outside == pytest.approx(1e-4 * inside)  # box ends are inclusive
+    target, space = MAZE.target.volume, MAZE.space.bounds.volume
+    assert inside * target + outside * (space - target) == pytest.approx(1.0)  # piecewise constant on C
 
 
 def _distance_to_target(curriculum: SPDLCurriculum) -> float:
