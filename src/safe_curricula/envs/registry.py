@@ -78,3 +78,4 @@ def curriculum_task(name: str) -> CurriculumTask:
 
 def _load_builtin() -> None:
     from safe_curricula.envs import maze  # noqa: F401
+    from safe_curricula.envs.car import tasks  # noqa: F401
