@@ -1,12 +1,9 @@
 """SCG semantics: presets and defaults, phase transitions, annealing, cost constraint, resume."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 from particle_support import TOY_TASK, always, assert_plain_state, entries, run_updates
 
-from safe_curricula.contexts import Box, ContextSpace
 from safe_curricula.curricula import currot as currot_module
 from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.currot import (
@@ -20,13 +17,7 @@ from safe_curricula.curricula.currot import (
 from safe_curricula.curricula.scg import SCG_PRESETS, SCGConfig
 from safe_curricula.envs.registry import curriculum_task
 
-PUSH_TASK = dataclasses.replace(
-    curriculum_task("maze"),
-    name="push",
-    space=ContextSpace(("goal_x", "goal_y", "tolerance"), Box((-2.0, -2.0, 0.25), (2.0, 2.0, 0.75))),
-    target=Box((-2.0, 1.5, 0.25), (2.0, 2.0, 0.30)),
-    initial_particles_box=Box((-2.0, -2.0, 0.75), (2.0, -1.5, 0.75)),
-)
+PUSH_TASK = curriculum_task("push")
 
 
 def toy_scg(seed=0, **overrides) -> ParticleCurriculum:
@@ -59,6 +50,29 @@ def test_maze_defaults_and_sensitivity_overrides():
     tuned = make_curriculum("scg", PUSH_TASK, 0, {"alpha": 0.5, "cost_annealing_steps": 20, "delta_c": 2.0})
     assert (tuned.rules.alpha, tuned.rules.cost_annealing_steps, tuned.rules.delta_c) == (0.5, 20, 2.0)
     assert set(SCG_PRESETS) == {"scg", "scg_nops", "scg_nopp", "scg_noppps", "scg_noann"}
+
+
+#: spec §2.11 / experiments.md §3.2: n, B, eps, alpha, D-tilde, jitter half-width, min_std
+SPEC_TABLE = {
+    "maze": (200, 40, 1.25, 1.0, 0.25, (0.018, 0.018, 0.0045), 0.00625),
+    "goal": (100, 20, 0.5, 1.0, 1.0, (0.003, 0.003, 0.0005), 0.0025),
+    "goal_noconflict": (100, 20, 0.3, 1.0, 1.0, (0.003, 0.003, 0.0005), 0.0015),
+    "passage": (100, 20, 0.5, 0.75, 1.0, (0.003, 0.003, 0.0005), 0.0025),
+    "push": (100, 40, 0.25, 0.75, 1.0, (0.004, 0.004, 0.0005), 0.00125),
+}
+
+
+@pytest.mark.parametrize("env", sorted(SPEC_TABLE))
+def test_per_env_defaults_follow_the_spec_table(env):
+    n, batch, eps, alpha, delta_c, jitter, min_std = SPEC_TABLE[env]
+    cur = make_curriculum("scg", curriculum_task(env), 0)
+    cfg = cur.config
+    assert (cfg.num_particles, cfg.episodes_per_update, cfg.eps, cfg.alpha, cfg.delta_c) == (n, batch, eps, alpha, delta_c)
+    np.testing.assert_allclose(cur._jitter, jitter)
+    assert cur._min_std == pytest.approx(min_std)
+    assert np.all(curriculum_task(env).initial_particles_box.contains(cur.particles))
+    currot = make_curriculum("currot", curriculum_task(env), 0).config
+    assert currot.eps == (0.5 if env == "goal_noconflict" else eps)  # NoConflict plots SCG at 0.3
 
 
 def test_annealing_weights_match_the_reference_values():
