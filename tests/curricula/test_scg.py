@@ -67,7 +67,8 @@ def test_per_env_defaults_follow_the_spec_table(env):
     n, batch, eps, alpha, delta_c, jitter, min_std = SPEC_TABLE[env]
     cur = make_curriculum("scg", curriculum_task(env), 0)
     cfg = cur.config
-    assert (cfg.num_particles, cfg.episodes_per_update, cfg.eps, cfg.alpha, cfg.delta_c) == (n, batch, eps, alpha, delta_c)
+    assert (cfg.num_particles, cfg.episodes_per_update, cfg.eps) == (n, batch, eps)
+    assert (cfg.alpha, cfg.delta_c) == (alpha, delta_c)
     np.testing.assert_allclose(cur._jitter, jitter)
     assert cur._min_std == pytest.approx(min_std)
     assert np.all(curriculum_task(env).initial_particles_box.contains(cur.particles))
