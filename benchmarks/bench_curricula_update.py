@@ -106,7 +106,7 @@ def main() -> None:
           f"buffer {diag['buffer_size']}, fail buffer {diag['fail_buffer_size']}")
     wall, cpu = time_updates(cur, batch, args.repeats)
     print(f"update over {args.repeats} repeats: wall median {np.median(wall):.1f} ms "
-          f"(p10 {np.percentile(wall, 10):.1f}, p90 {np.percentile(wall, 90):.1f}), "
+          f"(min {np.min(wall):.1f}, p10 {np.percentile(wall, 10):.1f}, p90 {np.percentile(wall, 90):.1f}), "
           f"CPU median {np.median(cpu):.1f} ms; load average {os.getloadavg()[0]:.2f}")
     for label, ms in breakdown(cur, batch, max(3, args.repeats // 5)).items():
         print(f"  {label:<48s} {ms:7.1f} ms")
