@@ -26,7 +26,7 @@ from __future__ import annotations
 import abc
 import enum
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -194,6 +194,8 @@ def is_success(entries: Entries, rules: SignalRules) -> np.ndarray:
 
 @dataclass(frozen=True)
 class BufferUpdate:
+    """The new success buffer, which batch rows failed (they feed the GPs), and a phase end."""
+
     buffer: Entries
     failed: np.ndarray  # mask over the batch rows
     phase_done: bool = False
@@ -523,7 +525,7 @@ def _preset_builder(
     config_cls: type[ParticleConfig],
     defaults: Mapping[str, Mapping[str, Any]],
     preset: Mapping[str, Any],
-):
+) -> Callable[[CurriculumTask, int, Mapping[str, Any]], ParticleCurriculum]:
     def build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> ParticleCurriculum:
         config = build_config(name, config_cls, defaults, task.name, {**preset, **params})
         return ParticleCurriculum(task, seed, config)
