@@ -191,6 +191,15 @@ def test_diagnostics_expose_phase_thresholds_fill_and_particles():
     assert all(np.isscalar(v) for k, v in info.items() if k != "particles")
 
 
+@pytest.mark.parametrize("constrain", ["return", "cost"])
+def test_scalar_diagnostics_keep_their_columns_through_all_phases(constrain):
+    cur = toy(constrain)
+    columns = {k for k, v in cur.diagnostics().items() if np.isscalar(v)}
+    run_updates(cur, always(1.0, 0.0), 3)
+    assert cur.phase is Phase.FINAL
+    assert {k for k, v in cur.diagnostics().items() if np.isscalar(v)} == columns
+
+
 def mixed_outcome(seed):
     rng = np.random.default_rng(seed)
 

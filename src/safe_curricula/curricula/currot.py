@@ -500,9 +500,11 @@ class ParticleCurriculum(Curriculum):
         if self.rules.delta_c is not None:
             info.update(delta_c=self.rules.delta_c, max_cost=self.max_cost,
                         buffer_mean_cost=float(np.mean(real.costs)) if len(real) else np.nan)
-        if self.phase is not Phase.FINAL:
-            upcoming = self.updates_in_phase[self.phase]
-            info["annealing_weight"] = primary_weight(self.phase, self.rules, upcoming)
+        # fixed keys for the whole run (they become metrics-CSV columns): NaN once no mixing applies
+        info["annealing_weight"] = (
+            np.nan if self.phase is Phase.FINAL
+            else primary_weight(self.phase, self.rules, self.updates_in_phase[self.phase])
+        )
         return info
 
 
