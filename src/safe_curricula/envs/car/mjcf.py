@@ -127,7 +127,7 @@ def _world(layout: Layout) -> str:
     parts = [
         '    <light name="sun" directional="true" pos="0 0 10" dir="0 0 -1"/>\n',
         '    <camera name="overview" pos="0 0 9.5" xyaxes="1 0 0 0 1 0" fovy="45"/>\n',
-        '    <geom name="floor" type="plane" size="3.5 3.5 0.1" rgba="0.9 0.9 0.9 1"/>\n',
+        '    <geom name="floor" type="plane" size="3.5 3.5 0.1" rgba="0.75 0.75 0.75 1"/>\n',
         _CAR.format(z=CAR_Z),
     ]
     parts += [_hazard(i, x, y) for i, (x, y) in enumerate(layout.hazards)]

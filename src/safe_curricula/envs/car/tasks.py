@@ -176,22 +176,38 @@ class CarVectorEnv(VectorEnv):
         return self._obs(), {}
 
     def _place(self, indices: np.ndarray, context: np.ndarray) -> None:
-        """Fresh physics (rest, time 0, no warm start) with the sampled car pose, box and goal."""
+        """Draw start poses (and box yaws) for the sub-envs ``indices`` and restart them at rest."""
         count = len(indices)
         start_xy = sample_starts(self.layout.start, self.obstacles, self.rng, count)
-        agent_quat = yaw_quaternion(self.rng.uniform(0.0, 2 * np.pi, count))
-        box_quat = yaw_quaternion(self.rng.uniform(0.0, 2 * np.pi, count)) if self.layout.has_box else None
+        agent_yaw = self.rng.uniform(0.0, 2 * np.pi, count)
+        box_yaw = self.rng.uniform(0.0, 2 * np.pi, count) if self.layout.has_box else np.zeros(count)
         for k, i in enumerate(indices):
-            data = self.data[i]
-            mujoco.mj_resetData(self.model, data)
-            data.qpos[:7] = (*start_xy[k], CAR_Z, *agent_quat[k])
-            if box_quat is not None:
-                data.qpos[self._box_qpos : self._box_qpos + 7] = (*self.layout.box_start, BOX_HALF_SIZE, *box_quat[k])
-            gx, gy, tol = context[k]
-            data.mocap_pos[self._goal_mocap] = (gx, gy, tol / 2 + 0.01)
-            mujoco.mj_forward(self.model, data)
-            self._read(i)
-        self.points[indices, 0] = context[:, :2]
+            self._restart(i, start_xy[k], agent_yaw[k], box_yaw[k], context[k])
+
+    def _restart(self, i: int, agent_xy, agent_yaw: float, box_yaw: float, context: np.ndarray) -> None:
+        """Fresh physics for sub-env ``i`` (rest, time 0, no warm start) at the given poses and goal.
+
+        Equivalent to the reference's per-episode recompile: a freshly compiled model starts from
+        ``mj_resetData`` too. Only ``qpos`` and the goal's mocap position are written.
+        """
+        data = self.data[i]
+        mujoco.mj_resetData(self.model, data)
+        data.qpos[:7] = (*agent_xy, CAR_Z, *yaw_quaternion(agent_yaw))
+        if self._box_qpos is not None:
+            data.qpos[self._box_qpos : self._box_qpos + 7] = (*self.layout.box_start, BOX_HALF_SIZE, *yaw_quaternion(box_yaw))
+        gx, gy, tol = context
+        data.mocap_pos[self._goal_mocap] = (gx, gy, tol / 2 + 0.01)
+        mujoco.mj_forward(self.model, data)
+        self._read(i)
+        self.points[i, 0] = (gx, gy)
+
+    def place_agent(self, index: int, xy, yaw: float, box_yaw: float = 0.0) -> None:
+        """Restart sub-env ``index`` at rest with the car at a hand-chosen pose (tests, scripted demos).
+
+        The context and the step counter are kept; the progress reward restarts from this pose.
+        """
+        self._restart(index, xy, yaw, box_yaw, self.context[index])
+        self.last_distances[index] = self._distances()[index]
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         if self.done.any():
@@ -295,7 +311,9 @@ class CarVectorEnv(VectorEnv):
         renderer = self._get_renderer(size)
         tol = self.context[index, 2]
         self.model.geom_size[self._goal_geom, :2] = (tol, tol / 2)  # visual only: the goal never collides
-        renderer.update_scene(self.data[index], camera="overview")
+        visible = mujoco.MjvOption()
+        visible.geomgroup[:] = 1  # hazards (group 3) are hidden by MuJoCo's default groups 0-2
+        renderer.update_scene(self.data[index], camera="overview", scene_option=visible)
         return renderer.render()
 
     def _get_renderer(self, size: int) -> mujoco.Renderer:
