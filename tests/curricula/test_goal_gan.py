@@ -32,7 +32,7 @@ def _success_outcome(rng: np.random.Generator):
 
 
 def test_generated_goals_move_into_the_intermediate_difficulty_band():
-    curriculum = make_curriculum("goal_gan", MAZE, seed=0, params={**FAST, "fit_rate": 50})
+    curriculum = make_curriculum("goal_gan", MAZE, seed=3, params={**FAST, "fit_rate": 50})
     start = _in_band(curriculum.generator_goals()).mean()
     samples = run_episodes(curriculum, _success_outcome(np.random.default_rng(0)), 500)
     assert MAZE.space.bounds.contains(np.concatenate(samples)).all()

@@ -6,9 +6,10 @@ trained on them (if any is positive), so the generator drifts toward goals the l
 sometimes but not always. A share ``p_old`` of the contexts replays (noisy) goals from an archive of
 already-mastered ones. Costs are ignored; the signal is the episode's success flag.
 
-Networks work in normalised coordinates ``z = (c - center) / half_range`` so the generator's tanh
-output covers exactly the context box. Fix of D10: generated goals are clipped *before* they are
-queued and matched, so every generated goal can be labelled.
+Networks work in the reference's normalised coordinates ``z = (c - center) / (ub - lb)``: the box
+is ``[-0.5, 0.5]^d`` while the generator's tanh reaches ``[-1, 1]^d``, so generated goals can land
+outside the box and are clipped. Fix of D10: they are clipped *before* they are queued and
+matched, so every generated goal can be labelled.
 """
 
 from __future__ import annotations
@@ -130,8 +131,8 @@ class GoalGANCurriculum(Curriculum):
         bounds = task.space.bounds
         self.dim = bounds.dim
         self.center = (bounds.low_array + bounds.high_array) / 2
-        self.half_range = (bounds.high_array - bounds.low_array) / 2
-        self.noise_std = config.noise_level * (bounds.high_array - bounds.low_array)
+        self.scale = bounds.high_array - bounds.low_array
+        self.noise_std = config.noise_level * self.scale
         self.parts = GANParts(
             generator=nets.MLP(config.generator_hidden, self.dim, nn.relu, output_activation=nn.tanh, xavier=True),
             discriminator=nets.MLP(config.discriminator_hidden, 1, _leaky_relu, xavier=True),
@@ -167,7 +168,7 @@ class GoalGANCurriculum(Curriculum):
         """
         batch, chunk = self.config.batch_size, self.config.train_iterations
         rows = (np.arange(iterations)[:, None] * batch + np.arange(batch)) % len(contexts)
-        real = ((contexts - self.center) / self.half_range).astype(np.float32)[rows]
+        real = ((contexts - self.center) / self.scale).astype(np.float32)[rows]
         real_labels = labels.astype(np.float32)[rows]
         noise = self.rng.standard_normal((iterations, batch, self.dim)).astype(np.float32)
         for start in range(0, iterations, chunk):
@@ -178,7 +179,7 @@ class GoalGANCurriculum(Curriculum):
     def _generate_goal(self) -> np.ndarray:
         eta = self.rng.standard_normal((1, self.dim)).astype(np.float32)
         z = np.asarray(_generate(self.parts.generator, self.gan["gen"], eta), dtype=np.float64)[0]
-        noisy = self.center + z * self.half_range + self.rng.normal(0.0, self.noise_std)
+        noisy = self.center + z * self.scale + self.rng.normal(0.0, self.noise_std)
         return self.task.space.bounds.clip(noisy)
 
     def sample(self, n: int) -> np.ndarray:
@@ -221,15 +222,16 @@ class GoalGANCurriculum(Curriculum):
         self.labelled_contexts = np.vstack([self.labelled_contexts, goal])
         self.labels = np.append(self.labels, float(positive))
         if mean_success > self.config.goid_high:
-            radius = self.config.archive_distance * np.linalg.norm(2 * self.half_range)
+            radius = self.config.archive_distance * np.linalg.norm(self.scale)
             if len(self.archive) == 0 or np.min(np.linalg.norm(self.archive - goal, axis=1)) > radius:
                 self.archive = np.vstack([self.archive, goal])
 
     def generator_goals(self) -> np.ndarray:
-        """Noise-free generator output on fixed noise: a picture of the current goal distribution."""
+        """Generator output on fixed noise, before exploration noise and clipping: a picture of the
+        current goal distribution (may extend past the box, where proposals would be clipped)."""
         eta = np.random.default_rng(0).standard_normal((DIAGNOSTIC_GOALS, self.dim)).astype(np.float32)
         z = np.asarray(_generate(self.parts.generator, self.gan["gen"], eta), dtype=np.float64)
-        return self.center + z * self.half_range
+        return self.center + z * self.scale
 
     def state_dict(self) -> dict[str, Any]:
         ids = sorted(self.outcomes)
