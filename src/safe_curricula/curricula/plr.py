@@ -110,7 +110,7 @@ def _train_step(model: nets.MLP, optimizer: optax.GradientTransformation, params
 
 
 class ValueFunction:
-    """PLR's own state-value MLP, trained on stored GAE targets every ``train_interval`` env steps.
+    """PLR's own state-value MLP, trained on the stored GAE targets when the curriculum says so.
 
     Inputs are padded to power-of-two row counts before prediction so that episodes of every length
     reuse a handful of compiled shapes.
