@@ -1,0 +1,91 @@
+"""Aggregates over seeds: mean ± standard error, and rliable's IQM with bootstrap CIs.
+
+Few seeds and heavy-tailed outcomes (a run either solves the maze or not) make the mean
+fragile; the interquartile mean with a 95% stratified-bootstrap interval (Agarwal et al., 2021)
+is the robust companion. Each env is one task: scores of different envs are on different scales
+and are never pooled, so the stratified bootstrap resamples the seeds of one method in one env.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+from rliable import library as rly
+
+CONFIDENCE = 0.95
+BOOTSTRAP_REPS = 2000
+BANDS = ("minmax", "se")  # curve bands: the paper's median with min-max, or mean ± standard error
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One metric of one method over its seeds."""
+
+    n: int
+    mean: float
+    se: float
+    iqm: float
+    ci_low: float
+    ci_high: float
+
+
+def mean_and_se(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and standard error of the mean (NaN error for a single value)."""
+    values = np.asarray(values, dtype=float)
+    se = values.std(ddof=1) / np.sqrt(len(values)) if len(values) > 1 else float("nan")
+    return float(values.mean()), float(se)
+
+
+def interquartile_mean(scores: np.ndarray) -> float:
+    """rliable's ``aggregate_iqm`` (scipy's 25% trimmed mean over all scores), without scipy's
+    per-call overhead, which dominates a bootstrap of thousands of tiny resamples."""
+    flat = np.sort(np.asarray(scores, dtype=float), axis=None)
+    cut = int(0.25 * flat.size)
+    return float(flat[cut:flat.size - cut].mean())
+
+
+def iqm_with_ci(values: Sequence[float], reps: int = BOOTSTRAP_REPS, seed: int = 0) -> tuple[float, float, float]:
+    """Interquartile mean and its stratified-bootstrap percentile interval.
+
+    rliable 1.2 resamples with numpy's global generator and ignores its ``random_state``
+    argument, so the global generator is seeded here (and restored) to make reports repeatable.
+    """
+    scores = {"method": np.asarray(values, dtype=float).reshape(-1, 1)}  # runs x tasks
+    saved = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        point, interval = rly.get_interval_estimates(
+            scores, lambda x: np.array([interquartile_mean(x)]), reps=reps, confidence_interval_size=CONFIDENCE)
+    finally:
+        np.random.set_state(saved)
+    low, high = interval["method"][:, 0]
+    return float(point["method"][0]), float(low), float(high)
+
+
+def estimate(values: Sequence[float], reps: int = BOOTSTRAP_REPS, seed: int = 0) -> Estimate:
+    """Both summaries of the finite ``values`` (a metric a run did not log is left out)."""
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    if not len(values):
+        nan = float("nan")
+        return Estimate(0, nan, nan, nan, nan, nan)
+    mean, se = mean_and_se(values)
+    return Estimate(len(values), mean, se, *iqm_with_ci(values, reps, seed))
+
+
+def aggregate_curve(curves: Sequence[pd.Series], band: str = "minmax") -> pd.DataFrame:
+    """Centre line and band over seeds at every env-step count any seed logged.
+
+    ``minmax``: median with min and max (the paper's style); ``se``: mean ± standard error.
+    """
+    if band not in BANDS:
+        raise ValueError(f"unknown band '{band}' (known: {', '.join(BANDS)})")
+    table = pd.concat(list(curves), axis=1).sort_index()
+    if band == "minmax":
+        return pd.DataFrame({"centre": table.median(axis=1), "low": table.min(axis=1), "high": table.max(axis=1)})
+    mean = table.mean(axis=1)
+    se = (table.std(axis=1, ddof=1) / np.sqrt(table.count(axis=1))).fillna(0.0)
+    return pd.DataFrame({"centre": mean, "low": mean - se, "high": mean + se})

@@ -1,0 +1,200 @@
+"""Reading run directories written by ``experiment/train.py``.
+
+A report over a grid must survive the grid's casualties: a run that is still going (no
+``summary.json``), a CSV cut short by a crash, a file deleted by hand. Such a run is skipped with
+a one-line reason naming it, and everything else is still reported; only a directory with no
+usable run at all is an error.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from safe_curricula.errors import UserError
+
+#: The files a finished run must have, and the CSV columns the analysis reads from each.
+METRICS_COLUMNS = ("iteration", "env_steps", "episodes", "train_discounted_return", "train_discounted_cost",
+                   "train_success", "cv_regret", "cv_regret_reference")
+EVAL_COLUMNS = ("iteration", "env_steps", "mode", "success", "return", "cost", "cv_regret_eval")
+CONFIG_KEYS = ("env", "curriculum", "learner", "seed")
+RUN_MARKERS = ("config.yaml", "metrics.csv", "eval.csv", "summary.json")
+
+
+class RunDataError(Exception):
+    """One run's files are missing or malformed; the message says which file and where."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """One finished run: its resolved config, its logs as tables, and where its snapshots are."""
+
+    path: Path
+    config: dict[str, Any]
+    metrics: pd.DataFrame
+    evaluation: pd.DataFrame
+    summary: dict[str, Any]
+    snapshot_paths: dict[int, Path]
+
+    @property
+    def name(self) -> str:
+        return self.path.name
+
+    @property
+    def env(self) -> str:
+        return str(self.config["env"])
+
+    @property
+    def curriculum(self) -> str:
+        return str(self.config["curriculum"])
+
+    @property
+    def learner(self) -> str:
+        return str(self.config["learner"])
+
+    @property
+    def seed(self) -> int:
+        return int(self.config["seed"])
+
+
+@dataclass
+class LoadedRuns:
+    """The usable runs under a directory and a one-line reason for every run left out."""
+
+    runs: list[Run]
+    skipped: list[str] = field(default_factory=list)
+
+
+def load_runs(root: Path) -> LoadedRuns:
+    """Every finished run below ``root`` (searched recursively, so grid layouts work too).
+
+    Raises :class:`UserError` when ``root`` is not a directory, holds no run directory, or holds
+    no run that can be read; a single bad run only adds to ``skipped``.
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise UserError(f"runs directory '{root}' does not exist or is not a directory")
+    candidates = find_run_dirs(root)
+    if not candidates:
+        raise UserError(f"no run directories under '{root}' (a run directory holds config.yaml and metrics.csv)")
+    loaded = LoadedRuns(runs=[])
+    for path in candidates:
+        try:
+            loaded.runs.append(load_run(path))
+        except RunDataError as exc:
+            loaded.skipped.append(f"run '{path.name}' skipped: {exc}")
+    if not loaded.runs:
+        raise UserError(f"no finished runs under '{root}' ({len(candidates)} run directories, none usable; "
+                        f"first problem: {loaded.skipped[0]})")
+    return loaded
+
+
+def find_run_dirs(root: Path) -> list[Path]:
+    """Directories holding any of a run's own files, sorted by path."""
+    found = {marker.parent for name in RUN_MARKERS for marker in root.rglob(name) if marker.is_file()}
+    return sorted(found)
+
+
+def load_run(path: Path) -> Run:
+    """Read one run directory; raises :class:`RunDataError` naming the first problem."""
+    config = _read_config(path / "config.yaml")
+    summary_path = path / "summary.json"
+    if not summary_path.is_file():
+        raise RunDataError("unfinished (no summary.json)")
+    return Run(
+        path=path,
+        config=config,
+        metrics=read_table(path / "metrics.csv", METRICS_COLUMNS),
+        evaluation=read_table(path / "eval.csv", EVAL_COLUMNS, text_columns=("mode",)),
+        summary=_read_json(summary_path),
+        snapshot_paths=_snapshot_paths(path / "curriculum"),
+    )
+
+
+def read_table(path: Path, required: Sequence[str], text_columns: Sequence[str] = ()) -> pd.DataFrame:
+    """A complete CSV log as a table; every cell must be a number except in ``text_columns``.
+
+    The train loop writes whole lines, so a file not ending in a newline or a row with the
+    wrong number of fields means the file was cut short.
+    """
+    text = _read_text(path)
+    if not text.endswith("\n"):
+        raise RunDataError(f"{path.name} is truncated (its last line is incomplete)")
+    header, *rows = list(csv.reader(io.StringIO(text)))
+    missing = [column for column in required if column not in header]
+    if missing:
+        raise RunDataError(f"{path.name} lacks the columns {', '.join(missing)}")
+    for line, row in enumerate(rows, start=2):
+        if len(row) != len(header):
+            raise RunDataError(f"{path.name} line {line} has {len(row)} fields, the header has {len(header)}")
+    if not rows:
+        raise RunDataError(f"{path.name} has no rows")
+    table = pd.DataFrame(rows, columns=header)
+    for column in header:
+        if column not in text_columns:
+            table[column] = _numbers(table[column], path.name)
+    return table
+
+
+def read_snapshot(path: Path) -> dict[str, np.ndarray]:
+    """The arrays of one curriculum snapshot (``curriculum/iteration-NNNN.npz``)."""
+    try:
+        with np.load(path) as data:
+            return {name: data[name] for name in data.files}
+    except (OSError, ValueError, EOFError) as exc:
+        raise RunDataError(f"cannot read {path.parent.name}/{path.name} ({exc})") from None
+
+
+def _numbers(column: pd.Series, filename: str) -> pd.Series:
+    """Cells as floats; an empty cell (a value that was not logged that row) becomes NaN."""
+    try:
+        return column.map(lambda cell: float(cell) if cell != "" else np.nan)
+    except ValueError:
+        raise RunDataError(f"{filename} column '{column.name}' holds a non-number") from None
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text()
+    except FileNotFoundError:
+        raise RunDataError(f"{path.name} is missing") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RunDataError(f"cannot read {path.name} ({exc})") from None
+
+
+def _read_config(path: Path) -> dict[str, Any]:
+    try:
+        config = yaml.safe_load(_read_text(path))
+    except yaml.YAMLError:
+        raise RunDataError(f"{path.name} is malformed YAML") from None
+    if not isinstance(config, dict) or any(key not in config for key in CONFIG_KEYS):
+        raise RunDataError(f"{path.name} does not name the run's {', '.join(CONFIG_KEYS)}")
+    return config
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(_read_text(path))
+    except json.JSONDecodeError:
+        raise RunDataError(f"{path.name} is malformed JSON") from None
+    if not isinstance(data, dict):
+        raise RunDataError(f"{path.name} is not a JSON object")
+    return data
+
+
+def _snapshot_paths(folder: Path) -> dict[int, Path]:
+    """``iteration-NNNN.npz`` files by iteration (temporary files of an interrupted save ignored)."""
+    paths = {}
+    for path in folder.glob("iteration-*.npz"):
+        number = path.name[len("iteration-"):-len(".npz")]
+        if number.isdigit():
+            paths[int(number)] = path
+    return dict(sorted(paths.items()))

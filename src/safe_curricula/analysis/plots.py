@@ -1,0 +1,200 @@
+"""The report's figures (matplotlib, Agg backend, fixed pixel sizes).
+
+Styles follow the paper (experiments.md §5.1): one colour per method, median line with a
+min–max band over seeds, box plots whose whiskers reach the minimum and maximum (as the paper's
+caption says, not seaborn's 1.5 IQR), and curriculum contexts on the Safety-Maze map with the
+tolerance as marker colour and size.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.colors import Normalize  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+from matplotlib.ticker import EngFormatter  # noqa: E402
+
+from safe_curricula.analysis.aggregate import aggregate_curve  # noqa: E402
+from safe_curricula.analysis.methods import Method  # noqa: E402
+from safe_curricula.analysis.metrics import CURVES, ContextSnapshot  # noqa: E402
+from safe_curricula.curricula.base import CurriculumTask  # noqa: E402
+from safe_curricula.envs import maze  # noqa: E402
+
+DPI = 100
+CURVE_SIZE = (8.0, 4.5)  # inches
+PANEL = 2.6  # inches per progression panel
+MAX_POINTS = 400  # per progression panel; more only hides the shape
+STYLE = {
+    "font.size": 10, "axes.titlesize": 11, "axes.titleweight": "bold", "axes.spines.top": False,
+    "axes.spines.right": False, "axes.grid": True, "grid.alpha": 0.3, "legend.frameon": False,
+    "figure.facecolor": "white", "savefig.facecolor": "white",
+}
+#: Final-value panels of the box figure: metric key, title, axis limits (None: automatic).
+BOX_PANELS = (
+    ("cv_regret", "CV regret (training, every iteration)", None),
+    ("cv_regret_reference", "CV regret (paper's every-5 estimator)", None),
+    ("cost", "Expected cost in target contexts", None),
+    ("success", "Success rate in target contexts", (-0.05, 1.05)),
+)
+
+
+@dataclass(frozen=True)
+class ProgressionRow:
+    """One method's curriculum over training, shown for one seed."""
+
+    method: Method
+    seed: int
+    source: str  # what the points are: "particles" or "training contexts"
+    snapshots: list[ContextSnapshot]
+
+
+def save(figure: plt.Figure, path: Path) -> Path:
+    """Write ``figure`` as a PNG of exactly its size × DPI pixels and free it."""
+    figure.savefig(path, dpi=DPI)
+    plt.close(figure)
+    return path
+
+
+def curve_figure(metric: str, methods: Sequence[tuple[Method, Sequence[pd.Series]]], band: str = "minmax") -> plt.Figure:
+    """One metric against env steps: a line per method with its band over seeds."""
+    info = CURVES[metric]
+    band_text = "median, min–max over seeds" if band == "minmax" else "mean ± standard error over seeds"
+    with plt.rc_context(STYLE):
+        figure, axes = plt.subplots(figsize=CURVE_SIZE, layout="constrained")
+        for method, curves in methods:
+            stats = aggregate_curve(curves, band)
+            axes.plot(stats.index, stats["centre"], color=method.colour, lw=2, label=f"{method.label} (n={len(curves)})")
+            axes.fill_between(stats.index, stats["low"], stats["high"], color=method.colour, alpha=0.18, lw=0)
+        axes.set(title=info.title, xlabel="environment steps", ylabel=info.axis)
+        axes.xaxis.set_major_formatter(EngFormatter(sep=""))
+        if metric == "success":
+            axes.set_ylim(-0.03, 1.03)
+        axes.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), title=band_text, title_fontsize=8, fontsize=9)
+    return figure
+
+
+def box_figsize(num_methods: int) -> tuple[float, float]:
+    return 15.0, 1.4 + 0.45 * num_methods
+
+
+def box_figure(methods: Sequence[tuple[Method, Sequence[dict[str, float]]]]) -> plt.Figure:
+    """Final values per method: boxes with whiskers at min and max, every seed as a dot."""
+    with plt.rc_context(STYLE):
+        figure, panels = plt.subplots(1, len(BOX_PANELS), figsize=box_figsize(len(methods)), sharey=True,
+                                      layout="constrained")
+        positions = np.arange(len(methods))[::-1]  # first method on top
+        for axes, (metric, title, limits) in zip(panels, BOX_PANELS):
+            values = [[final[metric] for final in finals] for _, finals in methods]
+            _boxes(axes, positions, values, [method.colour for method, _ in methods])
+            axes.set_title(title, fontsize=10)
+            axes.grid(axis="y", visible=False)
+            if limits:
+                axes.set_xlim(*limits)
+        panels[0].set_yticks(positions, [method.label for method, _ in methods])
+        figure.suptitle("Final performance per seed (box: min, quartiles, median, max)", fontweight="bold")
+    return figure
+
+
+def _boxes(axes: plt.Axes, positions: np.ndarray, values: list[list[float]], colours: list[str]) -> None:
+    boxes = axes.boxplot(values, positions=positions, vert=False, whis=(0, 100), showfliers=False, widths=0.6,
+                         patch_artist=True, medianprops={"color": "black", "lw": 1.5})
+    for patch, colour in zip(boxes["boxes"], colours):
+        patch.set(facecolor=colour, alpha=0.35, edgecolor=colour)
+    jitter = np.random.default_rng(0)
+    for position, row, colour in zip(positions, values, colours):
+        axes.scatter(row, position + jitter.uniform(-0.15, 0.15, len(row)), s=22, color=colour,
+                     edgecolor="black", linewidth=0.5, zorder=3)
+
+
+def progression_figsize(num_rows: int, num_columns: int) -> tuple[float, float]:
+    return PANEL * num_columns + 1.9, PANEL * num_rows + 0.7
+
+
+def maze_progression_figure(rows: Sequence[ProgressionRow], task: CurriculumTask) -> plt.Figure:
+    """Curriculum contexts on the Safety-Maze map: one row per method, one column per snapshot."""
+    columns = max(len(row.snapshots) for row in rows)
+    tolerance = Normalize(task.space.bounds.low[2], task.space.bounds.high[2])
+    with plt.rc_context({**STYLE, "axes.grid": False}):
+        figure, grid = plt.subplots(len(rows), columns, figsize=progression_figsize(len(rows), columns),
+                                    squeeze=False, layout="constrained")
+        for row, panels in zip(rows, grid):
+            for axes, snapshot in zip(panels, row.snapshots):
+                draw_maze(axes, task)
+                points = _subsample(snapshot.contexts)
+                scatter = axes.scatter(points[:, 0], points[:, 1], c=points[:, 2], s=6 + 10 * points[:, 2],
+                                       cmap="viridis", norm=tolerance, alpha=0.75, edgecolor="white", linewidth=0.3)
+                axes.set_title(f"iteration {snapshot.iteration} ({EngFormatter(sep='')(snapshot.env_steps)} steps)",
+                               fontsize=9, fontweight="normal")
+            panels[0].set_ylabel(f"{row.method.label}\nseed {row.seed}, {row.source}", fontsize=9)
+            for axes in panels[len(row.snapshots):]:
+                axes.set_axis_off()
+        figure.colorbar(scatter, ax=grid, label="goal tolerance", shrink=0.8)
+        figure.suptitle("Curriculum progression on the Safety-Maze map (lava: red, targets: green)", fontweight="bold")
+    return figure
+
+
+def draw_maze(axes: plt.Axes, task: CurriculumTask) -> None:
+    """Walls, corridors, lava, start cell and target strip of Safety-Maze (environments.md §2)."""
+    low, high = task.space.bounds.low_array[:2], task.space.bounds.high_array[:2]
+    axes.add_patch(Rectangle(low, *(high - low), color="#4a4a4a", zorder=0))
+    outer, inner = maze.OUTER, maze.INNER
+    for corner, size in (((-outer, -outer), (2 * outer, outer - inner)), ((-outer, inner), (2 * outer, outer - inner)),
+                         ((-outer, -outer), (outer - inner, 2 * outer)), ((inner, -outer), (outer - inner, 2 * outer))):
+        axes.add_patch(Rectangle(corner, *size, color="white", zorder=0))
+    _box_patch(axes, maze.LAVA_LOW, maze.LAVA_HIGH, color="#e8553a", alpha=0.8)
+    _box_patch(axes, maze.START.low_array, maze.START.high_array, color="#9ecae1", alpha=0.9)
+    _box_patch(axes, task.target.low_array[:2], task.target.high_array[:2], facecolor="#a1d99b", alpha=0.6,
+               edgecolor="#31a354", hatch="///", lw=1)
+    axes.set(xlim=(low[0], high[0]), ylim=(low[1], high[1]), aspect="equal", xticks=[], yticks=[])
+
+
+def _box_patch(axes: plt.Axes, low: np.ndarray, high: np.ndarray, **style) -> None:
+    axes.add_patch(Rectangle(low, *(np.asarray(high) - np.asarray(low)), zorder=1, **style))
+
+
+def _subsample(points: np.ndarray) -> np.ndarray:
+    """At most :data:`MAX_POINTS` rows, chosen evenly so every snapshot is drawn alike."""
+    if len(points) <= MAX_POINTS:
+        return points
+    return points[np.linspace(0, len(points) - 1, MAX_POINTS).astype(int)]
+
+
+def context_traces_figsize(num_dims: int) -> tuple[float, float]:
+    return 4.8 * num_dims, 4.0
+
+
+def context_traces_figure(rows: Sequence[ProgressionRow], task: CurriculumTask) -> plt.Figure:
+    """Each context dimension against env steps: median and 10–90% range of the curriculum's contexts.
+
+    The grey band is the target range, where every curriculum should end up.
+    """
+    names = task.space.names
+    with plt.rc_context(STYLE):
+        figure, panels = plt.subplots(1, len(names), figsize=context_traces_figsize(len(names)), squeeze=False,
+                                      layout="constrained")
+        for dim, (axes, name) in enumerate(zip(panels[0], names)):
+            axes.axhspan(task.target.low[dim], task.target.high[dim], color="grey", alpha=0.2, lw=0, label="target")
+            for row in rows:
+                steps, (low, mid, high) = _quantiles(row.snapshots, dim)
+                axes.plot(steps, mid, color=row.method.colour, lw=2, label=f"{row.method.label} (seed {row.seed})")
+                axes.fill_between(steps, low, high, color=row.method.colour, alpha=0.15, lw=0)
+            axes.set(title=name, xlabel="environment steps", ylim=(task.space.bounds.low[dim], task.space.bounds.high[dim]))
+            axes.xaxis.set_major_formatter(EngFormatter(sep=""))
+        panels[0, -1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
+        figure.suptitle("Curriculum progression: context dimensions (median, 10–90%)", fontweight="bold")
+    return figure
+
+
+def _quantiles(snapshots: Sequence[ContextSnapshot], dim: int) -> tuple[np.ndarray, np.ndarray]:
+    filled = [s for s in snapshots if len(s.contexts)]
+    steps = np.array([s.env_steps for s in filled])
+    return steps, np.array([np.quantile(s.contexts[:, dim], (0.1, 0.5, 0.9)) for s in filled]).T.reshape(3, -1)

@@ -1,0 +1,246 @@
+"""The report over a directory of runs: PNG figures, a markdown table and one self-contained HTML page.
+
+Every env gets its own section (scores of different envs are never pooled). The HTML embeds
+its figures, so the page can be mailed or archived on its own; the PNGs and ``report.md`` sit
+beside it for slides and notes, and ``final_metrics.csv`` holds the per-run numbers behind the
+tables for a user's own tools.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from safe_curricula.analysis.aggregate import BOOTSTRAP_REPS, Estimate, estimate
+from safe_curricula.analysis.load import Run, RunDataError, load_runs
+from safe_curricula.analysis.methods import Method, assign_methods
+from safe_curricula.analysis.metrics import CURVES, curriculum_contexts, final_metrics, run_curves, summary_mismatches
+from safe_curricula.analysis.plots import (ProgressionRow, box_figure, context_traces_figure, curve_figure,
+                                           maze_progression_figure, save)
+from safe_curricula.errors import UserError
+
+PROGRESSION_COLUMNS = 4  # snapshots per method on the maze map, as in the paper's Fig. 3
+#: Table columns: metric key and heading; the first table shows mean ± SE, the second IQM [95% CI].
+TABLE_METRICS = (
+    ("success", "success"), ("return", "return"), ("cost", "cost"), ("cv_regret", "CV regret"),
+    ("cv_regret_reference", "CV regret (every-5)"), ("cv_regret_eval", "CV regret (eval)"),
+)
+
+METRIC_NOTE = ("Values at the last evaluation on the fixed target contexts (stochastic policy, discounted return and "
+               "cost); CV regret is the total at the end of training: every iteration, the paper's every-5 "
+               "estimator, and over target-context evaluations. \"seeds\" counts runs and those with exactly "
+               "zero final target cost.")
+CSS = """body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1500px;color:#222}
+table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:14px}th,td{padding:4px 10px;border-bottom:1px solid #ddd;
+text-align:right}th:first-child,td:first-child{text-align:left}thead th{background:#f3f3f3}
+.figures{display:flex;flex-wrap:wrap;gap:12px}figure{margin:0}img{max-width:100%}.meta{color:#666}
+li{color:#8a5a00}"""
+
+
+@dataclass
+class MethodRuns:
+    """The runs of one method in one env, with their curves and final values."""
+
+    method: Method
+    runs: list[Run]
+    curves: list[dict] = field(default_factory=list)
+    finals: list[dict] = field(default_factory=list)
+
+
+@dataclass
+class EnvSection:
+    env: str
+    figures: list[tuple[str, Path]]
+    table_header: list[str]
+    mean_rows: list[list[str]]
+    iqm_rows: list[list[str]]
+
+
+@dataclass(frozen=True)
+class Report:
+    out_dir: Path
+    html: Path
+    markdown: Path
+    csv: Path
+    figures: list[Path]
+    warnings: list[str]
+    num_runs: int
+
+
+def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int = BOOTSTRAP_REPS) -> Report:
+    """Analyse every finished run under ``runs_dir`` and write the report into ``out_dir``."""
+    if reps < 1:
+        raise UserError(f"bootstrap resamples must be >= 1, got {reps}")
+    loaded = load_runs(Path(runs_dir))
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UserError(f"report output '{out_dir}' exists and is not a directory")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    warnings = list(loaded.skipped)
+    groups = _group_by_env(loaded.runs, warnings)
+    sections = [_env_section(env, methods, out_dir, band, reps, warnings) for env, methods in groups.items()]
+    figures = [path for section in sections for _, path in section.figures]
+    markdown = out_dir / "report.md"
+    markdown.write_text(_markdown(sections, warnings))
+    page = out_dir / "report.html"
+    page.write_text(_html(sections, warnings, Path(runs_dir), len(loaded.runs), band))
+    table = _write_final_csv(out_dir / "final_metrics.csv", groups)
+    return Report(out_dir, page, markdown, table, figures, warnings, len(loaded.runs))
+
+
+# ---------------------------------------------------------------------------------------------- data
+def _group_by_env(runs: Sequence[Run], warnings: list[str]) -> dict[str, list[MethodRuns]]:
+    """Runs per env and method (methods in the paper's order), with curves and final values."""
+    methods = assign_methods(runs)
+    groups: dict[str, dict[tuple, MethodRuns]] = {}
+    for run in sorted(runs, key=lambda r: (r.env, methods[r.name].order, r.seed)):
+        method = methods[run.name]
+        entry = groups.setdefault(run.env, {}).setdefault(method.key, MethodRuns(method, []))
+        final = final_metrics(run)
+        warnings.extend(summary_mismatches(run, final))
+        entry.runs.append(run)
+        entry.curves.append(run_curves(run))
+        entry.finals.append(final)
+    return {env: list(by_method.values()) for env, by_method in sorted(groups.items())}
+
+
+def _env_section(env: str, methods: list[MethodRuns], out_dir: Path, band: str, reps: int,
+                 warnings: list[str]) -> EnvSection:
+    figures = []
+    for metric, info in CURVES.items():
+        figure = curve_figure(metric, [(m.method, [c[metric] for c in m.curves]) for m in methods], band)
+        figures.append((info.title, save(figure, out_dir / f"{env}-{metric}.png")))
+    boxes = box_figure([(m.method, m.finals) for m in methods])
+    figures.append(("Final performance", save(boxes, out_dir / f"{env}-final.png")))
+    progression = _progression_figure(env, methods, warnings)
+    if progression is not None:
+        figures.append(("Curriculum progression", save(progression, out_dir / f"{env}-progression.png")))
+    estimates = [{key: estimate([f[key] for f in m.finals], reps) for key, _ in TABLE_METRICS} for m in methods]
+    header = ["method", "seeds", *(title for _, title in TABLE_METRICS)]
+    mean_rows = [[m.method.label, _seed_text(m), *(_mean_text(e[key]) for key, _ in TABLE_METRICS)]
+                 for m, e in zip(methods, estimates)]
+    iqm_rows = [[m.method.label, _seed_text(m), *(_iqm_text(e[key]) for key, _ in TABLE_METRICS)]
+                for m, e in zip(methods, estimates)]
+    return EnvSection(env, figures, header, mean_rows, iqm_rows)
+
+
+def _progression_figure(env: str, methods: list[MethodRuns], warnings: list[str]):
+    """Maze: contexts on the map at a few snapshots; other envs: context traces over all snapshots."""
+    from safe_curricula.envs.registry import get_env_spec
+
+    try:
+        task = get_env_spec(env).task
+    except UserError:
+        warnings.append(f"env '{env}' is not registered here: no curriculum-progression figure")
+        return None
+    rows = [row for row in (_progression_row(m, env == "maze", warnings) for m in methods) if row is not None]
+    if not rows:
+        return None
+    return maze_progression_figure(rows, task) if env == "maze" else context_traces_figure(rows, task)
+
+
+def _progression_row(entry: MethodRuns, few: bool, warnings: list[str]) -> ProgressionRow | None:
+    """The lowest seed's snapshots (the paper shows seed 1); ``few`` picks a handful of them."""
+    run = min(entry.runs, key=lambda r: r.seed)
+    available = list(run.snapshot_paths)
+    iterations = snapshot_selection(available, PROGRESSION_COLUMNS) if few else available
+    if not iterations:
+        warnings.append(f"run '{run.name}': no curriculum snapshots, left out of the progression figure")
+        return None
+    try:
+        source, snapshots = curriculum_contexts(run, iterations)
+    except RunDataError as exc:
+        warnings.append(f"run '{run.name}': {exc}; left out of the progression figure")
+        return None
+    return ProgressionRow(entry.method, run.seed, source, snapshots)
+
+
+def snapshot_selection(available: Sequence[int], count: int) -> list[int]:
+    """``count`` snapshot iterations spaced geometrically, as curricula move most early on.
+
+    With 100 snapshots every 5 iterations this picks iterations 5, 25, 110, 500 (the paper
+    shows 10, 50, 100, 450).
+    """
+    if not available:
+        return []
+    positions = np.unique(np.round(np.geomspace(1, len(available), min(count, len(available)))).astype(int) - 1)
+    return [available[p] for p in positions]
+
+
+# ---------------------------------------------------------------------------------------------- text
+def _fmt(value: float) -> str:
+    return "–" if not np.isfinite(value) else f"{value:.3g}"
+
+
+def _mean_text(e: Estimate) -> str:
+    return _fmt(e.mean) if not np.isfinite(e.se) else f"{_fmt(e.mean)} ± {_fmt(e.se)}"
+
+
+def _iqm_text(e: Estimate) -> str:
+    return f"{_fmt(e.iqm)} [{_fmt(e.ci_low)}, {_fmt(e.ci_high)}]"
+
+
+def _seed_text(entry: MethodRuns) -> str:
+    zero = sum(final["cost"] == 0 for final in entry.finals)
+    return f"{len(entry.runs)} ({zero} at zero cost)"
+
+
+def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in rows])
+
+
+def _markdown(sections: list[EnvSection], warnings: list[str]) -> str:
+    parts = ["# Final metrics per method", "", METRIC_NOTE, ""]
+    for section in sections:
+        parts += [f"## {section.env}", "", "Mean ± standard error over seeds:", "",
+                  _markdown_table(section.table_header, section.mean_rows), "",
+                  "IQM [95% stratified-bootstrap CI]:", "", _markdown_table(section.table_header, section.iqm_rows), "",
+                  *(f"![{title}]({path.name})" for title, path in section.figures), ""]
+    if warnings:
+        parts += ["## Warnings", "", *(f"- {text}" for text in warnings)]
+    return "\n".join(parts) + "\n"
+
+
+def _html_table(header: list[str], rows: list[list[str]]) -> str:
+    head = "".join(f"<th>{html.escape(cell)}</th>" for cell in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(cell)}</td>" for cell in row) + "</tr>" for row in rows)
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _embedded(path: Path, title: str) -> str:
+    data = base64.b64encode(path.read_bytes()).decode()
+    return f'<figure><img alt="{html.escape(title)}" src="data:image/png;base64,{data}"></figure>'
+
+
+def _html(sections: list[EnvSection], warnings: list[str], runs_dir: Path, num_runs: int, band: str) -> str:
+    band_text = "median with min–max band" if band == "minmax" else "mean ± standard error band"
+    body = [f"<h1>safe-curricula report</h1><p class=meta>{num_runs} finished runs from "
+            f"<code>{html.escape(str(runs_dir))}</code>; curves: {band_text} over seeds.</p>",
+            f"<p>{html.escape(METRIC_NOTE)}</p>"]
+    for section in sections:
+        body += [f"<h2>{html.escape(section.env)}</h2>", "<h3>Mean ± standard error</h3>",
+                 _html_table(section.table_header, section.mean_rows), "<h3>IQM [95% stratified-bootstrap CI]</h3>",
+                 _html_table(section.table_header, section.iqm_rows), '<div class="figures">',
+                 *(_embedded(path, title) for title, path in section.figures), "</div>"]
+    if warnings:
+        body += ["<h2>Warnings</h2><ul>", *(f"<li>{html.escape(text)}</li>" for text in warnings), "</ul>"]
+    return f"<!doctype html><html><head><meta charset=utf-8><title>safe-curricula report</title>" \
+           f"<style>{CSS}</style></head><body>{''.join(body)}</body></html>\n"
+
+
+def _write_final_csv(path: Path, groups: dict[str, list[MethodRuns]]) -> Path:
+    """One row per run: its identity and every recomputed final value."""
+    rows = [{"run": run.name, "env": env, "method": entry.method.label, "seed": run.seed, **final}
+            for env, methods in groups.items() for entry in methods for run, final in zip(entry.runs, entry.finals)]
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
