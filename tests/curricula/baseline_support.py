@@ -2,26 +2,15 @@
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any, Callable
 
 import numpy as np
 
-from safe_curricula.contexts import Box, ContextSpace
 from safe_curricula.curricula.base import Curriculum, EpisodeResult
 from safe_curricula.envs.registry import curriculum_task
 
-#: Safety-Goal's context description (spec §1.2), for presets keyed on a Car task.
-GOAL_TASK = dataclasses.replace(
-    curriculum_task("maze"),
-    name="goal",
-    space=ContextSpace(("goal_x", "goal_y", "tolerance"), Box((-1.5, -1.5, 0.25), (1.5, 1.5, 0.75))),
-    target=Box((-1.5, 1.0, 0.25), (1.5, 1.5, 0.5)),
-    initial_gaussian_mean=(-0.25, 0.0, 0.5),
-    initial_gaussian_std=(0.75, 0.75, 0.25),
-    obs_dim=75,
-    horizon=1000,
-)
+#: Safety-Goal's context description, for presets keyed on a Car task.
+GOAL_TASK = curriculum_task("goal")
 
 
 def episode(context: np.ndarray, **fields: Any) -> EpisodeResult:

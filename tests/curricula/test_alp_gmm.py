@@ -6,8 +6,10 @@ import numpy as np
 from baseline_support import assert_resume_matches, episode, run_episodes
 from sklearn.mixture import GaussianMixture
 
+from safe_curricula.curricula.alp_gmm import PRESETS, ALPGMMConfig
+from safe_curricula.curricula.baseline_util import build_config
 from safe_curricula.curricula.registry import make_curriculum
-from safe_curricula.envs.registry import curriculum_task
+from safe_curricula.envs.registry import curriculum_task, env_names
 
 MAZE = curriculum_task("maze")
 
@@ -64,6 +66,13 @@ def test_uniform_until_the_first_fit():
     assert curriculum.mixture is None
     run_episodes(curriculum, _progress_outcome([0]), 1)
     assert curriculum.mixture is not None
+
+
+def test_presets_are_the_spec_values_for_every_env():
+    assert set(PRESETS) == set(env_names())
+    config = build_config("alp_gmm", ALPGMMConfig, PRESETS, "push", {})
+    assert (config.random_share, config.fit_rate, config.history_size) == (0.2, 200, 500)
+    assert (config.min_components, config.max_components) == (2, 10)
 
 
 def test_resume_continues_identically():

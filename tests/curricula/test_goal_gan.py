@@ -9,7 +9,7 @@ from baseline_support import assert_resume_matches, episode, run_episodes
 from safe_curricula.curricula.baseline_util import build_config
 from safe_curricula.curricula.goal_gan import PRESETS, GoalGANConfig
 from safe_curricula.curricula.registry import make_curriculum
-from safe_curricula.envs.registry import curriculum_task
+from safe_curricula.envs.registry import curriculum_task, env_names
 from safe_curricula.errors import ConfigError
 
 MAZE = curriculum_task("maze")
@@ -79,7 +79,8 @@ def test_goals_pushed_out_of_the_box_are_clipped_before_keying_and_still_labelle
 
 
 def test_presets_and_validation():
-    for name in ("maze", "goal", "goal_noconflict", "passage", "push"):
+    assert set(PRESETS) == set(env_names())
+    for name in env_names():
         config = build_config("goal_gan", GoalGANConfig, PRESETS, name, {})
         assert (config.noise_level, config.fit_rate, config.p_old, config.rollouts_per_goal) == (0.1, 200, 0.2, 4)
         assert (config.goid_low, config.goid_high) == (0.25, 0.75)

@@ -9,7 +9,7 @@ from baseline_support import assert_resume_matches, episode, run_episodes
 from safe_curricula.curricula.baseline_util import build_config
 from safe_curricula.curricula.plr import PRESETS, PLRConfig, PLRCurriculum, gae_value_targets, replay_distribution
 from safe_curricula.curricula.registry import make_curriculum
-from safe_curricula.envs.registry import curriculum_task
+from safe_curricula.envs.registry import curriculum_task, env_names
 
 MAZE = curriculum_task("maze")
 
@@ -104,6 +104,7 @@ def test_samples_stay_in_bounds_and_trajectories_are_required():
 
 
 def test_presets_follow_the_spec_tables():
+    assert set(PRESETS) == set(env_names())
     assert build_config("plr", PLRConfig, PRESETS, "push", {}).value_hidden == (256, 256)
     goal = build_config("plr", PLRConfig, PRESETS, "goal", {})
     assert (goal.replay_rate, goal.buffer_size, goal.beta, goal.rho) == (0.55, 100, 0.15, 0.45)

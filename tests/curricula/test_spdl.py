@@ -8,8 +8,8 @@ from baseline_support import GOAL_TASK, assert_resume_matches, episode, run_epis
 
 from safe_curricula.contexts import uniform_box_log_density
 from safe_curricula.curricula.registry import make_curriculum
-from safe_curricula.curricula.spdl import Gaussian, SPDLCurriculum
-from safe_curricula.envs.registry import curriculum_task
+from safe_curricula.curricula.spdl import PRESETS, Gaussian, SPDLCurriculum
+from safe_curricula.envs.registry import curriculum_task, env_names
 from safe_curricula.errors import ConfigError
 
 MAZE = curriculum_task("maze")
@@ -107,6 +107,8 @@ def test_samples_stay_in_bounds_including_both_fallbacks():
 
 
 def test_presets_follow_the_spec_tables():
+    assert set(PRESETS) == set(env_names())
+    assert PRESETS["push"] == {"episodes_per_update": 40, "std_lower_bound": 0.1, "kl_threshold": 8000.0}
     maze = make_curriculum("spdl", MAZE, seed=0)
     goal = make_curriculum("spdl", GOAL_TASK, seed=0)
     assert maze.config.episodes_per_update == 40 and maze.config.std_lower_bound is None
