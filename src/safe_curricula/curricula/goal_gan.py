@@ -138,10 +138,7 @@ class GoalGANCurriculum(Curriculum):
             discriminator=nets.MLP(config.discriminator_hidden, 1, _leaky_relu, xavier=True),
             optimizer=nets.torch_rmsprop(config.learning_rate),
         )
-        gen, disc = nets.init_params(self.parts.generator, self.rng, self.dim), nets.init_params(
-            self.parts.discriminator, self.rng, self.dim)
-        optimizer = self.parts.optimizer
-        self.gan = {"gen": gen, "disc": disc, "gen_opt": optimizer.init(gen), "disc_opt": optimizer.init(disc)}
+        self.gan = self._initial_gan()
         self.queue = np.zeros((0, self.dim))
         self.queue_ids = np.zeros(0, dtype=np.int64)
         self.handed_out = PendingContexts(self.dim)
@@ -153,6 +150,13 @@ class GoalGANCurriculum(Curriculum):
         self.fits = 0
         self.last_losses = (float("nan"), float("nan"))
         self._pretrain()
+
+    def _initial_gan(self) -> dict[str, Any]:
+        """Freshly initialised generator / discriminator parameters and their optimiser states."""
+        gen = nets.init_params(self.parts.generator, self.rng, self.dim)
+        disc = nets.init_params(self.parts.discriminator, self.rng, self.dim)
+        optimizer = self.parts.optimizer
+        return {"gen": gen, "disc": disc, "gen_opt": optimizer.init(gen), "disc_opt": optimizer.init(disc)}
 
     def _pretrain(self) -> None:
         """Pre-train on uniform contexts, all labelled positive, so the generator starts near uniform."""
