@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 DEMO_OUT ?= runs/demo
 DEMO_STEPS ?= 200000
-DEMO_CURRICULUM ?= default
+DEMO_CURRICULUM ?= scg
 
 .PHONY: install demo test bench clean
 

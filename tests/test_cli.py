@@ -65,7 +65,7 @@ def test_missing_checkpoint_on_resume_of_a_partial_run(capsys, tmp_path):
     (run_dir / "summary.json").unlink()
     (run_dir / "checkpoint" / "state.msgpack").unlink()
     assert main([*argv, "--resume"]) == 2
-    assert "no checkpoint" in capsys.readouterr().err
+    assert "checkpoint is missing" in capsys.readouterr().err
 
 
 def test_list_names_envs_curricula_learners_and_presets(capsys):

@@ -1,4 +1,4 @@
-"""Command line: ``safe-curricula train | eval | list``.
+"""Command line: ``safe-curricula train | grid | list``.
 
 Every user mistake (unknown name, bad value, malformed YAML, missing or corrupt checkpoint) is
 printed as one line naming the problem, with exit status 2; nothing finished is overwritten.
@@ -35,10 +35,43 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _grid(args: argparse.Namespace) -> int:
+    from safe_curricula.experiment.config import parse_overrides
+    from safe_curricula.experiment.grid import run_grid
+    from safe_curricula.experiment.studies import load_study
+
+    seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else None
+    study = load_study(args.study, parse_overrides(args.overrides), seeds)
+    out = Path(args.out or f"runs/{study.name}")
+    print(f"study {study.name}: {len(study.runs)} runs -> {out} ({args.backend} backend)")
+    state = run_grid(list(study.runs), out, backend=args.backend, workers=args.workers, max_retries=args.max_retries,
+                     address=args.address, progress=not args.quiet)
+    failed = {name: state.errors.get(name, "") for name, status in state.status.items() if status == "failed"}
+    print(f"complete: {state.count('complete')}/{len(state.jobs)}, failed: {len(failed)} (details in {out}/grid.json)")
+    for name, error in failed.items():
+        print(f"  failed {name}: {error}")
+    return 1 if failed else 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    try:
+        from safe_curricula.analysis.report import build_report
+    except ModuleNotFoundError as exc:
+        raise UserError(f"report needs the extra ({exc.name} is missing): pip install 'safe-curricula[analysis]'") from None
+
+    out = Path(args.out) if args.out else Path(args.runs_dir) / "report"
+    report = build_report(Path(args.runs_dir), out, band=args.band, reps=args.reps)
+    for warning in report.warnings:
+        print(f"safe-curricula: warning: {warning}", file=sys.stderr)
+    print(f"report of {report.num_runs} runs: {report.html} (figures and {report.markdown.name} beside it)")
+    return 0
+
+
 def _list(args: argparse.Namespace) -> int:
     from safe_curricula.curricula import curriculum_entries
     from safe_curricula.envs.registry import env_names, get_env_spec
     from safe_curricula.experiment.config import preset_names
+    from safe_curricula.experiment.studies import study_description, study_names
     from safe_curricula.learners import LEARNERS
 
     print("envs:")
@@ -50,9 +83,12 @@ def _list(args: argparse.Namespace) -> int:
     print("learners:")
     for entry in LEARNERS.values():
         print(f"  {entry.name:<18} {entry.summary}")
-    print("presets (per env):")
+    print("env presets (paper settings per env):")
     for name in preset_names():
         print(f"  {name}")
+    print("studies (safe-curricula grid NAME):")
+    for name in study_names():
+        print(f"  {name:<22} {study_description(name)}")
     return 0
 
 
@@ -77,6 +113,32 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(handler=_train)
 
+    grid = sub.add_parser("grid", help="run a study: a grid of runs, locally or on Ray; resumable",
+                          usage="safe-curricula grid STUDY [options] [key=value ...]",
+                          description="Run every run of a study (see `safe-curricula list`) or of a study YAML file. "
+                                      "Finished runs are skipped, interrupted ones resume; key=value overrides apply "
+                                      "to every run (e.g. total_steps=200000).")
+    grid.add_argument("study", help="study name or path to a study .yaml")
+    grid.add_argument("--out", help="directory of the run directories (default: runs/STUDY)")
+    grid.add_argument("--backend", choices=("local", "ray"), default="local")
+    grid.add_argument("--workers", type=int, help="parallel runs (local: default one per core)")
+    grid.add_argument("--address", help="Ray cluster: auto or HOST:PORT (default: start a local Ray)")
+    grid.add_argument("--seeds", help="comma-separated seeds replacing the study's")
+    grid.add_argument("--max-retries", type=int, default=2, dest="max_retries")
+    grid.add_argument("--quiet", action="store_true", help="no progress bar")
+    grid.set_defaults(handler=_grid)
+
+    report = sub.add_parser("report", help="analyse finished runs: HTML report, PNG figures, markdown table",
+                            description="Curves, box plots, curriculum progression and final-metric tables over "
+                                        "every finished run below RUNS_DIR (unfinished or damaged runs are skipped "
+                                        "with a warning).")
+    report.add_argument("runs_dir", metavar="RUNS_DIR", help="directory holding run directories (searched recursively)")
+    report.add_argument("--out", help="report directory (default: RUNS_DIR/report)")
+    report.add_argument("--band", choices=("minmax", "se"), default="minmax",
+                        help="curve band over seeds: median with min-max (paper) or mean +- standard error")
+    report.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the IQM intervals")
+    report.set_defaults(handler=_report)
+
     lister = sub.add_parser("list", help="list envs, curricula, learners and presets")
     lister.set_defaults(handler=_list)
     return parser
@@ -86,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     # key=value overrides may appear anywhere after `train`; anything else unknown is an error
-    unknown = [item for item in extra if item.startswith("-") or "=" not in item or args.command != "train"]
+    unknown = [item for item in extra if item.startswith("-") or "=" not in item or args.command not in ("train", "grid")]
     if unknown:
         parser.error(f"unrecognized arguments: {' '.join(unknown)}")
     args.overrides = extra

@@ -43,6 +43,9 @@ class RunConfig:
     tensorboard: bool = False
     learner_params: dict = field(default_factory=dict)
     curriculum_params: dict = field(default_factory=dict)
+    #: method name shown in reports (e.g. "SCG alpha=0.5" in a sweep); empty means the curriculum's
+    #: name. Cosmetic, so it is left out of the run's hash and name.
+    label: str = ""
 
     def __post_init__(self) -> None:
         check(self.seed >= 0, "seed", "must be >= 0")
@@ -55,7 +58,9 @@ class RunConfig:
         return f"{self.env}-{self.curriculum}-{self.learner}-s{self.seed}-{self.digest()[:8]}"
 
     def digest(self) -> str:
-        text = json.dumps(to_plain(self), sort_keys=True)
+        fields = to_plain(self)
+        fields.pop("label")
+        text = json.dumps(fields, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
 
 

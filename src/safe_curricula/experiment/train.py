@@ -343,9 +343,8 @@ def train(cfg: RunConfig, out: Path, resume: bool = False, progress: bool = True
     if run_dir.exists() and any(run_dir.iterdir()) and not resume:
         raise UserError(f"run directory '{run_dir}' already exists: pass --resume to continue it")
     if resume and not (run_dir / "checkpoint" / ckpt.FILENAME).exists():
-        if run_dir.exists() and any(p.name != "config.yaml" for p in run_dir.iterdir()):
-            raise CheckpointError(f"cannot resume '{run_dir}': it has no checkpoint yet; delete the directory to restart")
-        resume = False  # nothing to resume: start fresh
+        _restart_before_first_checkpoint(run_dir, cfg)
+        resume = False
     run_dir.mkdir(parents=True, exist_ok=True)
     if resume:
         stored = read_run_config(run_dir / "config.yaml")
@@ -357,6 +356,22 @@ def train(cfg: RunConfig, out: Path, resume: bool = False, progress: bool = True
     if resume:
         trainer.restore()
     return run_dir, trainer.run()
+
+
+def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
+    """Resume of a run without checkpoint: fine if it never reached one (nothing to lose, start over).
+
+    A run that logged ``eval_every`` iterations must have written a checkpoint; if it is missing,
+    refuse rather than silently retrain over logged work.
+    """
+    metrics = run_dir / "metrics.csv"
+    logged = CsvLog(metrics).rows if metrics.exists() else 0
+    if logged >= cfg.eval_every:
+        raise CheckpointError(f"cannot resume '{run_dir}': its checkpoint is missing; delete the directory to restart")
+    for name in ("metrics.csv", "eval.csv", "eval_contexts.csv"):
+        (run_dir / name).unlink(missing_ok=True)
+    for snapshot in (run_dir / "curriculum").glob("*.npz"):
+        snapshot.unlink()
 
 
 def _episode_result(record: dict[str, Any]) -> EpisodeResult:

@@ -1,0 +1,223 @@
+"""Run a study's grid of runs: locally in a process pool (default) or on a Ray cluster.
+
+Every job is one run directory. Finished runs (``summary.json``) are skipped, interrupted ones
+resume from their checkpoint, a run that crashes is recorded with its error (``error.txt`` and
+``grid.json``) and retried up to ``max_retries`` times without stopping the others. Each worker
+runs single-threaded (XLA/BLAS pinned to one thread) so runs do not fight over cores.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import signal
+import time
+import traceback
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from tqdm import tqdm
+
+from safe_curricula.config_util import build_dataclass, to_plain
+from safe_curricula.experiment.config import RunConfig
+from safe_curricula.experiment.io import atomic_write_text
+
+#: environment of a single-threaded worker; set before JAX / numpy load in the worker process
+SINGLE_THREAD_ENV = {
+    "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+}
+
+
+def pin_single_thread() -> None:
+    """Worker initializer: one thread per run (and ignore Ctrl-C; the parent stops the workers)."""
+    os.environ.update(SINGLE_THREAD_ENV)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_job(config: dict[str, Any], out: str) -> dict[str, Any]:
+    """Train (or resume, or just read back) one run; never raises for a failing run."""
+    from safe_curricula.experiment.train import train
+
+    cfg = build_dataclass(RunConfig, config)
+    run_dir = Path(out) / cfg.run_name()
+    try:
+        _, summary = train(cfg, Path(out), resume=True, progress=False)
+    except Exception as exc:  # noqa: BLE001 - a crashed run is recorded, the grid goes on
+        run_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(run_dir / "error.txt", traceback.format_exc())
+        return {"run": cfg.run_name(), "ok": False, "error": f"{type(exc).__name__}: {exc}"}
+    (run_dir / "error.txt").unlink(missing_ok=True)
+    return {"run": cfg.run_name(), "ok": True, "wall_time_s": summary.get("wall_time_s")}
+
+
+@dataclass
+class GridState:
+    """What the grid knows about each run; written to ``<out>/grid.json`` whenever it changes."""
+
+    out: Path
+    jobs: dict[str, RunConfig]
+    status: dict[str, str] = field(default_factory=dict)
+    attempts: dict[str, int] = field(default_factory=dict)
+    errors: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in self.jobs:
+            self.status.setdefault(name, "complete" if self.is_complete(name) else "pending")
+            self.attempts.setdefault(name, 0)
+
+    def is_complete(self, name: str) -> bool:
+        return (self.out / name / "summary.json").exists()
+
+    def todo(self) -> list[str]:
+        return [n for n, s in self.status.items() if s != "complete"]
+
+    def count(self, status: str) -> int:
+        return sum(1 for s in self.status.values() if s == status)
+
+    def steps_done(self) -> int:
+        return sum(self._steps(name) for name in self.jobs)
+
+    def _steps(self, name: str) -> int:
+        if self.status[name] == "complete":
+            return self.jobs[name].total_steps
+        return _last_env_steps(self.out / name / "metrics.csv")
+
+    def save(self) -> None:
+        payload = {name: {"status": self.status[name], "attempts": self.attempts[name], "label": cfg.label or cfg.curriculum,
+                          **({"error": self.errors[name]} if name in self.errors else {})}
+                   for name, cfg in self.jobs.items()}
+        atomic_write_text(self.out / "grid.json", json.dumps(payload, indent=2) + "\n")
+
+
+def _last_env_steps(metrics: Path) -> int:
+    """Env steps of a run's last logged iteration (cheap: reads the file's tail)."""
+    try:
+        with metrics.open("rb") as handle:
+            handle.seek(0, os.SEEK_END)
+            handle.seek(max(0, handle.tell() - 4096))
+            lines = handle.read().decode(errors="replace").strip().splitlines()
+        return int(lines[-1].split(",")[1]) if len(lines) > 1 else 0
+    except (OSError, ValueError, IndexError):
+        return 0
+
+
+class Progress:
+    """Live view of a grid: runs done / running / failed, overall steps/s and ETA."""
+
+    def __init__(self, state: GridState, enabled: bool) -> None:
+        self.state = state
+        total = sum(cfg.total_steps for cfg in state.jobs.values())
+        self.bar = tqdm(total=total, initial=state.steps_done(), unit="step", unit_scale=True,
+                        disable=not enabled, desc="grid", dynamic_ncols=True)
+
+    def refresh(self) -> None:
+        done = self.state.steps_done()
+        self.bar.update(max(0, done - self.bar.n))
+        s = self.state
+        self.bar.set_postfix(done=f"{s.count('complete')}/{len(s.jobs)}", running=s.count("running"), failed=s.count("failed"), refresh=True)
+
+    def close(self) -> None:
+        self.refresh()
+        self.bar.close()
+
+
+def run_grid(
+    jobs: list[RunConfig], out: Path, backend: str = "local", workers: int | None = None,
+    max_retries: int = 2, address: str | None = None, progress: bool = True,
+) -> GridState:
+    """Run every job not yet complete; returns the final state (also in ``<out>/grid.json``)."""
+    out = Path(out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    state = GridState(out, {cfg.run_name(): cfg for cfg in jobs})
+    state.save()
+    view = Progress(state, progress)
+    runner: Callable[..., None]
+    if backend == "local":
+        runner = _run_local
+    elif backend == "ray":
+        from safe_curricula.experiment.ray_backend import run_ray as runner
+    else:
+        raise ValueError(f"unknown backend {backend!r}")
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        runner(state, view, workers=workers, max_retries=max_retries, address=address)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        for name in state.todo():
+            if state.status[name] == "running":
+                state.status[name] = "pending"
+        state.save()
+        view.close()
+    return state
+
+
+def _raise_interrupt(signum, frame) -> None:  # noqa: ARG001 - signal handler signature
+    raise KeyboardInterrupt
+
+
+def record_result(state: GridState, result: dict[str, Any], max_retries: int) -> bool:
+    """Book a finished attempt; True if the run should be submitted again."""
+    name = result["run"]
+    if result["ok"]:
+        state.status[name] = "complete"
+        state.errors.pop(name, None)
+        return False
+    state.errors[name] = result["error"]
+    retry = state.attempts[name] <= max_retries
+    state.status[name] = "pending" if retry else "failed"
+    return retry
+
+
+def _run_local(state: GridState, view: Progress, workers: int | None, max_retries: int, address: str | None) -> None:
+    workers = workers or max(1, min(len(os.sched_getaffinity(0)), len(state.todo()) or 1))
+    queue = list(state.todo())
+    context = multiprocessing.get_context("spawn")
+    while queue:
+        # a fresh pool per round: if a worker dies, the pool is broken and is replaced
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=pin_single_thread) as executor:
+            try:
+                queue = _drain(executor, queue, workers, state, view, max_retries)
+            except KeyboardInterrupt:
+                for child in multiprocessing.active_children():
+                    child.terminate()
+                executor.shutdown(wait=False, cancel_futures=True)
+                raise
+
+
+def _drain(executor: ProcessPoolExecutor, queue: list[str], workers: int, state: GridState, view: Progress,
+           max_retries: int) -> list[str]:
+    """Keep ``workers`` runs in flight until the queue is empty or the pool breaks; returns what is left."""
+    futures: dict[Future, str] = {}
+    while queue or futures:
+        while queue and len(futures) < workers:
+            name = queue.pop(0)
+            state.attempts[name] += 1
+            state.status[name] = "running"
+            futures[executor.submit(run_job, to_plain(state.jobs[name]), str(state.out))] = name
+        state.save()
+        finished, _ = wait(futures, timeout=2.0, return_when=FIRST_COMPLETED)
+        broken = False
+        for future in finished:
+            name = futures.pop(future)
+            try:
+                result = future.result()
+            except BrokenProcessPool:
+                broken = True
+                result = {"run": name, "ok": False, "error": "worker process died"}
+            if record_result(state, result, max_retries):
+                queue.append(name)
+        view.refresh()
+        if broken:
+            # every run still in flight died with the pool: each counts as a failed attempt
+            for name in futures.values():
+                if record_result(state, {"run": name, "ok": False, "error": "worker process died"}, max_retries):
+                    queue.append(name)
+            return queue
+    return queue

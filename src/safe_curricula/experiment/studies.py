@@ -1,0 +1,81 @@
+"""Experiment presets ("studies"): named grids of runs, e.g. the paper's main comparison per env.
+
+A study YAML names an env, seeds, optional ``overrides`` for every run, and its runs either as
+``curricula: [a, b]`` or as ``runs: [{curriculum: .., learner: .., label: .., curriculum_params: ..}]``.
+It resolves to one validated :class:`RunConfig` per (run entry, seed). Built-in studies live in
+``experiment/studies/``; a path to a YAML file works the same way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+from safe_curricula.errors import ConfigError
+from safe_curricula.experiment.config import RunConfig, _merge, load_yaml, resolve_config
+
+STUDY_KEYS = {"description", "env", "seeds", "overrides", "curricula", "runs"}
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    description: str
+    runs: tuple[RunConfig, ...]
+
+
+def study_names() -> list[str]:
+    folder = resources.files(__package__).joinpath("studies")
+    return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def study_description(name: str) -> str:
+    return str(_read_study(name)[1].get("description", ""))
+
+
+def load_study(name_or_path: str, overrides: Mapping[str, Any] | None = None, seeds: list[int] | None = None) -> Study:
+    """Resolve a study into run configs; ``overrides`` apply to every run, ``seeds`` replace its seeds."""
+    name, spec = _read_study(name_or_path)
+    unknown = set(spec) - STUDY_KEYS
+    if unknown:
+        raise ConfigError(f"study '{name}': unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(STUDY_KEYS))})")
+    entries = _entries(name, spec)
+    seeds = seeds if seeds is not None else spec.get("seeds", [1])
+    if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) for s in seeds):
+        raise ConfigError(f"study '{name}': 'seeds' must be a non-empty list of integers")
+    shared = _merge({"env": spec.get("env", "maze")}, spec.get("overrides") or {})
+    runs = []
+    for entry in entries:
+        for seed in seeds:
+            base = _merge(shared, entry)
+            runs.append(resolve_config(base, _merge(dict(overrides or {}), {"seed": seed})))
+    names = [run.run_name() for run in runs]
+    duplicates = {n for n in names if names.count(n) > 1}
+    if duplicates:
+        raise ConfigError(f"study '{name}' lists the same run twice: {sorted(duplicates)[0]}")
+    return Study(name, str(spec.get("description", "")), tuple(runs))
+
+
+def _read_study(name_or_path: str) -> tuple[str, dict[str, Any]]:
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml"):
+        return path.stem, load_yaml(path, "study file")
+    builtin = resources.files(__package__).joinpath("studies").joinpath(f"{name_or_path}.yaml")
+    if not builtin.is_file():
+        raise ConfigError(f"unknown study '{name_or_path}' (known: {', '.join(study_names())}; or pass a .yaml file)")
+    return name_or_path, load_yaml(Path(str(builtin)), f"study '{name_or_path}'")
+
+
+def _entries(name: str, spec: dict[str, Any]) -> list[dict[str, Any]]:
+    curricula = spec.get("curricula") or []
+    runs = spec.get("runs") or []
+    if not isinstance(curricula, list) or not isinstance(runs, list):
+        raise ConfigError(f"study '{name}': 'curricula' and 'runs' must be lists")
+    entries = [{"curriculum": c} for c in curricula] + [dict(r) for r in runs if isinstance(r, Mapping)]
+    if len(entries) != len(curricula) + len(runs):
+        raise ConfigError(f"study '{name}': every item of 'runs' must be a mapping")
+    if not entries:
+        raise ConfigError(f"study '{name}' has no runs: give 'curricula' or 'runs'")
+    return entries

@@ -1,0 +1,74 @@
+"""The local grid: runs in a process pool, survives an interrupt, and a rerun completes it."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from safe_curricula.experiment.config import write_config
+from safe_curricula.experiment.grid import run_grid
+from safe_curricula.experiment.studies import load_study
+
+
+def test_grid_runs_every_job_records_crashes_and_skips_finished_runs(tiny_study, tmp_path):
+    study = load_study(str(tiny_study("g", ["default", "uniform"], total_steps=1600)))
+    out = tmp_path / "runs"
+    # a run whose directory holds a corrupt checkpoint crashes on resume; the grid records it and goes on
+    broken = study.runs[1]
+    (out / broken.run_name() / "checkpoint").mkdir(parents=True)
+    write_config(broken, out / broken.run_name() / "config.yaml")
+    (out / broken.run_name() / "metrics.csv").write_text("iteration,env_steps\n")
+    (out / broken.run_name() / "checkpoint" / "state.msgpack").write_bytes(b"garbage")
+    state = run_grid(list(study.runs), out, workers=2, max_retries=1, progress=False)
+    good = study.runs[0].run_name()
+    assert state.status == {good: "complete", broken.run_name(): "failed"}
+    assert state.attempts[broken.run_name()] == 2  # first attempt + one retry
+    assert "corrupt" in state.errors[broken.run_name()]
+    assert "corrupt" in (out / broken.run_name() / "error.txt").read_text()
+    recorded = json.loads((out / "grid.json").read_text())
+    assert recorded[good]["status"] == "complete" and recorded[broken.run_name()]["status"] == "failed"
+    finished = (out / good / "summary.json").stat().st_mtime_ns
+    again = run_grid([study.runs[0]], out, progress=False)
+    assert again.attempts[good] == 0 and (out / good / "summary.json").stat().st_mtime_ns == finished
+
+
+def wait_for(predicate, timeout):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.5)
+    return False
+
+
+def test_interrupted_grid_resumes_partial_runs_and_reuses_finished_ones(tiny_study, tmp_path):
+    study_file = tiny_study("interrupt", ["default", "uniform"], total_steps=3200)
+    out = tmp_path / "runs"
+    cmd = [sys.executable, "-m", "safe_curricula.cli", "grid", str(study_file), "--out", str(out), "--workers", "2", "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    checkpoints = lambda: list(out.glob("*/checkpoint/state.msgpack"))  # noqa: E731
+    assert wait_for(lambda: len(checkpoints()) >= 1, timeout=240), proc.communicate()[0] if proc.poll() else "no checkpoint"
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=60)
+    before = {p.parent.parent.name: p.read_bytes() for p in checkpoints()}
+    first_rows = {name: (out / name / "metrics.csv").read_text().splitlines()[:2] for name in before}
+    complete_before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/summary.json")}
+    assert len(complete_before) < 2, "the grid finished before it was interrupted; nothing was tested"
+    assert not any("running" in line for line in (out / "grid.json").read_text().splitlines())
+
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout + result.stderr
+    summaries = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/summary.json")}
+    assert len(summaries) == 2
+    for name, mtime in complete_before.items():
+        assert summaries[name] == mtime  # finished runs were not retrained
+    for name, rows in first_rows.items():
+        if name not in complete_before:
+            # resumed, not restarted: the rows logged before the interrupt are kept as they were
+            assert (out / name / "metrics.csv").read_text().splitlines()[:2] == rows
+            iterations = [line.split(",")[0] for line in (out / name / "metrics.csv").read_text().splitlines()[1:]]
+            assert iterations == [str(i) for i in range(1, 5)]  # no iteration lost or duplicated
+    status = json.loads((out / "grid.json").read_text())
+    assert all(entry["status"] == "complete" for entry in status.values())

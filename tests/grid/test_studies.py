@@ -1,0 +1,51 @@
+"""Studies resolve to validated run lists; bad studies fail with a clear message."""
+
+import pytest
+
+from safe_curricula.errors import ConfigError
+from safe_curricula.experiment.studies import load_study, study_names
+
+
+def test_every_builtin_study_is_listed_and_the_maze_main_grid_is_the_papers():
+    names = study_names()
+    for expected in ("maze_main", "goal_main", "push_main", "push_ablation", "push_sensitivity", "push_learners"):
+        assert expected in names
+    study = load_study("maze_main")
+    assert len(study.runs) == 10 * 10
+    assert {r.curriculum for r in study.runs} == {
+        "scg", "currot", "naive_safe_currot", "currot4cost", "default", "spdl", "plr", "alp_gmm", "goal_gan", "uniform"}
+    assert {r.seed for r in study.runs} == set(range(1, 11))
+    assert all(r.total_steps == 2_000_000 and r.learner == "ppo_lag" for r in study.runs)
+
+
+def test_overrides_and_seeds_apply_to_every_run(tiny_study):
+    study = load_study(str(tiny_study("s", ["default", "uniform"], seeds=(1, 2, 3))), {"num_envs": 8}, seeds=[7])
+    assert [(r.curriculum, r.seed, r.num_envs) for r in study.runs] == [("default", 7, 8), ("uniform", 7, 8)]
+
+
+def test_sweep_entries_carry_labels_and_parameters():
+    pytest.importorskip("safe_curricula.envs.car", reason="Safety-Push is not available yet")
+    study = load_study("push_sensitivity", seeds=[1])
+    labels = {r.label: r.curriculum_params for r in study.runs}
+    assert labels["SCG alpha=0.5"] == {"alpha": 0.5}
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("env: maze\n", "has no runs"),
+    ("env: maze\ncurricula: [nope]\n", "unknown curriculum 'nope'"),
+    ("env: maze\ncurricula: [default]\nseeds: one\n", "'seeds' must be"),
+    ("env: maze\ncurricula: [default]\nbogus: 1\n", "unknown key(s) bogus"),
+    ("env: maze\ncurricula: [default, default]\n", "same run twice"),
+    ("env: [1\n", "malformed YAML"),
+])
+def test_bad_studies_are_rejected_with_the_reason(tmp_path, text, fragment):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=None) as info:
+        load_study(str(path))
+    assert fragment in str(info.value)
+
+
+def test_unknown_study_name():
+    with pytest.raises(ConfigError, match="unknown study 'nope'"):
+        load_study("nope")
