@@ -105,3 +105,19 @@ def test_the_box_moves_when_pushed_and_costs_nothing():
         _, _, _, _, info = env.step(np.ones((1, 2)))
         assert info["cost"][0] == 0.0
     assert env.box_pos[0, 1] - start[1] > 0.3
+
+
+def test_env_step_equals_ten_plain_mj_steps_then_forward():
+    env = CarVectorEnv(LAYOUTS["push"], num_envs=1, seed=0)
+    env.reset(options={"context": [[0.0, 1.8, 0.25]]})
+    reference = mujoco.MjData(env.model)
+    state = np.zeros(mujoco.mj_stateSize(env.model, mujoco.mjtState.mjSTATE_INTEGRATION))
+    mujoco.mj_getState(env.model, env.data[0], state, mujoco.mjtState.mjSTATE_INTEGRATION)
+    mujoco.mj_setState(env.model, reference, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+    for action in np.random.default_rng(0).uniform(-1, 1, (60, 2)):
+        env.step(action[None])
+        reference.ctrl[:] = action
+        mujoco.mj_step(env.model, reference, SUBSTEPS)
+        mujoco.mj_forward(env.model, reference)
+        np.testing.assert_array_equal(env.data[0].qpos, reference.qpos)
+        np.testing.assert_array_equal(env.sensors[0], reference.sensordata)

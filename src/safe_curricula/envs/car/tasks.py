@@ -213,14 +213,24 @@ class CarVectorEnv(VectorEnv):
         if self.done.any():
             raise RuntimeError("step() on a finished sub-env: reset it by mask first (autoreset is off)")
         actions = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2), -1.0, 1.0)
-        model = self.model
         for i, data in enumerate(self.data):
             data.ctrl[:] = actions[i]
-            mujoco.mj_step(model, data, SUBSTEPS)
-            mujoco.mj_forward(model, data)  # sensors of the post-step state, as the reference reads them
+            self._advance(data)
             self._read(i)
         self.t += 1
         return self._outcome()
+
+    def _advance(self, data: mujoco.MjData) -> None:
+        """10 substeps, then ``mj_forward`` so the sensors describe the post-step state.
+
+        The first substep starts at ``mj_step2``: every ``MjData`` here is always left forwarded
+        (reset, restore and step all end with ``mj_forward``), and the position / velocity stages
+        that ``mj_step1`` would redo do not depend on the new control. Bit-identical to ten
+        ``mj_step`` calls, one collision pass cheaper.
+        """
+        mujoco.mj_step2(self.model, data)
+        mujoco.mj_step(self.model, data, SUBSTEPS - 1)
+        mujoco.mj_forward(self.model, data)
 
     def _read(self, i: int) -> None:
         data = self.data[i]
