@@ -1,0 +1,60 @@
+"""The Ray backend on a real local cluster, isolated in a network namespace with only loopback.
+
+Ray binds to the machine's address and probes a public one to find it, so the driver runs under
+``unshare --net`` with ``lo`` up: all cluster traffic stays on 127.0.0.1 and nothing leaves the box.
+"""
+
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("ray", reason="the Ray backend needs the [ray] extra")
+
+DRIVER = Path(__file__).with_name("ray_driver.py")
+
+
+def namespace_available() -> bool:
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        return False
+    probe = subprocess.run(["unshare", "--net", "ip", "link", "set", "lo", "up"], capture_output=True)
+    return probe.returncode == 0
+
+
+pytestmark = pytest.mark.skipif(not namespace_available(),
+                                reason="needs `unshare --net` (root) to keep Ray's traffic on loopback")
+
+
+def run_driver(study: Path, out: Path, *flags: str) -> dict:
+    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
+    script = f'ip link set lo up && exec "{sys.executable}" "{DRIVER}" "{study}" "{out}" {" ".join(flags)}'
+    result = subprocess.run(["unshare", "--net", "sh", "-c", script], capture_output=True, text=True, env=env, timeout=900)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def iterations(run_dir: Path) -> list[int]:
+    with (run_dir / "metrics.csv").open() as handle:
+        return [int(row["iteration"]) for row in csv.DictReader(handle)]
+
+
+def test_ray_grid_survives_a_killed_worker_without_losing_or_duplicating_runs(tiny_study, tmp_path):
+    study = tiny_study("ray", ["default", "uniform", "currot"], total_steps=3200)
+    out = tmp_path / "runs"
+    outcome = run_driver(study, out, "--kill-one-worker")
+    assert outcome["node_ip"] == "127.0.0.1"
+    assert outcome["gcs_address"].startswith("127.0.0.1:")
+    assert outcome["killed"], "no worker was killed; the fault path was not exercised"
+    assert set(outcome["status"].values()) == {"complete"}
+    runs = sorted(p.parent for p in out.glob("*/summary.json"))
+    assert len(runs) == 3
+    for run_dir in runs:
+        assert iterations(run_dir) == [1, 2, 3, 4]  # every iteration exactly once, none lost
+        summary = json.loads((run_dir / "summary.json").read_text())
+        assert summary["env_steps"] == 3200
+    assert json.loads((out / "grid.json").read_text()).keys() == outcome["status"].keys()
