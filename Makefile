@@ -6,6 +6,8 @@ STAMP := $(VENV)/.installed
 DEMO_OUT ?= runs/demo
 DEMO_STEPS ?= 200000
 DEMO_CURRICULUM ?= scg
+# the test suite exercises the report, TensorBoard logs and the Ray backend, so it installs their extras
+EXTRAS ?= dev,analysis,tensorboard,ray
 
 .PHONY: install demo test bench clean
 
@@ -15,14 +17,16 @@ $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python >= 3.11 is required"'
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PY) -m pip install --quiet -e '.[$(EXTRAS)]'
 	@touch $(STAMP)
 
 # A short real Safety-Maze run; re-running it reuses the finished run (or resumes an interrupted one).
 demo: $(STAMP)
 	$(VENV)/bin/safe-curricula train --env maze --curriculum $(DEMO_CURRICULUM) --seed 1 \
 		--total-steps $(DEMO_STEPS) --out $(DEMO_OUT) --resume
+	$(VENV)/bin/safe-curricula report $(DEMO_OUT) --out $(DEMO_OUT)/report
 	@echo "summary: $$(ls -d $(DEMO_OUT)/*/summary.json)"
+	@echo "report:  $(DEMO_OUT)/report/report.html"
 
 # pytest exit code 5 means "no tests collected": that is a failure, not a pass.
 test: $(STAMP)
@@ -30,8 +34,9 @@ test: $(STAMP)
 	if [ $$status -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	exit $$status
 
+# Timing scripts (never part of the test suite); each prints what it measured.
 bench: $(STAMP)
-	$(PY) benchmarks/bench_maze_run.py
+	@for script in benchmarks/bench_*.py; do echo "== $$script"; $(PY) $$script || exit 1; done
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache
