@@ -80,3 +80,11 @@ def test_console_entry_point_runs():
                             capture_output=True, text=True, check=False)
     assert result.returncode == 2
     assert result.stderr.strip().startswith("safe-curricula: error: unknown env 'x' (known: ")
+
+
+def test_tensorboard_event_files_when_asked(tmp_path):
+    pytest.importorskip("tensorboardX", reason="needs the [tensorboard] extra")
+    argv = ["train", "--curriculum", "default", "--out", str(tmp_path), "--tensorboard", *SMALL]
+    assert main(argv) == 0
+    events = list(tmp_path.glob("*/tensorboard/events.out.tfevents.*"))
+    assert events and events[0].stat().st_size > 0
