@@ -105,7 +105,7 @@ def box_figure(methods: Sequence[tuple[Method, Sequence[dict[str, float]]]]) -> 
 
 
 def _boxes(axes: plt.Axes, positions: np.ndarray, values: list[list[float]], colours: list[str]) -> None:
-    boxes = axes.boxplot(values, positions=positions, vert=False, whis=(0, 100), showfliers=False, widths=0.6,
+    boxes = axes.boxplot(values, positions=positions, orientation="horizontal", whis=(0, 100), showfliers=False, widths=0.6,
                          patch_artist=True, medianprops={"color": "black", "lw": 1.5})
     for patch, colour in zip(boxes["boxes"], colours):
         patch.set(facecolor=colour, alpha=0.35, edgecolor=colour)

@@ -1,0 +1,22 @@
+"""Runs group into methods by everything but the seed; paper labels and colours."""
+
+from analysis_support import write_run
+
+from safe_curricula.analysis.load import load_run
+from safe_curricula.analysis.methods import assign_methods
+
+
+def test_paper_labels_colours_and_seed_grouping(tmp_path):
+    runs = [load_run(write_run(tmp_path, name, seed)) for name in ("default", "scg", "uniform") for seed in (1, 2)]
+    methods = assign_methods(runs)
+    by_label = {m.label: m for m in methods.values()}
+    assert set(by_label) == {"SCG", "DEF", "Uniform"}
+    assert by_label["SCG"].colour == "red" and by_label["DEF"].colour == "maroon"
+    assert sorted(by_label, key=lambda label: by_label[label].order) == ["SCG", "DEF", "Uniform"]
+
+
+def test_a_setting_that_differs_makes_its_own_labelled_method(tmp_path):
+    runs = [load_run(write_run(tmp_path, "scg", seed, curriculum_params=params))
+            for seed in (1, 2) for params in ({}, {"alpha": 0.5})]
+    labels = sorted({m.label for m in assign_methods(runs).values()})
+    assert labels == ["SCG (alpha=0.5)", "SCG (alpha=default)"]

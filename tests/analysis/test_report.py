@@ -1,0 +1,99 @@
+"""The report renders every figure at its size, the tables and the self-contained page."""
+
+import csv
+import struct
+
+import numpy as np
+import pytest
+from analysis_support import write_run
+
+from safe_curricula.analysis import plots
+from safe_curricula.analysis.metrics import CURVES, ContextSnapshot
+from safe_curricula.analysis.report import build_report, snapshot_selection
+from safe_curricula.envs.registry import curriculum_task
+
+METHODS = {"scg": (1.0, 0.5), "currot": (2.0, 3.0), "default": (4.0,)}  # per method: one scale per seed
+
+
+def png_size(path):
+    header = path.read_bytes()[:24]
+    assert header[:8] == b"\x89PNG\r\n\x1a\n", path
+    return struct.unpack(">II", header[16:24])
+
+
+def pixels(figsize):
+    return tuple(round(side * plots.DPI) for side in figsize)
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    runs = tmp_path_factory.mktemp("runs")
+    for curriculum, scales in METHODS.items():
+        for seed, scale in enumerate(scales, start=1):
+            write_run(runs, curriculum, seed, scale=scale, particles=curriculum != "default")
+    return build_report(runs, tmp_path_factory.mktemp("report"), reps=200)
+
+
+def test_every_figure_is_written_at_its_size(report):
+    names = {path.name: path for path in report.figures}
+    expected = {**{f"maze-{metric}.png": pixels(plots.CURVE_SIZE) for metric in CURVES},
+                "maze-final.png": pixels(plots.box_figsize(len(METHODS))),
+                "maze-progression.png": pixels(plots.progression_figsize(len(METHODS), 2))}
+    assert set(names) == set(expected)
+    for name, size in expected.items():
+        assert names[name].stat().st_size > 10_000, name  # drawn, not blank
+        assert png_size(names[name]) == size, name
+
+
+def test_tables_hold_every_method_with_hand_computed_values(report):
+    markdown = report.markdown.read_text()
+    for label in ("SCG", "CRT", "DEF"):
+        assert f"| {label} |" in markdown
+    # SCG seeds: CV regret 3.5 and 1.75 -> mean 2.62 ± 0.875; DEF has one seed, no error bar
+    assert "| SCG | 2 (2 at zero cost) | 0.562 ± 0.187 | -20 ± 0 | 0 ± 0 | 2.62 ± 0.875 |" in markdown
+    assert "| DEF | 1 (1 at zero cost) | 1 | -20 | 0 | 14 |" in markdown
+    assert "IQM [95% stratified-bootstrap CI]" in markdown and report.warnings == []
+
+
+def test_the_page_embeds_every_figure(report):
+    page = report.html.read_text()
+    assert page.count("data:image/png;base64,") == len(report.figures)
+    assert "src=\"maze-" not in page  # nothing links to a file beside it
+
+
+def test_per_run_csv(report):
+    with report.csv.open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 5 and {row["method"] for row in rows} == {"SCG", "CRT", "DEF"}
+    scg_seed_2 = next(row for row in rows if row["method"] == "SCG" and row["seed"] == "2")
+    assert float(scg_seed_2["cv_regret"]) == pytest.approx(1.75)
+
+
+def test_damaged_snapshots_and_unknown_envs_only_cost_their_figure(tmp_path):
+    write_run(tmp_path / "runs", "scg", 1)
+    broken = write_run(tmp_path / "runs", "currot", 1)
+    (broken / "curriculum" / "iteration-0004.npz").write_bytes(b"not a zip")
+    write_run(tmp_path / "runs", "scg", 1, env="hopscotch")
+    report = build_report(tmp_path / "runs", tmp_path / "report", band="se", reps=50)
+    assert any(broken.name in w and "iteration-0004.npz" in w for w in report.warnings), report.warnings
+    assert any("env 'hopscotch' is not registered" in w for w in report.warnings), report.warnings
+    names = {path.name for path in report.figures}
+    assert {"maze-progression.png", "hopscotch-final.png"} <= names and "hopscotch-progression.png" not in names
+
+
+def test_context_traces_for_envs_without_a_map(tmp_path):
+    task = curriculum_task("maze")
+    rng = np.random.default_rng(0)
+    snapshots = [ContextSnapshot(i, 100 * i, rng.uniform(task.space.bounds.low, task.space.bounds.high, (50, 3)))
+                 for i in (2, 4, 6)]
+    from safe_curricula.analysis.methods import Method
+
+    row = plots.ProgressionRow(Method(("maze", "scg"), "SCG", "red", (0,)), 1, "particles", snapshots)
+    path = plots.save(plots.context_traces_figure([row], task), tmp_path / "traces.png")
+    assert png_size(path) == pixels(plots.context_traces_figsize(3))
+
+
+def test_snapshot_selection_favours_early_training():
+    assert snapshot_selection(list(range(5, 505, 5)), 4) == [5, 25, 110, 500]
+    assert snapshot_selection([5, 10], 4) == [5, 10]
+    assert snapshot_selection([], 4) == []
