@@ -1,4 +1,4 @@
-"""Command line: ``safe-curricula train | grid | list``.
+"""Command line: ``safe-curricula train | grid | report | list``.
 
 Every user mistake (unknown name, bad value, malformed YAML, missing or corrupt checkpoint) is
 printed as one line naming the problem, with exit status 2; nothing finished is overwritten.
