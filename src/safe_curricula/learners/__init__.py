@@ -12,6 +12,10 @@ from typing import Any, Mapping
 
 from safe_curricula.config_util import build_dataclass
 from safe_curricula.errors import ConfigError
+from safe_curricula.learners.cpo import CPO, CPOConfig
+from safe_curricula.learners.focops import FOCOPS, FOCOPSConfig
+from safe_curricula.learners.pcpo import PCPO, PCPOConfig
+from safe_curricula.learners.pid_lag import PIDLagConfig, PIDLagrangian
 from safe_curricula.learners.ppo_lag import PPOLagConfig, PPOLagrangian
 
 
@@ -25,6 +29,10 @@ class LearnerEntry:
 
 LEARNERS: dict[str, LearnerEntry] = {
     "ppo_lag": LearnerEntry("ppo_lag", "PPO-Lagrangian (the paper's learner; OmniSafe PPOLag)", PPOLagConfig, PPOLagrangian),
+    "pid_lag": LearnerEntry("pid_lag", "PID-Lagrangian (Stooke et al. 2020): PPO-Lag with a PID multiplier", PIDLagConfig, PIDLagrangian),
+    "focops": LearnerEntry("focops", "FOCOPS (Zhang et al. 2020): first-order fit to the policy-space optimum", FOCOPSConfig, FOCOPS),
+    "cpo": LearnerEntry("cpo", "CPO (Achiam et al. 2017): trust-region step from the CMDP dual", CPOConfig, CPO),
+    "pcpo": LearnerEntry("pcpo", "PCPO (Yang et al. 2020): reward trust-region step, then projection", PCPOConfig, PCPO),
 }
 
 
