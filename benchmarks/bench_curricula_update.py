@@ -25,7 +25,7 @@ from safe_curricula.envs.registry import curriculum_task
 
 #: functions whose cumulative time is reported in the breakdown.
 STAGES = {
-    "ExactGP.fit (both GPs, 5 Adam steps each)": "fit",
+    "ExactGP.fit (every GP: 5 Adam steps + conditioning)": "fit",
     "  of which Cholesky factorisations": "_cholesky",
     "  of which triangular inverses (for K^-1)": "_triangular_inverse",
     "  of which kernel matrices (exp)": "unit_kernel",
