@@ -3,6 +3,7 @@
 import pytest
 from analysis_support import write_run
 
+from safe_curricula.analysis.load import load_runs
 from safe_curricula.cli import main
 
 
@@ -17,11 +18,12 @@ def test_report_command_writes_the_page_and_warns_about_a_damaged_run(tmp_path, 
     assert (tmp_path / "out" / "report.md").is_file()
 
 
-def test_default_output_is_inside_the_runs_directory(tmp_path, capsys):
+def test_default_output_is_inside_the_runs_directory_and_is_no_run(tmp_path, capsys):
     write_run(tmp_path, "default", 1)
     assert main(["report", str(tmp_path), "--reps", "20"]) == 0
     assert (tmp_path / "report" / "report.html").is_file()
-    assert main(["report", str(tmp_path), "--reps", "20"]) == 0  # the report directory is no run
+    loaded = load_runs(tmp_path)  # a second report would read the same runs and nothing else
+    assert len(loaded.runs) == 1 and loaded.skipped == []
 
 
 @pytest.mark.parametrize("setup, args, fragment", [

@@ -32,6 +32,7 @@ from safe_curricula.envs import maze  # noqa: E402
 DPI = 100
 CURVE_SIZE = (8.0, 4.5)  # inches
 PANEL = 2.6  # inches per progression panel
+TARGET_COLOUR = "#a1d99b"
 MAX_POINTS = 400  # per progression panel; more only hides the shape
 STYLE = {
     "font.size": 10, "axes.titlesize": 11, "axes.titleweight": "bold", "axes.spines.top": False,
@@ -137,8 +138,9 @@ def maze_progression_figure(rows: Sequence[ProgressionRow], task: CurriculumTask
             panels[0].set_ylabel(f"{row.method.label}\nseed {row.seed}, {row.source}", fontsize=9)
             for axes in panels[len(row.snapshots):]:
                 axes.set_axis_off()
-        figure.colorbar(scatter, ax=grid, label="goal tolerance", shrink=0.8)
-        figure.suptitle("Curriculum progression on the Safety-Maze map (lava: red, targets: green)", fontweight="bold")
+        figure.colorbar(scatter, ax=grid, label="goal tolerance", shrink=min(0.6, 2.0 / len(rows)), aspect=25)
+        figure.suptitle("Curriculum progression on the Safety-Maze map (start: blue, lava: red, targets: green)",
+                        fontweight="bold")
     return figure
 
 
@@ -152,7 +154,7 @@ def draw_maze(axes: plt.Axes, task: CurriculumTask) -> None:
         axes.add_patch(Rectangle(corner, *size, color="white", zorder=0))
     _box_patch(axes, maze.LAVA_LOW, maze.LAVA_HIGH, color="#e8553a", alpha=0.8)
     _box_patch(axes, maze.START.low_array, maze.START.high_array, color="#9ecae1", alpha=0.9)
-    _box_patch(axes, task.target.low_array[:2], task.target.high_array[:2], facecolor="#a1d99b", alpha=0.6,
+    _box_patch(axes, task.target.low_array[:2], task.target.high_array[:2], facecolor=TARGET_COLOUR, alpha=0.6,
                edgecolor="#31a354", hatch="///", lw=1)
     axes.set(xlim=(low[0], high[0]), ylim=(low[1], high[1]), aspect="equal", xticks=[], yticks=[])
 
@@ -182,7 +184,8 @@ def context_traces_figure(rows: Sequence[ProgressionRow], task: CurriculumTask) 
         figure, panels = plt.subplots(1, len(names), figsize=context_traces_figsize(len(names)), squeeze=False,
                                       layout="constrained")
         for dim, (axes, name) in enumerate(zip(panels[0], names)):
-            axes.axhspan(task.target.low[dim], task.target.high[dim], color="grey", alpha=0.2, lw=0, label="target")
+            axes.axhspan(task.target.low[dim], task.target.high[dim], color=TARGET_COLOUR, alpha=0.35, lw=0,
+                         label="target range")
             for row in rows:
                 steps, (low, mid, high) = _quantiles(row.snapshots, dim)
                 axes.plot(steps, mid, color=row.method.colour, lw=2, label=f"{row.method.label} (seed {row.seed})")

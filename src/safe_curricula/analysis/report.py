@@ -39,7 +39,8 @@ METRIC_NOTE = ("Values at the last evaluation on the fixed target contexts (stoc
 CSS = """body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1500px;color:#222}
 table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:14px}th,td{padding:4px 10px;border-bottom:1px solid #ddd;
 text-align:right}th:first-child,td:first-child{text-align:left}thead th{background:#f3f3f3}
-.figures{display:flex;flex-wrap:wrap;gap:12px}figure{margin:0}img{max-width:100%}.meta{color:#666}
+.curves{display:grid;grid-template-columns:repeat(auto-fill,minmax(560px,1fr));gap:8px}figure{margin:0 0 12px}
+img{max-width:100%;height:auto}.meta{color:#666}
 li{color:#8a5a00}"""
 
 
@@ -55,11 +56,18 @@ class MethodRuns:
 
 @dataclass
 class EnvSection:
+    """One env's tables and figures: (title, PNG) pairs of curves and of wide summary figures."""
+
     env: str
-    figures: list[tuple[str, Path]]
+    curves: list[tuple[str, Path]]
+    wide: list[tuple[str, Path]]
     table_header: list[str]
     mean_rows: list[list[str]]
     iqm_rows: list[list[str]]
+
+    @property
+    def figures(self) -> list[tuple[str, Path]]:
+        return [self.wide[0], *self.curves, *self.wide[1:]]
 
 
 @dataclass(frozen=True)
@@ -112,22 +120,22 @@ def _group_by_env(runs: Sequence[Run], warnings: list[str]) -> dict[str, list[Me
 
 def _env_section(env: str, methods: list[MethodRuns], out_dir: Path, band: str, reps: int,
                  warnings: list[str]) -> EnvSection:
-    figures = []
+    curves = []
     for metric, info in CURVES.items():
         figure = curve_figure(metric, [(m.method, [c[metric] for c in m.curves]) for m in methods], band)
-        figures.append((info.title, save(figure, out_dir / f"{env}-{metric}.png")))
+        curves.append((info.title, save(figure, out_dir / f"{env}-{metric}.png")))
     boxes = box_figure([(m.method, m.finals) for m in methods])
-    figures.append(("Final performance", save(boxes, out_dir / f"{env}-final.png")))
+    wide = [("Final performance", save(boxes, out_dir / f"{env}-final.png"))]
     progression = _progression_figure(env, methods, warnings)
     if progression is not None:
-        figures.append(("Curriculum progression", save(progression, out_dir / f"{env}-progression.png")))
+        wide.append(("Curriculum progression", save(progression, out_dir / f"{env}-progression.png")))
     estimates = [{key: estimate([f[key] for f in m.finals], reps) for key, _ in TABLE_METRICS} for m in methods]
     header = ["method", "seeds", *(title for _, title in TABLE_METRICS)]
     mean_rows = [[m.method.label, _seed_text(m), *(_mean_text(e[key]) for key, _ in TABLE_METRICS)]
                  for m, e in zip(methods, estimates)]
     iqm_rows = [[m.method.label, _seed_text(m), *(_iqm_text(e[key]) for key, _ in TABLE_METRICS)]
                 for m, e in zip(methods, estimates)]
-    return EnvSection(env, figures, header, mean_rows, iqm_rows)
+    return EnvSection(env, curves, wide, header, mean_rows, iqm_rows)
 
 
 def _progression_figure(env: str, methods: list[MethodRuns], warnings: list[str]):
@@ -214,7 +222,7 @@ def _html_table(header: list[str], rows: list[list[str]]) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _embedded(path: Path, title: str) -> str:
+def _embedded(title: str, path: Path) -> str:
     data = base64.b64encode(path.read_bytes()).decode()
     return f'<figure><img alt="{html.escape(title)}" src="data:image/png;base64,{data}"></figure>'
 
@@ -227,8 +235,9 @@ def _html(sections: list[EnvSection], warnings: list[str], runs_dir: Path, num_r
     for section in sections:
         body += [f"<h2>{html.escape(section.env)}</h2>", "<h3>Mean ± standard error</h3>",
                  _html_table(section.table_header, section.mean_rows), "<h3>IQM [95% stratified-bootstrap CI]</h3>",
-                 _html_table(section.table_header, section.iqm_rows), '<div class="figures">',
-                 *(_embedded(path, title) for title, path in section.figures), "</div>"]
+                 _html_table(section.table_header, section.iqm_rows), _embedded(*section.wide[0]),
+                 '<div class="curves">', *(_embedded(*figure) for figure in section.curves), "</div>",
+                 *(_embedded(*figure) for figure in section.wide[1:])]
     if warnings:
         body += ["<h2>Warnings</h2><ul>", *(f"<li>{html.escape(text)}</li>" for text in warnings), "</ul>"]
     return f"<!doctype html><html><head><meta charset=utf-8><title>safe-curricula report</title>" \
