@@ -47,9 +47,12 @@ def evaluate(
     sums = {name: np.zeros(n) for name in ("ret", "disc_ret", "cost", "disc_cost", "length")}
     success = np.zeros(n, dtype=bool)
     discount = np.ones(n)
+    # one key per step, made up front: splitting inside the loop would cost a device call per step
+    step_keys = np.asarray(jax.random.split(key, spec.task.horizon))
+    t = 0
     while active.any():
-        key, sub = jax.random.split(key)
-        actions = np.asarray(learner.policy(state, obs, sub, deterministic=deterministic))
+        actions = np.asarray(learner.policy(state, obs, step_keys[t], deterministic=deterministic))
+        t += 1
         obs, reward, terminated, truncated, info = env.step(actions)
         sums["ret"] += active * reward
         sums["disc_ret"] += active * discount * reward
