@@ -1,0 +1,25 @@
+# Safety-Goal-NoConflict (same settings as Safety-Goal): the paper's settings (experiments.md §1 and §2.3).
+total_steps: 1500000
+steps_per_iteration: 10000  # one curriculum iteration = two PPO epochs here
+eval_every: 5               # evaluate, checkpoint and snapshot the teacher every 5 iterations
+num_envs: 20                # sub-envs stepped together; budgets count steps across all of them
+learner_defaults:
+  common:                   # applies to every learner on this env
+    hidden_sizes: [64, 64]
+    activation: tanh
+    steps_per_epoch: 5000
+    gamma: 0.99
+    gae_lambda: 0.95
+    max_grad_norm: 40.0
+    critic_l2: 0.001
+    cost_limit: 0.0
+  ppo_lag:
+    update_iters: 15
+    minibatch_size: 64
+    actor_lr: 3.0e-4
+    critic_lr: 3.0e-4
+    clip_ratio: 0.2
+    target_kl: 0.02
+    lagrange_init: 0.001
+    lagrange_lr: 0.035
+    cost_window: 100
