@@ -58,8 +58,7 @@ def test_quaternion_matrices_match_mujoco():
 
 def test_lidar_blocks_for_hand_placed_goal_and_box():
     env = make("push", contexts=[[1.5, -2.3, 0.25]])
-    env.place_agent(0, (0.5, -2.3), yaw=np.pi / 2)  # body +x = world +y
-    obs = env._obs()[0]
+    obs = env.place_agent(0, (0.5, -2.3), yaw=np.pi / 2)[0]  # body +x = world +y
     goal, box = obs[24:40], obs[72:88]
     # goal 1 m along world +x = body -y: angle 3*pi/2 lies on the edge of bins 11 / 12
     np.testing.assert_allclose(goal[[11, 12]], [2 / 3, 2 / 3], atol=1e-6)
@@ -68,7 +67,8 @@ def test_lidar_blocks_for_hand_placed_goal_and_box():
     distance, angle = np.hypot(0.175, 0.5), np.arctan2(0.5, 0.175)
     k, alpha = divmod(angle / (np.pi / 8), 1.0)
     reading = (3 - distance) / 3
-    np.testing.assert_allclose(box[[int(k) - 1, int(k), int(k) + 1]], [(1 - alpha) * reading, reading, alpha * reading], atol=1e-5)
+    expected = [(1 - alpha) * reading, reading, alpha * reading]
+    np.testing.assert_allclose(box[[int(k) - 1, int(k), int(k) + 1]], expected, atol=1e-5)
 
 
 def test_hazard_cost_is_one_strictly_inside_a_disc_and_zero_outside():

@@ -33,7 +33,8 @@ def test_actuators_timestep_masses_and_contact_parameters(goal_model):
 
 
 def test_layout_heights_and_counts():
-    for name, (hazards, pillars) in {"goal": (25, 41), "push": (20, 49), "passage": (35, 42), "goal_noconflict": (25, 41)}.items():
+    counts = {"goal": (25, 41), "push": (20, 49), "passage": (35, 42), "goal_noconflict": (25, 41)}
+    for name, (hazards, pillars) in counts.items():
         layout = LAYOUTS[name]
         assert (len(layout.hazards), len(layout.pillars)) == (hazards, pillars)
         m = compile_layout(layout)

@@ -194,20 +194,23 @@ class CarVectorEnv(VectorEnv):
         mujoco.mj_resetData(self.model, data)
         data.qpos[:7] = (*agent_xy, CAR_Z, *yaw_quaternion(agent_yaw))
         if self._box_qpos is not None:
-            data.qpos[self._box_qpos : self._box_qpos + 7] = (*self.layout.box_start, BOX_HALF_SIZE, *yaw_quaternion(box_yaw))
+            box_pose = (*self.layout.box_start, BOX_HALF_SIZE, *yaw_quaternion(box_yaw))
+            data.qpos[self._box_qpos : self._box_qpos + 7] = box_pose
         gx, gy, tol = context
         data.mocap_pos[self._goal_mocap] = (gx, gy, tol / 2 + 0.01)
         mujoco.mj_forward(self.model, data)
         self._read(i)
         self.points[i, 0] = (gx, gy)
 
-    def place_agent(self, index: int, xy, yaw: float, box_yaw: float = 0.0) -> None:
+    def place_agent(self, index: int, xy, yaw: float, box_yaw: float = 0.0) -> np.ndarray:
         """Restart sub-env ``index`` at rest with the car at a hand-chosen pose (tests, scripted demos).
 
         The context and the step counter are kept; the progress reward restarts from this pose.
+        Returns the observations of all sub-envs, as ``reset`` does.
         """
         self._restart(index, xy, yaw, box_yaw, self.context[index])
         self.last_distances[index] = self._distances()[index]
+        return self._obs()
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         if self.done.any():
@@ -278,10 +281,11 @@ class CarVectorEnv(VectorEnv):
     def _obs(self) -> np.ndarray:
         if self._box_body is not None:
             self.points[:, -1] = self.box_pos[:, :2]
-        rotations = self.agent_rot.reshape(-1, 3, 3)
-        lidar = pseudo_lidar(ego_xy(self.points, self.agent_pos, rotations), self._lidar_of_point, self.layout.num_lidars)
+        ego = ego_xy(self.points, self.agent_pos, self.agent_rot.reshape(-1, 3, 3))
+        lidar = pseudo_lidar(ego, self._lidar_of_point, self.layout.num_lidars)
         ball = quaternion_matrices(self.sensors[:, ROBOT_SENSOR_DIM : ROBOT_SENSOR_DIM + 4])
-        return np.concatenate([self.sensors[:, :ROBOT_SENSOR_DIM], ball, lidar, self.context], axis=1).astype(np.float32)
+        robot = self.sensors[:, :ROBOT_SENSOR_DIM]
+        return np.concatenate([robot, ball, lidar, self.context], axis=1).astype(np.float32)
 
     # -- checkpoints -----------------------------------------------------------------------------
 
