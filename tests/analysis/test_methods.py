@@ -20,3 +20,9 @@ def test_a_setting_that_differs_makes_its_own_labelled_method(tmp_path):
             for seed in (1, 2) for params in ({}, {"alpha": 0.5})]
     labels = sorted({m.label for m in assign_methods(runs).values()})
     assert labels == ["SCG (alpha=0.5)", "SCG (alpha=default)"]
+
+
+def test_a_method_keeps_its_colour_in_every_env(tmp_path):
+    runs = [load_run(write_run(tmp_path, "scg", 1, env=env)) for env in ("maze", "goal")]
+    methods = assign_methods(runs).values()
+    assert {m.colour for m in methods} == {"red"} and len({m.key for m in methods}) == 2

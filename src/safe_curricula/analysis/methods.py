@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Iterable
 
 from safe_curricula.analysis.load import Run
@@ -48,8 +49,8 @@ class Method:
     order: tuple
 
 
-def assign_methods(runs: Iterable[Run]) -> dict[str, Method]:
-    """The method of every run (by run name); runs of one env are compared with each other."""
+def assign_methods(runs: Iterable[Run]) -> dict[Path, Method]:
+    """The method of every run, by run directory; runs of one env are compared with each other."""
     runs = sorted(runs, key=lambda r: (_base_order(r.curriculum), r.name))
     varying = _varying_keys(runs)
     spare = itertools.cycle(SPARE_COLOURS)
@@ -58,11 +59,11 @@ def assign_methods(runs: Iterable[Run]) -> dict[str, Method]:
     for run in runs:
         flat = _flatten(run.config)
         setting = tuple((key, flat.get(key, "default")) for key in varying[_group(run)])
-        key = (*_group(run), setting)
-        if key not in colours:
-            colours[key] = _paper_colour(run, colours.values()) or next(spare)
+        style = (run.curriculum, run.learner, setting)  # the same method looks the same in every env
+        if style not in colours:
+            colours[style] = _paper_colour(run, colours.values()) or next(spare)
         order = (_base_order(run.curriculum), run.learner != PAPER_LEARNER, run.learner, tuple(map(str, setting)))
-        methods[run.name] = Method(key=key, label=_label(run, setting), colour=colours[key], order=order)
+        methods[run.path] = Method(key=(run.env, *style), label=_label(run, setting), colour=colours[style], order=order)
     return methods
 
 

@@ -1,4 +1,7 @@
-"""The report's figures (matplotlib, Agg backend, fixed pixel sizes).
+"""The report's figures (matplotlib, fixed pixel sizes).
+
+Figures are built as plain ``Figure`` objects, never through pyplot: they render with the Agg
+canvas whatever backend the user's matplotlib is set to, and no global figure state is left behind.
 
 Styles follow the paper (experiments.md §5.1): one colour per method, median line with a
 min–max band over seeds, box plots whose whiskers reach the minimum and maximum (as the paper's
@@ -12,22 +15,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib import rc_context
+from matplotlib.axes import Axes
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+from matplotlib.ticker import EngFormatter
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.colors import Normalize  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
-from matplotlib.ticker import EngFormatter  # noqa: E402
-
-from safe_curricula.analysis.aggregate import aggregate_curve  # noqa: E402
-from safe_curricula.analysis.methods import Method  # noqa: E402
-from safe_curricula.analysis.metrics import CURVES, ContextSnapshot  # noqa: E402
-from safe_curricula.curricula.base import CurriculumTask  # noqa: E402
-from safe_curricula.envs import maze  # noqa: E402
+from safe_curricula.analysis.aggregate import aggregate_curve
+from safe_curricula.analysis.methods import Method
+from safe_curricula.analysis.metrics import CURVES, ContextSnapshot
+from safe_curricula.curricula.base import CurriculumTask
+from safe_curricula.envs import maze
 
 DPI = 100
 CURVE_SIZE = (8.0, 4.5)  # inches
@@ -58,19 +59,19 @@ class ProgressionRow:
     snapshots: list[ContextSnapshot]
 
 
-def save(figure: plt.Figure, path: Path) -> Path:
-    """Write ``figure`` as a PNG of exactly its size × DPI pixels and free it."""
+def save(figure: Figure, path: Path) -> Path:
+    """Write ``figure`` as a PNG of exactly its size × DPI pixels."""
     figure.savefig(path, dpi=DPI)
-    plt.close(figure)
     return path
 
 
-def curve_figure(metric: str, methods: Sequence[tuple[Method, Sequence[pd.Series]]], band: str = "minmax") -> plt.Figure:
+def curve_figure(metric: str, methods: Sequence[tuple[Method, Sequence[pd.Series]]], band: str = "minmax") -> Figure:
     """One metric against env steps: a line per method with its band over seeds."""
     info = CURVES[metric]
     band_text = "median, min–max over seeds" if band == "minmax" else "mean ± standard error over seeds"
-    with plt.rc_context(STYLE):
-        figure, axes = plt.subplots(figsize=CURVE_SIZE, layout="constrained")
+    with rc_context(STYLE):
+        figure = Figure(figsize=CURVE_SIZE, layout="constrained")
+        axes = figure.subplots()
         for method, curves in methods:
             stats = aggregate_curve(curves, band)
             axes.plot(stats.index, stats["centre"], color=method.colour, lw=2, label=f"{method.label} (n={len(curves)})")
@@ -84,14 +85,14 @@ def curve_figure(metric: str, methods: Sequence[tuple[Method, Sequence[pd.Series
 
 
 def box_figsize(num_methods: int) -> tuple[float, float]:
-    return 15.0, 1.4 + 0.45 * num_methods
+    return 15.0, 1.4 + 0.45 * max(num_methods, 3)
 
 
-def box_figure(methods: Sequence[tuple[Method, Sequence[dict[str, float]]]]) -> plt.Figure:
+def box_figure(methods: Sequence[tuple[Method, Sequence[dict[str, float]]]]) -> Figure:
     """Final values per method: boxes with whiskers at min and max, every seed as a dot."""
-    with plt.rc_context(STYLE):
-        figure, panels = plt.subplots(1, len(BOX_PANELS), figsize=box_figsize(len(methods)), sharey=True,
-                                      layout="constrained")
+    with rc_context(STYLE):
+        figure = Figure(figsize=box_figsize(len(methods)), layout="constrained")
+        panels = figure.subplots(1, len(BOX_PANELS), sharey=True)
         positions = np.arange(len(methods))[::-1]  # first method on top
         for axes, (metric, title, limits) in zip(panels, BOX_PANELS):
             values = [[final[metric] for final in finals] for _, finals in methods]
@@ -105,7 +106,7 @@ def box_figure(methods: Sequence[tuple[Method, Sequence[dict[str, float]]]]) -> 
     return figure
 
 
-def _boxes(axes: plt.Axes, positions: np.ndarray, values: list[list[float]], colours: list[str]) -> None:
+def _boxes(axes: Axes, positions: np.ndarray, values: list[list[float]], colours: list[str]) -> None:
     boxes = axes.boxplot(values, positions=positions, orientation="horizontal", whis=(0, 100), showfliers=False, widths=0.6,
                          patch_artist=True, medianprops={"color": "black", "lw": 1.5})
     for patch, colour in zip(boxes["boxes"], colours):
@@ -120,13 +121,13 @@ def progression_figsize(num_rows: int, num_columns: int) -> tuple[float, float]:
     return PANEL * num_columns + 1.9, PANEL * num_rows + 0.7
 
 
-def maze_progression_figure(rows: Sequence[ProgressionRow], task: CurriculumTask) -> plt.Figure:
+def maze_progression_figure(rows: Sequence[ProgressionRow], task: CurriculumTask) -> Figure:
     """Curriculum contexts on the Safety-Maze map: one row per method, one column per snapshot."""
     columns = max(len(row.snapshots) for row in rows)
     tolerance = Normalize(task.space.bounds.low[2], task.space.bounds.high[2])
-    with plt.rc_context({**STYLE, "axes.grid": False}):
-        figure, grid = plt.subplots(len(rows), columns, figsize=progression_figsize(len(rows), columns),
-                                    squeeze=False, layout="constrained")
+    with rc_context({**STYLE, "axes.grid": False}):
+        figure = Figure(figsize=progression_figsize(len(rows), columns), layout="constrained")
+        grid = figure.subplots(len(rows), columns, squeeze=False)
         for row, panels in zip(rows, grid):
             for axes, snapshot in zip(panels, row.snapshots):
                 draw_maze(axes, task)
@@ -144,7 +145,7 @@ def maze_progression_figure(rows: Sequence[ProgressionRow], task: CurriculumTask
     return figure
 
 
-def draw_maze(axes: plt.Axes, task: CurriculumTask) -> None:
+def draw_maze(axes: Axes, task: CurriculumTask) -> None:
     """Walls, corridors, lava, start cell and target strip of Safety-Maze (environments.md §2)."""
     low, high = task.space.bounds.low_array[:2], task.space.bounds.high_array[:2]
     axes.add_patch(Rectangle(low, *(high - low), color="#4a4a4a", zorder=0))
@@ -159,7 +160,7 @@ def draw_maze(axes: plt.Axes, task: CurriculumTask) -> None:
     axes.set(xlim=(low[0], high[0]), ylim=(low[1], high[1]), aspect="equal", xticks=[], yticks=[])
 
 
-def _box_patch(axes: plt.Axes, low: np.ndarray, high: np.ndarray, **style) -> None:
+def _box_patch(axes: Axes, low: np.ndarray, high: np.ndarray, **style) -> None:
     axes.add_patch(Rectangle(low, *(np.asarray(high) - np.asarray(low)), zorder=1, **style))
 
 
@@ -174,15 +175,15 @@ def context_traces_figsize(num_dims: int) -> tuple[float, float]:
     return 4.8 * num_dims, 4.0
 
 
-def context_traces_figure(rows: Sequence[ProgressionRow], task: CurriculumTask) -> plt.Figure:
+def context_traces_figure(rows: Sequence[ProgressionRow], task: CurriculumTask) -> Figure:
     """Each context dimension against env steps: median and 10–90% range of the curriculum's contexts.
 
     The grey band is the target range, where every curriculum should end up.
     """
     names = task.space.names
-    with plt.rc_context(STYLE):
-        figure, panels = plt.subplots(1, len(names), figsize=context_traces_figsize(len(names)), squeeze=False,
-                                      layout="constrained")
+    with rc_context(STYLE):
+        figure = Figure(figsize=context_traces_figsize(len(names)), layout="constrained")
+        panels = figure.subplots(1, len(names), squeeze=False)
         for dim, (axes, name) in enumerate(zip(panels[0], names)):
             axes.axhspan(task.target.low[dim], task.target.high[dim], color=TARGET_COLOUR, alpha=0.35, lw=0,
                          label="target range")

@@ -13,18 +13,27 @@ import csv
 import html
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from safe_curricula.analysis.aggregate import BOOTSTRAP_REPS, Estimate, estimate
 from safe_curricula.analysis.load import Run, RunDataError, load_runs
 from safe_curricula.analysis.methods import Method, assign_methods
 from safe_curricula.analysis.metrics import CURVES, curriculum_contexts, final_metrics, run_curves, summary_mismatches
-from safe_curricula.analysis.plots import (ProgressionRow, box_figure, context_traces_figure, curve_figure,
-                                           maze_progression_figure, save)
+from safe_curricula.analysis.plots import (
+    ProgressionRow,
+    box_figure,
+    context_traces_figure,
+    curve_figure,
+    maze_progression_figure,
+    save,
+)
+from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import UserError
 
+MAP_ENV = "maze"  # the env whose progression is drawn on its map
 PROGRESSION_COLUMNS = 4  # snapshots per method on the maze map, as in the paper's Fig. 3
 #: Table columns: metric key and heading; the first table shows mean ± SE, the second IQM [95% CI].
 TABLE_METRICS = (
@@ -107,9 +116,11 @@ def _group_by_env(runs: Sequence[Run], warnings: list[str]) -> dict[str, list[Me
     """Runs per env and method (methods in the paper's order), with curves and final values."""
     methods = assign_methods(runs)
     groups: dict[str, dict[tuple, MethodRuns]] = {}
-    for run in sorted(runs, key=lambda r: (r.env, methods[r.name].order, r.seed)):
-        method = methods[run.name]
+    for run in sorted(runs, key=lambda r: (r.env, methods[r.path].order, r.seed)):
+        method = methods[run.path]
         entry = groups.setdefault(run.env, {}).setdefault(method.key, MethodRuns(method, []))
+        if any(other.seed == run.seed for other in entry.runs):
+            warnings.append(f"run '{run.name}' repeats seed {run.seed} of {method.label}; both are counted")
         final = final_metrics(run)
         warnings.extend(summary_mismatches(run, final))
         entry.runs.append(run)
@@ -131,26 +142,28 @@ def _env_section(env: str, methods: list[MethodRuns], out_dir: Path, band: str, 
         wide.append(("Curriculum progression", save(progression, out_dir / f"{env}-progression.png")))
     estimates = [{key: estimate([f[key] for f in m.finals], reps) for key, _ in TABLE_METRICS} for m in methods]
     header = ["method", "seeds", *(title for _, title in TABLE_METRICS)]
-    mean_rows = [[m.method.label, _seed_text(m), *(_mean_text(e[key]) for key, _ in TABLE_METRICS)]
-                 for m, e in zip(methods, estimates)]
-    iqm_rows = [[m.method.label, _seed_text(m), *(_iqm_text(e[key]) for key, _ in TABLE_METRICS)]
-                for m, e in zip(methods, estimates)]
-    return EnvSection(env, curves, wide, header, mean_rows, iqm_rows)
+    return EnvSection(env, curves, wide, header, _table_rows(methods, estimates, _mean_text),
+                      _table_rows(methods, estimates, _iqm_text))
 
 
-def _progression_figure(env: str, methods: list[MethodRuns], warnings: list[str]):
+def _table_rows(methods: list[MethodRuns], estimates: list[dict[str, Estimate]],
+                text: Callable[[Estimate], str]) -> list[list[str]]:
+    return [[m.method.label, _seed_text(m), *(text(e[key]) for key, _ in TABLE_METRICS)]
+            for m, e in zip(methods, estimates)]
+
+
+def _progression_figure(env: str, methods: list[MethodRuns], warnings: list[str]) -> Figure | None:
     """Maze: contexts on the map at a few snapshots; other envs: context traces over all snapshots."""
-    from safe_curricula.envs.registry import get_env_spec
-
     try:
         task = get_env_spec(env).task
     except UserError:
         warnings.append(f"env '{env}' is not registered here: no curriculum-progression figure")
         return None
-    rows = [row for row in (_progression_row(m, env == "maze", warnings) for m in methods) if row is not None]
+    on_map = env == MAP_ENV
+    rows = [row for row in (_progression_row(m, on_map, warnings) for m in methods) if row is not None]
     if not rows:
         return None
-    return maze_progression_figure(rows, task) if env == "maze" else context_traces_figure(rows, task)
+    return maze_progression_figure(rows, task) if on_map else context_traces_figure(rows, task)
 
 
 def _progression_row(entry: MethodRuns, few: bool, warnings: list[str]) -> ProgressionRow | None:
