@@ -40,6 +40,15 @@ def test_missing_files(tmp_path, missing, reason):
     assert bad.name in message and reason in message
 
 
+def test_a_crashed_grid_run_says_why(tmp_path):
+    write_run(tmp_path, "scg", 1)
+    bad = write_run(tmp_path, "scg", 2)
+    (bad / "summary.json").unlink()
+    (bad / "error.txt").write_text("Traceback (most recent call last):\n  ...\nFloatingPointError: nan in GP fit\n")
+    [message] = load_runs(tmp_path).skipped
+    assert message == f"run '{bad.name}' skipped: crashed (FloatingPointError: nan in GP fit)"
+
+
 def test_runs_are_found_at_any_depth(tmp_path):
     write_run(tmp_path / "study-a", "scg", 1)
     write_run(tmp_path / "study-b" / "nested", "default", 1)

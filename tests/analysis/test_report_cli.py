@@ -30,10 +30,11 @@ def test_default_output_is_inside_the_runs_directory_and_is_no_run(tmp_path, cap
     (lambda root: None, [], "no run directories under"),
     (lambda root: (write_run(root) / "summary.json").unlink(), [], "no finished runs under"),
     (lambda root: write_run(root), ["--reps", "0"], "bootstrap resamples must be >= 1"),
+    (lambda root: (write_run(root), (root / "taken").write_text("")), ["--out", "{root}/taken"], "is not a directory"),
 ])
 def test_bad_input_is_one_line_with_exit_status_2(tmp_path, capsys, setup, args, fragment):
     setup(tmp_path)
-    assert main(["report", str(tmp_path), *args]) == 2
+    assert main(["report", str(tmp_path), *(arg.format(root=tmp_path) for arg in args)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and fragment in err, err
 

@@ -108,7 +108,7 @@ def load_run(path: Path) -> Run:
     config = _read_config(path / "config.yaml")
     summary_path = path / "summary.json"
     if not summary_path.is_file():
-        raise RunDataError("unfinished (no summary.json)")
+        raise RunDataError(_unfinished_reason(path))
     return Run(
         path=path,
         config=config,
@@ -117,6 +117,15 @@ def load_run(path: Path) -> Run:
         summary=_read_json(summary_path),
         snapshot_paths=_snapshot_paths(path / "curriculum"),
     )
+
+
+def _unfinished_reason(path: Path) -> str:
+    """A run without a summary is still going, or crashed: the grid leaves ``error.txt`` then."""
+    error = path / "error.txt"
+    if error.is_file():
+        lines = error.read_text(errors="replace").strip().splitlines()
+        return f"crashed ({lines[-1] if lines else 'see error.txt'})"
+    return "unfinished (no summary.json)"
 
 
 def read_table(path: Path, required: Sequence[str], text_columns: Sequence[str] = ()) -> pd.DataFrame:
