@@ -1,5 +1,6 @@
 """Runs group into methods by everything but the seed; paper labels and colours."""
 
+import yaml
 from analysis_support import write_run
 
 from safe_curricula.analysis.load import load_run
@@ -19,7 +20,19 @@ def test_a_setting_that_differs_makes_its_own_labelled_method(tmp_path):
     runs = [load_run(write_run(tmp_path, "scg", seed, curriculum_params=params))
             for seed in (1, 2) for params in ({}, {"alpha": 0.5})]
     labels = sorted({m.label for m in assign_methods(runs).values()})
-    assert labels == ["SCG (alpha=0.5)", "SCG (alpha=default)"]
+    assert labels == ["SCG", "SCG (alpha=0.5)"]
+
+
+def test_a_study_label_names_the_method_and_lists_are_settings(tmp_path):
+    runs = []
+    for seed, sizes in ((1, [64, 64]), (2, [256, 256])):
+        path = write_run(tmp_path, "scg", seed, curriculum_params={"hidden": sizes})
+        config = yaml.safe_load((path / "config.yaml").read_text())
+        (path / "config.yaml").write_text(yaml.safe_dump({**config, "label": f"SCG wide={seed}"}))
+        runs.append(load_run(path))
+    methods = assign_methods(runs)
+    assert sorted(m.label for m in methods.values()) == ["SCG wide=1", "SCG wide=2"]
+    assert len({m.key for m in methods.values()}) == 2
 
 
 def test_a_method_keeps_its_colour_in_every_env(tmp_path):

@@ -36,7 +36,8 @@ LABELS = {**{name: label for name, (label, _) in PAPER_STYLES.items()}, **OTHER_
 SPARE_COLOURS = ("tab:orange", "tab:green", "tab:brown", "tab:pink", "tab:gray", "tab:olive", "navy", "teal", "black")
 PAPER_LEARNER = "ppo_lag"
 #: Config keys that never distinguish methods.
-IGNORED_KEYS = frozenset({"seed", "tensorboard"})
+IGNORED_KEYS = frozenset({"seed", "tensorboard", "label"})
+DEFAULT = "default"  # the value of a setting a run leaves at its default
 
 
 @dataclass(frozen=True)
@@ -50,25 +51,53 @@ class Method:
 
 
 def assign_methods(runs: Iterable[Run]) -> dict[Path, Method]:
-    """The method of every run, by run directory; runs of one env are compared with each other."""
-    runs = sorted(runs, key=lambda r: (_base_order(r.curriculum), r.name))
+    """The method of every run, by run directory; runs of one env are compared with each other.
+
+    A run's own ``label`` (set by a study) names its method; otherwise the label is derived from
+    the curriculum, the learner and the settings that set it apart.
+    """
+    runs = list(runs)
     varying = _varying_keys(runs)
-    spare = itertools.cycle(SPARE_COLOURS)
-    colours: dict[tuple, str] = {}
+    settings = {run.path: _setting(run, varying[_group(run)]) for run in runs}
+    styles = sorted({(run.curriculum, run.learner, settings[run.path]) for run in runs}, key=_style_order)
+    colours = _colours(styles)
     methods = {}
     for run in runs:
-        flat = _flatten(run.config)
-        setting = tuple((key, flat.get(key, "default")) for key in varying[_group(run)])
-        style = (run.curriculum, run.learner, setting)  # the same method looks the same in every env
-        if style not in colours:
-            colours[style] = _paper_colour(run, colours.values()) or next(spare)
-        order = (_base_order(run.curriculum), run.learner != PAPER_LEARNER, run.learner, tuple(map(str, setting)))
-        methods[run.path] = Method(key=(run.env, *style), label=_label(run, setting), colour=colours[style], order=order)
+        style = (run.curriculum, run.learner, settings[run.path])  # one method looks the same in every env
+        label = run.config.get("label") or _label(*style)
+        methods[run.path] = Method(key=(run.env, *style), label=label, colour=colours[style], order=_style_order(style))
     return methods
 
 
 def _group(run: Run) -> tuple[str, str, str]:
     return run.env, run.curriculum, run.learner
+
+
+def _setting(run: Run, keys: list[str]) -> tuple:
+    flat = _flatten(run.config)
+    return tuple((key, _hashable(flat.get(key, DEFAULT))) for key in keys)
+
+
+def _hashable(value: Any) -> Any:
+    """Lists from YAML (e.g. hidden sizes) as tuples, so a setting can key a dict."""
+    return tuple(map(_hashable, value)) if isinstance(value, list) else value
+
+
+def _style_order(style: tuple) -> tuple:
+    """Paper order of curricula, the paper's learner first, the paper's own setting first."""
+    curriculum, learner, setting = style
+    changed = sum(value != DEFAULT for _, value in setting)
+    return _base_order(curriculum), learner != PAPER_LEARNER, learner, changed, tuple(map(str, setting))
+
+
+def _colours(styles: list[tuple]) -> dict[tuple, str]:
+    """Paper colours for the first (paper-like) setting of each paper method; spare colours for the rest."""
+    spare = itertools.cycle(SPARE_COLOURS)
+    colours: dict[tuple, str] = {}
+    for curriculum, learner, setting in styles:
+        paper = PAPER_STYLES.get(curriculum, (None, None))[1] if learner == PAPER_LEARNER else None
+        colours[(curriculum, learner, setting)] = paper if paper and paper not in colours.values() else next(spare)
+    return colours
 
 
 def _varying_keys(runs: list[Run]) -> dict[tuple, list[str]]:
@@ -78,7 +107,7 @@ def _varying_keys(runs: list[Run]) -> dict[tuple, list[str]]:
         configs.setdefault(_group(run), []).append(_flatten(run.config))
     return {
         group: sorted(key for key in set().union(*flats)
-                      if key not in IGNORED_KEYS and len({repr(flat.get(key, "default")) for flat in flats}) > 1)
+                      if key not in IGNORED_KEYS and len({repr(flat.get(key, DEFAULT)) for flat in flats}) > 1)
         for group, flats in configs.items()
     }
 
@@ -95,24 +124,16 @@ def _flatten(config: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return flat
 
 
-def _label(run: Run, setting: tuple) -> str:
-    base = LABELS.get(run.curriculum, run.curriculum)
-    if run.learner != PAPER_LEARNER:
-        base = f"{base}+{run.learner.upper()}"
-    details = ", ".join(f"{key.split('.')[-1]}={_short(value)}" for key, value in setting)
+def _label(curriculum: str, learner: str, setting: tuple) -> str:
+    base = LABELS.get(curriculum, curriculum)
+    if learner != PAPER_LEARNER:
+        base = f"{base}+{learner.upper()}"
+    details = ", ".join(f"{key.split('.')[-1]}={_short(value)}" for key, value in setting if value != DEFAULT)
     return f"{base} ({details})" if details else base
 
 
 def _short(value: Any) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
-
-
-def _paper_colour(run: Run, taken: Iterable[str]) -> str | None:
-    """The paper's colour for the first setting of a paper method with the paper's learner."""
-    if run.learner != PAPER_LEARNER or run.curriculum not in PAPER_STYLES:
-        return None
-    colour = PAPER_STYLES[run.curriculum][1]
-    return None if colour in taken else colour
 
 
 def _base_order(curriculum: str) -> int:
