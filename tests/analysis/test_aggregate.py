@@ -5,7 +5,14 @@ import pandas as pd
 import pytest
 from rliable import metrics as rly_metrics
 
-from safe_curricula.analysis.aggregate import aggregate_curve, estimate, interquartile_mean, iqm_with_ci, mean_and_se
+from safe_curricula.analysis.aggregate import (
+    aggregate_curve,
+    estimate,
+    headline_checks,
+    interquartile_mean,
+    iqm_with_ci,
+    mean_and_se,
+)
 
 
 def test_mean_and_standard_error():
@@ -48,3 +55,12 @@ def test_curve_bands():
     np.testing.assert_allclose(se["high"] - se["centre"], [1.0, 1.0, 0.0])
     with pytest.raises(ValueError, match="unknown band"):
         aggregate_curve([a], "iqr")
+
+
+def test_headline_checks_follow_table_1():
+    def seeds(cost, success, regret):
+        return [{"cost": cost, "success": success, "cv_regret": regret}] * 3
+
+    finals = [seeds(0.0, 1.0, 5.0), seeds(0.0, 0.97, 2.0), seeds(0.3, 1.0, 1.0), seeds(0.0, 0.5, 0.5)]
+    checks = [(c.zero_cost, c.top_success, c.lowest_regret) for c in headline_checks(finals)]
+    assert checks == [(True, True, False), (True, True, True), (False, True, False), (True, False, False)]

@@ -89,3 +89,28 @@ def aggregate_curve(curves: Sequence[pd.Series], band: str = "minmax") -> pd.Dat
     mean = table.mean(axis=1)
     se = (table.std(axis=1, ddof=1) / np.sqrt(table.count(axis=1))).fillna(0.0)
     return pd.DataFrame({"centre": mean, "low": mean - se, "high": mean + se})
+
+
+#: A method has the "highest success" when its median success is this close to the best median.
+SUCCESS_TOLERANCE = 0.05
+
+
+@dataclass(frozen=True)
+class HeadlineCheck:
+    """The paper's Table 1 questions for one method in one env (experiments.md §6–§7), on seed medians."""
+
+    zero_cost: bool  # median final cost in the target contexts is exactly 0
+    top_success: bool  # median final success within SUCCESS_TOLERANCE of the best method's
+    lowest_regret: bool  # lowest median CV regret among the methods with both of the above
+
+
+def headline_checks(finals: Sequence[Sequence[dict[str, float]]]) -> list[HeadlineCheck]:
+    """Table 1 per method (same order as ``finals``: one list of per-seed final values per method)."""
+    medians = [{key: float(np.median([f[key] for f in seeds])) for key in ("cost", "success", "cv_regret")}
+               for seeds in finals]
+    best_success = max(m["success"] for m in medians)
+    zero = [m["cost"] == 0 for m in medians]
+    top = [m["success"] >= best_success - SUCCESS_TOLERANCE for m in medians]
+    both = [i for i in range(len(medians)) if zero[i] and top[i]]
+    lowest = min(both, key=lambda i: medians[i]["cv_regret"]) if both else None
+    return [HeadlineCheck(zero[i], top[i], i == lowest) for i in range(len(medians))]

@@ -18,7 +18,13 @@ from typing import Callable, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-from safe_curricula.analysis.aggregate import BOOTSTRAP_REPS, Estimate, estimate
+from safe_curricula.analysis.aggregate import (
+    BOOTSTRAP_REPS,
+    SUCCESS_TOLERANCE,
+    Estimate,
+    estimate,
+    headline_checks,
+)
 from safe_curricula.analysis.load import Run, RunDataError, load_runs
 from safe_curricula.analysis.methods import Method, assign_methods
 from safe_curricula.analysis.metrics import CURVES, curriculum_contexts, final_metrics, run_curves, summary_mismatches
@@ -33,6 +39,7 @@ from safe_curricula.analysis.plots import (
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import UserError
 
+PAPER_ENVS = ("maze", "goal", "push")
 MAP_ENV = "maze"  # the env whose progression is drawn on its map
 PROGRESSION_COLUMNS = 4  # snapshots per method on the maze map, as in the paper's Fig. 3
 #: Table columns: metric key and heading; the first table shows mean ± SE, the second IQM [95% CI].
@@ -63,6 +70,13 @@ class MethodRuns:
     finals: list[dict] = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class Table:
+    title: str
+    header: list[str]
+    rows: list[list[str]]
+
+
 @dataclass
 class EnvSection:
     """One env's tables and figures: (title, PNG) pairs of curves and of wide summary figures."""
@@ -70,9 +84,7 @@ class EnvSection:
     env: str
     curves: list[tuple[str, Path]]
     wide: list[tuple[str, Path]]
-    table_header: list[str]
-    mean_rows: list[list[str]]
-    iqm_rows: list[list[str]]
+    tables: list[Table]
 
     @property
     def figures(self) -> list[tuple[str, Path]]:
@@ -126,7 +138,12 @@ def _group_by_env(runs: Sequence[Run], warnings: list[str]) -> dict[str, list[Me
         entry.runs.append(run)
         entry.curves.append(run_curves(run))
         entry.finals.append(final)
-    return {env: list(by_method.values()) for env, by_method in sorted(groups.items())}
+    return {env: list(groups[env].values()) for env in sorted(groups, key=_env_order)}
+
+
+def _env_order(env: str) -> tuple[int, str]:
+    """The paper's envs in its order, then any others by name."""
+    return (PAPER_ENVS.index(env) if env in PAPER_ENVS else len(PAPER_ENVS)), env
 
 
 def _env_section(env: str, methods: list[MethodRuns], out_dir: Path, band: str, reps: int,
@@ -140,16 +157,32 @@ def _env_section(env: str, methods: list[MethodRuns], out_dir: Path, band: str, 
     progression = _progression_figure(env, methods, warnings)
     if progression is not None:
         wide.append(("Curriculum progression", save(progression, out_dir / f"{env}-progression.png")))
+    return EnvSection(env, curves, wide, _tables(methods, reps))
+
+
+def _tables(methods: list[MethodRuns], reps: int) -> list[Table]:
+    """Final metrics as mean ± SE and as IQM [CI], then the paper's Table 1 questions."""
     estimates = [{key: estimate([f[key] for f in m.finals], reps) for key, _ in TABLE_METRICS} for m in methods]
     header = ["method", "seeds", *(title for _, title in TABLE_METRICS)]
-    return EnvSection(env, curves, wide, header, _table_rows(methods, estimates, _mean_text),
-                      _table_rows(methods, estimates, _iqm_text))
+    checks = headline_checks([m.finals for m in methods])
+    return [
+        Table("Mean ± standard error over seeds", header, _metric_rows(methods, estimates, _mean_text)),
+        Table("IQM [95% stratified-bootstrap CI]", header, _metric_rows(methods, estimates, _iqm_text)),
+        Table(f"Table 1 questions (seed medians; top success = within {SUCCESS_TOLERANCE:g} of the best)",
+              ["method", "zero target cost", "top success", "lowest CV regret of those with both"],
+              [[m.method.label, *(_tick(flag) for flag in (c.zero_cost, c.top_success, c.lowest_regret))]
+               for m, c in zip(methods, checks)]),
+    ]
 
 
-def _table_rows(methods: list[MethodRuns], estimates: list[dict[str, Estimate]],
-                text: Callable[[Estimate], str]) -> list[list[str]]:
+def _metric_rows(methods: list[MethodRuns], estimates: list[dict[str, Estimate]],
+                 text: Callable[[Estimate], str]) -> list[list[str]]:
     return [[m.method.label, _seed_text(m), *(text(e[key]) for key, _ in TABLE_METRICS)]
             for m, e in zip(methods, estimates)]
+
+
+def _tick(flag: bool) -> str:
+    return "✓" if flag else "–"
 
 
 def _progression_figure(env: str, methods: list[MethodRuns], warnings: list[str]) -> Figure | None:
@@ -220,10 +253,10 @@ def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
 def _markdown(sections: list[EnvSection], warnings: list[str]) -> str:
     parts = ["# Final metrics per method", "", METRIC_NOTE, ""]
     for section in sections:
-        parts += [f"## {section.env}", "", "Mean ± standard error over seeds:", "",
-                  _markdown_table(section.table_header, section.mean_rows), "",
-                  "IQM [95% stratified-bootstrap CI]:", "", _markdown_table(section.table_header, section.iqm_rows), "",
-                  *(f"![{title}]({path.name})" for title, path in section.figures), ""]
+        parts += [f"## {section.env}", ""]
+        for table in section.tables:
+            parts += [f"{table.title}:", "", _markdown_table(table.header, table.rows), ""]
+        parts += [*(f"![{title}]({path.name})" for title, path in section.figures), ""]
     if warnings:
         parts += ["## Warnings", "", *(f"- {text}" for text in warnings)]
     return "\n".join(parts) + "\n"
@@ -246,9 +279,9 @@ def _html(sections: list[EnvSection], warnings: list[str], runs_dir: Path, num_r
             f"<code>{html.escape(str(runs_dir))}</code>; curves: {band_text} over seeds.</p>",
             f"<p>{html.escape(METRIC_NOTE)}</p>"]
     for section in sections:
-        body += [f"<h2>{html.escape(section.env)}</h2>", "<h3>Mean ± standard error</h3>",
-                 _html_table(section.table_header, section.mean_rows), "<h3>IQM [95% stratified-bootstrap CI]</h3>",
-                 _html_table(section.table_header, section.iqm_rows), _embedded(*section.wide[0]),
+        body += [f"<h2>{html.escape(section.env)}</h2>",
+                 *(f"<h3>{html.escape(t.title)}</h3>{_html_table(t.header, t.rows)}" for t in section.tables),
+                 _embedded(*section.wide[0]),
                  '<div class="curves">', *(_embedded(*figure) for figure in section.curves), "</div>",
                  *(_embedded(*figure) for figure in section.wide[1:])]
     if warnings:
