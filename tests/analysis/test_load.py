@@ -16,6 +16,8 @@ def _damage(path, name, text):
     ("metrics.csv", lambda text: text.rsplit("\n", 2)[0] + "\n4,400\n", "metrics.csv line 5 has 2 fields"),
     ("eval.csv", lambda text: text.replace("0.25", "lots", 1), "eval.csv column 'cost' holds a non-number"),
     ("eval.csv", lambda text: text.split("\n", 1)[0] + "\n", "eval.csv has no rows"),
+    ("eval.csv", lambda text: "\n".join(line for line in text.split("\n") if "stochastic" not in line),
+     "eval.csv has no stochastic evaluation"),
     ("metrics.csv", lambda text: text.replace("cv_regret,", "regret,", 1), "lacks the columns cv_regret"),
     ("config.yaml", lambda text: "env: [", "config.yaml is malformed YAML"),
     ("config.yaml", lambda text: "env: maze\n", "does not name the run's"),

@@ -27,6 +27,7 @@ METRICS_COLUMNS = ("iteration", "env_steps", "episodes", "train_discounted_retur
 EVAL_COLUMNS = ("iteration", "env_steps", "mode", "success", "return", "cost", "cv_regret_eval")
 CONFIG_KEYS = ("env", "curriculum", "learner", "seed")
 RUN_MARKERS = ("config.yaml", "metrics.csv", "eval.csv", "summary.json")
+PAPER_EVAL_MODE = "stochastic"  # the paper evaluates with sampled actions (experiments.md §4)
 
 
 class RunDataError(Exception):
@@ -109,11 +110,14 @@ def load_run(path: Path) -> Run:
     summary_path = path / "summary.json"
     if not summary_path.is_file():
         raise RunDataError(_unfinished_reason(path))
+    evaluation = read_table(path / "eval.csv", EVAL_COLUMNS, text_columns=("mode",))
+    if not (evaluation["mode"] == PAPER_EVAL_MODE).any():
+        raise RunDataError(f"eval.csv has no {PAPER_EVAL_MODE} evaluation")
     return Run(
         path=path,
         config=config,
         metrics=read_table(path / "metrics.csv", METRICS_COLUMNS),
-        evaluation=read_table(path / "eval.csv", EVAL_COLUMNS, text_columns=("mode",)),
+        evaluation=evaluation,
         summary=_read_json(summary_path),
         snapshot_paths=_snapshot_paths(path / "curriculum"),
     )

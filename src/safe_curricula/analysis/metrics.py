@@ -18,10 +18,9 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from safe_curricula.analysis.load import Run, RunDataError, read_snapshot
+from safe_curricula.analysis.load import PAPER_EVAL_MODE, Run, RunDataError, read_snapshot
 
 COST_THRESHOLD = 0.0  # the learner's cost limit D in every env (experiments.md §5)
-PAPER_EVAL_MODE = "stochastic"  # the paper evaluates with sampled actions (§4)
 
 
 @dataclass(frozen=True)
