@@ -52,8 +52,9 @@ def write_run(root: Path, curriculum: str = "scg", seed: int = 1, env: str = "ma
     (path / "config.yaml").write_text(yaml.safe_dump(config))
     (path / "metrics.csv").write_text(_metrics_csv(scale))
     (path / "eval.csv").write_text(_eval_csv(scale))
+    regrets = {key: EXPECTED[key] * scale for key in ("cv_regret", "cv_regret_reference", "cv_regret_eval")}
     summary = {"run": path.name, "final_success": min(EXPECTED["success"] * scale, 1.0), "final_cost": 0.0,
-               "final_return": EXPECTED["return"], **{k: EXPECTED[k] * scale for k in ("cv_regret", "cv_regret_reference", "cv_regret_eval")}}
+               "final_return": EXPECTED["return"], **regrets}
     (path / "summary.json").write_text(json.dumps(summary))
     _write_snapshots(path, seed, particles)
     return path

@@ -42,7 +42,7 @@ CURVES = {
 }
 #: summary.json keys that must agree with the recomputed final values.
 SUMMARY_KEYS = {"success": "final_success", "return": "final_return", "cost": "final_cost",
-                "cv_regret": "cv_regret", "cv_regret_reference": "cv_regret_reference", "cv_regret_eval": "cv_regret_eval"}
+                **{name: name for name in ("cv_regret", "cv_regret_reference", "cv_regret_eval")}}
 
 
 def cumulative_regret(costs: np.ndarray, threshold: float = COST_THRESHOLD) -> np.ndarray:

@@ -74,7 +74,8 @@ def curve_figure(metric: str, methods: Sequence[tuple[Method, Sequence[pd.Series
         axes = figure.subplots()
         for method, curves in methods:
             stats = aggregate_curve(curves, band)
-            axes.plot(stats.index, stats["centre"], color=method.colour, lw=2, label=f"{method.label} (n={len(curves)})")
+            label = f"{method.label} (n={len(curves)})"
+            axes.plot(stats.index, stats["centre"], color=method.colour, lw=2, label=label)
             axes.fill_between(stats.index, stats["low"], stats["high"], color=method.colour, alpha=0.18, lw=0)
         axes.set(title=info.title, xlabel="environment steps", ylabel=info.axis)
         axes.xaxis.set_major_formatter(EngFormatter(sep=""))
@@ -107,8 +108,8 @@ def box_figure(methods: Sequence[tuple[Method, Sequence[dict[str, float]]]]) -> 
 
 
 def _boxes(axes: Axes, positions: np.ndarray, values: list[list[float]], colours: list[str]) -> None:
-    boxes = axes.boxplot(values, positions=positions, orientation="horizontal", whis=(0, 100), showfliers=False, widths=0.6,
-                         patch_artist=True, medianprops={"color": "black", "lw": 1.5})
+    boxes = axes.boxplot(values, positions=positions, orientation="horizontal", whis=(0, 100), showfliers=False,
+                         widths=0.6, patch_artist=True, medianprops={"color": "black", "lw": 1.5})
     for patch, colour in zip(boxes["boxes"], colours):
         patch.set(facecolor=colour, alpha=0.35, edgecolor=colour)
     jitter = np.random.default_rng(0)
@@ -150,6 +151,7 @@ def draw_maze(axes: Axes, task: CurriculumTask) -> None:
     low, high = task.space.bounds.low_array[:2], task.space.bounds.high_array[:2]
     axes.add_patch(Rectangle(low, *(high - low), color="#4a4a4a", zorder=0))
     outer, inner = maze.OUTER, maze.INNER
+    # the four corridors of the ring: bottom, top, left, right
     for corner, size in (((-outer, -outer), (2 * outer, outer - inner)), ((-outer, inner), (2 * outer, outer - inner)),
                          ((-outer, -outer), (outer - inner, 2 * outer)), ((inner, -outer), (outer - inner, 2 * outer))):
         axes.add_patch(Rectangle(corner, *size, color="white", zorder=0))
@@ -178,7 +180,7 @@ def context_traces_figsize(num_dims: int) -> tuple[float, float]:
 def context_traces_figure(rows: Sequence[ProgressionRow], task: CurriculumTask) -> Figure:
     """Each context dimension against env steps: median and 10–90% range of the curriculum's contexts.
 
-    The grey band is the target range, where every curriculum should end up.
+    The green band is the target range, where every curriculum should end up.
     """
     names = task.space.names
     with rc_context(STYLE):
@@ -191,7 +193,8 @@ def context_traces_figure(rows: Sequence[ProgressionRow], task: CurriculumTask) 
                 steps, (low, mid, high) = _quantiles(row.snapshots, dim)
                 axes.plot(steps, mid, color=row.method.colour, lw=2, label=f"{row.method.label} (seed {row.seed})")
                 axes.fill_between(steps, low, high, color=row.method.colour, alpha=0.15, lw=0)
-            axes.set(title=name, xlabel="environment steps", ylim=(task.space.bounds.low[dim], task.space.bounds.high[dim]))
+            limits = (task.space.bounds.low[dim], task.space.bounds.high[dim])
+            axes.set(title=name, xlabel="environment steps", ylim=limits)
             axes.xaxis.set_major_formatter(EngFormatter(sep=""))
         panels[0, -1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
         figure.suptitle("Curriculum progression: context dimensions (median, 10–90%)", fontweight="bold")
