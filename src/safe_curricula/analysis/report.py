@@ -52,7 +52,7 @@ METRIC_NOTE = ("Values at the last evaluation on the fixed target contexts (stoc
                "cost); CV regret is the total at the end of training: every iteration, the paper's every-5 "
                "estimator, and over target-context evaluations. \"seeds\" counts runs and those with exactly "
                "zero final target cost.")
-CSS = """body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1500px;color:#222}
+CSS = """body{font-family:system-ui,sans-serif;margin:2em auto;padding:0 24px;max-width:1500px;color:#222}
 table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:14px}th,td{padding:4px 10px;border-bottom:1px solid #ddd;
 text-align:right}th:first-child,td:first-child{text-align:left}thead th{background:#f3f3f3}
 .curves{display:grid;grid-template-columns:repeat(auto-fill,minmax(560px,1fr));gap:8px}figure{margin:0 0 12px}
