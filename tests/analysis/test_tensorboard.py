@@ -3,11 +3,10 @@
 import struct
 
 import pytest
+from tensorboardX.proto import event_pb2
 
 from safe_curricula.analysis.load import read_table
 from safe_curricula.cli import main
-
-event_pb2 = pytest.importorskip("tensorboardX.proto.event_pb2")
 
 TINY = ["train", "--env", "maze", "--curriculum", "default", "--seed", "1", "--total-steps", "1600", "--num-envs", "4",
         "steps_per_iteration=800", "eval_every=1", "learner.steps_per_epoch=800", "learner.update_iters=1",
