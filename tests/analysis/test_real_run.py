@@ -1,16 +1,28 @@
-"""`--tensorboard` writes event files whose scalars match the CSV logs (the `tensorboard` extra)."""
+"""One tiny real training run: its TensorBoard events match the CSV logs, and the report's
+recomputed metrics agree with the train loop's own summary (the analysis reads what train writes)."""
 
+import json
 import struct
 
 import pytest
 from tensorboardX.proto import event_pb2
 
-from safe_curricula.analysis.load import read_table
+from safe_curricula.analysis.load import load_run, read_table
+from safe_curricula.analysis.metrics import final_metrics, summary_mismatches
+from safe_curricula.analysis.report import build_report
 from safe_curricula.cli import main
 
 TINY = ["train", "--env", "maze", "--curriculum", "default", "--seed", "1", "--total-steps", "1600", "--num-envs", "4",
         "steps_per_iteration=800", "eval_every=1", "learner.steps_per_epoch=800", "learner.update_iters=1",
         "learner.hidden_sizes=[8]", "eval_deterministic=false", "--quiet", "--tensorboard"]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    assert main([*TINY, "--out", str(out)]) == 0
+    [run_dir] = out.iterdir()
+    return run_dir
 
 
 def read_scalars(path):
@@ -25,12 +37,20 @@ def read_scalars(path):
     return scalars
 
 
-def test_event_files_hold_the_logged_scalars(tmp_path, capsys):
-    assert main([*TINY, "--out", str(tmp_path)]) == 0
-    [run_dir] = tmp_path.iterdir()
+def test_event_files_hold_the_logged_scalars(run_dir):
     [events] = (run_dir / "tensorboard").iterdir()
     scalars = read_scalars(events)
     metrics = read_table(run_dir / "metrics.csv", ["env_steps", "cv_regret"])
     logged = [(int(s), pytest.approx(c, rel=1e-6)) for s, c in zip(metrics["env_steps"], metrics["cv_regret"])]
     assert scalars["train/cv_regret"] == logged
     assert {"eval_stochastic/success", "eval_stochastic/cost"} <= set(scalars)
+
+
+def test_recomputed_metrics_agree_with_the_train_loop(run_dir, tmp_path):
+    run = load_run(run_dir)
+    final = final_metrics(run)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert final["cv_regret_reference"] == pytest.approx(summary["cv_regret_reference"])
+    assert summary_mismatches(run, final) == []
+    report = build_report(run_dir.parent, tmp_path, reps=20)
+    assert report.warnings == [] and report.num_runs == 1
