@@ -37,8 +37,13 @@ def cpo_case(lp: LinearisedProblem, target_kl: float) -> jnp.ndarray:
 
 
 def cpo_dual(lp: LinearisedProblem, target_kl: float) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """The dual optimum (lambda, nu) of cases 1-2, projecting each branch's maximiser onto its range."""
-    q, r, s, c = lp.q, lp.r, lp.s, lp.c
+    """The dual optimum (lambda, nu) of cases 1-2, projecting each branch's maximiser onto its range.
+
+    Written as in Achiam et al.'s reference code, whose r is -g.F^-1.b for the ascent direction g
+    used here: with that sign the primal step (x - nu p) / lambda satisfies the linearised
+    constraint (checked against a generic solver in the tests).
+    """
+    q, r, s, c = lp.q, -lp.r, lp.s, lp.c
     a_term = q - r**2 / (s + EPS)
     b_term = 2 * target_kl - c**2 / (s + EPS)
     boundary = r / (c + EPS)
