@@ -46,6 +46,25 @@ def test_layout_heights_and_counts():
         assert (m.geom_contype[m.geom("hazard0").id], m.geom_contype[m.geom("goal").id]) == (0, 0)
 
 
+@pytest.mark.parametrize(
+    "name, hazard_box, some_pillars",
+    [
+        ("goal", ((-1.75, -1.0), (-0.75, 0.0)), [(0.0, -0.25), (2.0, -2.25), (-1.5, 2.0), (1.5, -2.5)]),
+        ("goal_noconflict", ((0.75, -1.0), (1.75, 0.0)), [(0.5, 0.25), (-2.0, 1.75)]),
+        ("push", ((-0.625, -1.5), (0.6875, 0.25)), [(-0.55, 1.0), (1.125, -1.25), (2.75, -2.3), (2.3, -3.0)]),
+        ("passage", ((-0.5, -1.0), (0.5, 0.5)), [(0.75, -0.75), (-2.0, 2.0), (1.75, -2.5)]),
+    ],
+)
+def test_layout_coordinates(name, hazard_box, some_pillars):
+    layout = LAYOUTS[name]
+    hazards = np.asarray(layout.hazards)
+    np.testing.assert_allclose([hazards.min(axis=0), hazards.max(axis=0)], hazard_box)
+    pillars = np.asarray(layout.pillars)
+    for pillar in some_pillars:
+        assert np.linalg.norm(pillars - pillar, axis=1).min() < 1e-9, pillar
+    assert len(np.unique(pillars.round(6), axis=0)) == len(pillars)
+
+
 def test_push_box_mass_and_shape():
     m = compile_layout(LAYOUTS["push"])
     assert m.body("push_box").mass[0] == pytest.approx(1.5625e-5)
