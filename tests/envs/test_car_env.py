@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from safe_curricula.envs.car.layouts import CAR_KEEPOUT, HORIZON, LAYOUTS
+from safe_curricula.envs.car.layouts import CAR_KEEPOUT, HORIZON, LAYOUTS, StartRegion
 from safe_curricula.envs.car.tasks import CarVectorEnv, quaternion_matrices, sample_starts
 from safe_curricula.envs.registry import get_env_spec
 
@@ -252,3 +252,13 @@ def test_render_returns_an_rgb_frame():
     assert frame.shape == (96, 96, 3) and frame.dtype == np.uint8
     assert frame.std() > 5  # pillars, hazards and floor are all visible, not a blank frame
     env.close()
+
+
+def test_an_empty_reset_mask_changes_nothing_and_an_impossible_start_region_fails_loudly():
+    env = make("goal", num_envs=2)
+    before = env.get_state()
+    env.reset(options={"context": np.zeros((0, 3)), "reset_mask": np.zeros(2, dtype=bool)})
+    np.testing.assert_array_equal(env.get_state()["physics"], before["physics"])
+    covered = StartRegion(boxes=LAYOUTS["goal"].start.boxes, keepout=5.0)  # every draw is near the obstacle
+    with pytest.raises(RuntimeError, match="keepout covers"):
+        sample_starts(covered, np.array([[-1.25, -1.5]]), np.random.default_rng(0), 1)

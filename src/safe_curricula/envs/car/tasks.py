@@ -29,6 +29,8 @@ SUBSTEPS = 10
 PUSH_OBJECTIVES = ("agent_to_goal", "box_to_goal")
 #: everything ``mj_step`` depends on, warm start included, so a restored sub-env continues bit-exactly.
 PHYSICS_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+#: rejection rounds before a start region is declared empty (the real regions accept >= 50% per draw).
+MAX_START_ROUNDS = 1000
 ROBOT_SENSOR_DIM = 15  # accelerometer, velocimeter, gyro, magnetometer, rear-ball angular velocity
 
 
@@ -73,14 +75,18 @@ def sample_starts(region: StartRegion, obstacles: np.ndarray, rng: np.random.Gen
     """``count`` start xy (count, 2): a uniformly chosen box, uniform inside, keepout rejection."""
     lows = np.array([box.low for box in region.boxes])
     highs = np.array([box.high for box in region.boxes])
-    accepted: list[np.ndarray] = []
+    accepted = [np.zeros((0, 2))]
     missing = count
-    while missing > 0:
+    for _ in range(MAX_START_ROUNDS):
+        if missing == 0:
+            break
         which = rng.integers(len(region.boxes), size=missing)
         xy = rng.uniform(lows[which], highs[which])
         gap = np.linalg.norm(xy[:, None, :] - obstacles[None], axis=-1).min(axis=1)
         accepted.append(xy[gap >= region.keepout])
         missing -= len(accepted[-1])
+    if missing:
+        raise RuntimeError(f"no valid start after {MAX_START_ROUNDS} rounds: the keepout covers the start region")
     return np.concatenate(accepted)
 
 
