@@ -26,6 +26,7 @@ import pytest
 
 import jax
 
+from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.learners import learner_config, make_learner
 from safe_curricula.learners.rollout import RolloutBuffer
 
@@ -131,3 +132,15 @@ def test_cpo_recovery_step_reduces_cost_when_infeasible(runs):
     # well above the batch mean's noise (~0.007)
     assert all(b < a + 0.01 for a, b in zip(costs, costs[1:]))
     assert costs[-1] < costs[0] - 0.05
+
+
+@pytest.mark.parametrize("setting", ["pid_lag", "focops", "cpo", "pcpo"])
+def test_state_survives_a_checkpoint_round_trip_bit_exactly(runs, setting):
+    """The loop checkpoints the state as a state dict and restores it into a fresh ``init``: the
+    restored learner must continue exactly as the original (multiplier memory included)."""
+    learner, state = runs[setting]["learner"], runs[setting]["state"]
+    restored = ckpt.pytree_from_plain(learner.init(jax.random.PRNGKey(7)), ckpt.pytree_to_plain(state))
+    a, _, _ = bandit_epoch(learner, state, np.random.default_rng(2))
+    b, _, _ = bandit_epoch(learner, restored, np.random.default_rng(2))
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))

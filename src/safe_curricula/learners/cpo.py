@@ -39,9 +39,10 @@ def cpo_case(lp: LinearisedProblem, target_kl: float) -> jnp.ndarray:
 def cpo_dual(lp: LinearisedProblem, target_kl: float) -> tuple[jnp.ndarray, jnp.ndarray]:
     """The dual optimum (lambda, nu) of cases 1-2, projecting each branch's maximiser onto its range.
 
-    Written as in Achiam et al.'s reference code, whose r is -g.F^-1.b for the ascent direction g
-    used here: with that sign the primal step (x - nu p) / lambda satisfies the linearised
-    constraint (checked against a generic solver in the tests).
+    The branch formulas are the textbook ones (Achiam et al., App. 10.2), which are written for the
+    opposite sign of r: with the ascent gradient g and the step (x - nu p) / lambda used here they
+    need r = -g.F^-1.b, otherwise the step misses the constraint. The tests check the step against
+    a generic constrained solver in every feasible case.
     """
     q, r, s, c = lp.q, -lp.r, lp.s, lp.c
     a_term = q - r**2 / (s + EPS)

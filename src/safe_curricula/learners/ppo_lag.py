@@ -16,9 +16,6 @@ from safe_curricula.learners.first_order import FirstOrderConfig, FirstOrderLear
 from safe_curricula.learners.multipliers import AdamMultiplier, LagrangeConfig
 from safe_curricula.learners.networks import gaussian_log_prob
 
-# the state and acting output are shared by every learner; re-exported for existing imports
-from safe_curricula.learners.base import ActOutput, LearnerState  # noqa: F401
-
 
 @dataclass(frozen=True)
 class ClipConfig:
