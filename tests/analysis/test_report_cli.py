@@ -4,7 +4,9 @@ import pytest
 from analysis_support import write_run
 
 from safe_curricula.analysis.load import load_runs
+from safe_curricula.analysis.report import build_report
 from safe_curricula.cli import main
+from safe_curricula.errors import UserError
 
 
 def test_report_command_writes_the_page_and_warns_about_a_damaged_run(tmp_path, capsys):
@@ -42,6 +44,11 @@ def test_bad_input_is_one_line_with_exit_status_2(tmp_path, capsys, setup, args,
 def test_a_missing_runs_directory(tmp_path, capsys):
     assert main(["report", str(tmp_path / "nope")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_unknown_band_is_refused_by_the_library_too(tmp_path):
+    with pytest.raises(UserError, match="unknown curve band 'iqr'"):
+        build_report(tmp_path, tmp_path / "out", band="iqr")
 
 
 def test_unknown_band_is_refused(tmp_path, capsys):

@@ -19,6 +19,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from safe_curricula.analysis.aggregate import (
+    BANDS,
     BOOTSTRAP_REPS,
     SUCCESS_TOLERANCE,
     Estimate,
@@ -72,6 +73,8 @@ class MethodRuns:
 
 @dataclass(frozen=True)
 class Table:
+    """A table as text cells, rendered both as markdown and as HTML."""
+
     title: str
     header: list[str]
     rows: list[list[str]]
@@ -93,6 +96,8 @@ class EnvSection:
 
 @dataclass(frozen=True)
 class Report:
+    """Where the report went, and what was left out of it and why (``warnings``)."""
+
     out_dir: Path
     html: Path
     markdown: Path
@@ -106,6 +111,8 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
     """Analyse every finished run under ``runs_dir`` and write the report into ``out_dir``."""
     if reps < 1:
         raise UserError(f"bootstrap resamples must be >= 1, got {reps}")
+    if band not in BANDS:
+        raise UserError(f"unknown curve band '{band}' (known: {', '.join(BANDS)})")
     loaded = load_runs(Path(runs_dir))
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
