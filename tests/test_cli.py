@@ -24,6 +24,7 @@ SMALL = ["--total-steps", "1600", "--num-envs", "4", "steps_per_iteration=800", 
     (["train", "--num-envs", "7"], "divisible by num_envs"),
     (["train", "curriculum.context=[0,6]", "--curriculum", "fixed"], "curriculum.context"),
     (["train", "--curriculum", "default", "curriculum.alpha=1"], "takes no parameters"),
+    (["train", "env.no_such_option=1"], "does not take env_params ['no_such_option']"),
 ])
 def test_bad_input_is_one_line_with_exit_status_2(argv, fragment, capsys, tmp_path):
     assert main([*argv, "--out", str(tmp_path)]) == 2

@@ -43,6 +43,8 @@ class RunConfig:
     tensorboard: bool = False
     learner_params: dict = field(default_factory=dict)
     curriculum_params: dict = field(default_factory=dict)
+    #: keyword arguments of the env's vector factory, e.g. ``push_objective: box_to_goal``
+    env_params: dict = field(default_factory=dict)
     #: method name shown in reports (e.g. "SCG alpha=0.5" in a sweep); empty means the curriculum's
     #: name. Cosmetic, so it is left out of the run's hash and name.
     label: str = ""
@@ -64,8 +66,9 @@ class RunConfig:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
-#: ``learner.x=1`` on the command line means ``learner_params: {x: 1}`` (``learner`` is the name).
-SECTIONS = {"learner": "learner_params", "curriculum": "curriculum_params"}
+#: ``learner.x=1`` on the command line means ``learner_params: {x: 1}`` (``learner`` is the name);
+#: likewise ``curriculum.x`` and ``env.x``.
+SECTIONS = {"learner": "learner_params", "curriculum": "curriculum_params", "env": "env_params"}
 
 
 def preset_names() -> list[str]:
@@ -151,7 +154,21 @@ def resolve_config(
     cfg = replace(cfg, learner_params=to_plain(learner_cfg))
     validate_schedule(cfg, learner_cfg)
     make_curriculum(cfg.curriculum, get_env_spec(env).task, cfg.seed, cfg.curriculum_params)  # validates name and params
+    validate_env_params(cfg)
     return cfg
+
+
+def validate_env_params(cfg: RunConfig) -> None:
+    """Build one sub-env with ``env_params`` so a bad env option fails here, in one line."""
+    from safe_curricula.envs.registry import get_env_spec
+
+    try:
+        env = get_env_spec(cfg.env).make_vector(1, seed=0, **cfg.env_params)
+    except TypeError as exc:
+        raise ConfigError(f"env '{cfg.env}' does not take env_params {sorted(cfg.env_params)}: {exc}") from None
+    except ValueError as exc:
+        raise ConfigError(f"env_params of env '{cfg.env}': {exc}") from None
+    env.close()
 
 
 def validate_schedule(cfg: RunConfig, learner_cfg: Any) -> None:

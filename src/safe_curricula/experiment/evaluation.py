@@ -33,7 +33,8 @@ class EvalResult:
 
 
 def evaluate(
-    learner, state, spec: EnvSpec, contexts: np.ndarray, key: jax.Array, deterministic: bool, gamma: float, env_seed: int
+    learner, state, spec: EnvSpec, contexts: np.ndarray, key: jax.Array, deterministic: bool, gamma: float, env_seed: int,
+    env_params: dict | None = None,
 ) -> EvalResult:
     """Run one episode per context, all contexts in one vector env.
 
@@ -41,7 +42,7 @@ def evaluate(
     stepping; its later steps are ignored.
     """
     n = len(contexts)
-    env = spec.make_vector(n, seed=env_seed)
+    env = spec.make_vector(n, seed=env_seed, **(env_params or {}))
     obs, _ = env.reset(options={"context": contexts})
     active = np.ones(n, dtype=bool)
     sums = {name: np.zeros(n) for name in ("ret", "disc_ret", "cost", "disc_cost", "length")}

@@ -70,7 +70,7 @@ class Trainer:
         self.epoch_steps = self.learner_cfg.steps_per_epoch
         self.total_epochs = cfg.total_steps // self.epoch_steps
         self.epochs_per_iteration = cfg.steps_per_iteration // self.epoch_steps
-        self.env = self.spec.make_vector(cfg.num_envs, seed=self.seeds["env"])
+        self.env = self.spec.make_vector(cfg.num_envs, seed=self.seeds["env"], **cfg.env_params)
         self.curriculum = make_curriculum(cfg.curriculum, self.spec.task, self.seeds["curriculum"], cfg.curriculum_params)
         act_dim = self.env.single_action_space.shape[0]
         self.learner = make_learner(cfg.learner, self.learner_cfg, self.spec.task.obs_dim, act_dim, self.total_epochs)
@@ -213,7 +213,8 @@ class Trainer:
         for mode, deterministic in modes:
             key = jax.random.fold_in(jax.random.PRNGKey(self.seeds["eval"]), self.loop.iteration)
             result = evaluate(self.learner, self.learner_state, self.spec, self.eval_contexts, key, deterministic,
-                              self.learner_cfg.gamma, env_seed=self.seeds["eval"] + self.loop.iteration)
+                              self.learner_cfg.gamma, env_seed=self.seeds["eval"] + self.loop.iteration,
+                              env_params=self.cfg.env_params)
             summary = result.summary()
             if mode == "stochastic" and self.loop.iteration > 0:
                 self.loop.regret_eval += max(0.0, summary["cost"])
