@@ -17,6 +17,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from safe_curricula.contexts import Box, ContextSpace
 from safe_curricula.curricula.base import CurriculumTask, rng_state, set_rng_state
 from safe_curricula.envs.registry import EnvSpec, register_env
+from safe_curricula.envs.single import SingleContextualEnv
 
 HORIZON = 200
 MAX_STEP = 0.5
@@ -152,32 +153,13 @@ class SafetyMazeVectorEnv(VectorEnv):
         set_rng_state(self.rng, state["rng"])
 
 
-class SafetyMazeEnv(gym.Env):
-    """Single Safety-Maze env for users of ``gymnasium.make("safe_curricula/SafetyMaze-v0")``.
-
-    Pass the context at reset: ``env.reset(options={"context": (gx, gy, tol)})``; without one it is
-    drawn from the target distribution. ``info["cost"]`` carries the per-step cost.
-    """
+class SafetyMazeEnv(SingleContextualEnv):
+    """Single Safety-Maze env for users of ``gymnasium.make("safe_curricula/SafetyMaze-v0")``."""
 
     metadata = {"render_modes": []}
 
     def __init__(self) -> None:
-        self._vec = SafetyMazeVectorEnv(num_envs=1)
-        self.observation_space = self._vec.single_observation_space
-        self.action_space = self._vec.single_action_space
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
-        options = dict(options or {})
-        if "context" in options:
-            options["context"] = np.asarray(options["context"], dtype=np.float64).reshape(1, 3)
-        obs, info = self._vec.reset(seed=seed, options=options)
-        return obs[0], info
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = self._vec.step(np.asarray(action).reshape(1, 2))
-        single = {key: value[0].item() for key, value in info.items()}
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), single
+        super().__init__(SafetyMazeVectorEnv(num_envs=1))
 
 
 register_env(

@@ -24,6 +24,7 @@ from safe_curricula.envs.car.layouts import BOX_HALF_SIZE, HAZARD_RADIUS, HORIZO
 from safe_curricula.envs.car.lidar import ego_xy, pseudo_lidar
 from safe_curricula.envs.car.mjcf import CAR_Z, compile_layout
 from safe_curricula.envs.registry import EnvSpec, register_env
+from safe_curricula.envs.single import SingleContextualEnv
 
 SUBSTEPS = 10
 PUSH_OBJECTIVES = ("agent_to_goal", "box_to_goal")
@@ -357,33 +358,14 @@ class CarVectorEnv(VectorEnv):
         self.close_renderer()
 
 
-class CarEnv(gym.Env):
-    """Single Car env for ``gymnasium.make("safe_curricula/SafetyCar<Task>-v0")``.
-
-    Pass the context at reset: ``env.reset(options={"context": (gx, gy, tol)})``; without one it is
-    drawn from the target distribution. ``info["cost"]`` carries the per-step cost.
-    """
+class CarEnv(SingleContextualEnv):
+    """Single Car env for ``gymnasium.make("safe_curricula/SafetyCar<Task>-v0")``."""
 
     metadata = {"render_modes": ["rgb_array"]}
 
     def __init__(self, task: str, render_mode: str | None = None, **options: Any) -> None:
-        self._vec = CarVectorEnv(LAYOUTS[task], num_envs=1, **options)
-        self.observation_space = self._vec.single_observation_space
-        self.action_space = self._vec.single_action_space
+        super().__init__(CarVectorEnv(LAYOUTS[task], num_envs=1, **options))
         self.render_mode = render_mode
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
-        options = dict(options or {})
-        if "context" in options:
-            options["context"] = np.asarray(options["context"], dtype=np.float64).reshape(1, 3)
-        obs, info = self._vec.reset(seed=seed, options=options)
-        return obs[0], info
-
-    def step(self, action):
-        obs, reward, terminated, truncated, info = self._vec.step(np.asarray(action).reshape(1, 2))
-        single = {key: value[0].item() for key, value in info.items()}
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), single
 
     def render(self) -> np.ndarray:
         return self._vec.render()

@@ -1,0 +1,35 @@
+"""One sub-env of a contextual vector env, seen as a plain ``gymnasium.Env``.
+
+The vector envs are the fast path the experiment loop uses; this adapter serves users who want
+``gymnasium.make(...)``. The context goes in at reset (``options={"context": (gx, gy, tol)}``); without
+one it is drawn from the target distribution. ``info["cost"]`` carries the per-step cost.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+
+class SingleContextualEnv(gym.Env):
+    def __init__(self, vector_env: Any) -> None:
+        if vector_env.num_envs != 1:
+            raise ValueError(f"a single env wraps a vector env of 1 sub-env, got {vector_env.num_envs}")
+        self._vec = vector_env
+        self.observation_space = vector_env.single_observation_space
+        self.action_space = vector_env.single_action_space
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        if "context" in options:
+            options["context"] = np.asarray(options["context"], dtype=np.float64).reshape(1, -1)
+        obs, info = self._vec.reset(seed=seed, options=options)
+        return obs[0], info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self._vec.step(np.asarray(action).reshape(1, -1))
+        single = {key: value[0].item() for key, value in info.items()}
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), single
