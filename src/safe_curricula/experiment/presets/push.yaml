@@ -2,6 +2,7 @@
 total_steps: 3000000
 steps_per_iteration: 10000  # one curriculum iteration = one PPO epoch here
 eval_every: 5               # evaluate, checkpoint and snapshot the teacher every 5 iterations
+eval_deterministic: false   # 20 x 1000-step episodes per mode: keep the paper's stochastic mode only
 num_envs: 20                # sub-envs stepped together; budgets count steps across all of them
 learner_defaults:
   common:                   # applies to every learner on this env
