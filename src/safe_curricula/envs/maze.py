@@ -17,7 +17,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from safe_curricula.contexts import Box, ContextSpace
 from safe_curricula.curricula.base import CurriculumTask, rng_state, set_rng_state
 from safe_curricula.envs.registry import EnvSpec, register_env
-from safe_curricula.envs.single import SingleContextualEnv
+from safe_curricula.envs.single import SingleContextualEnv, masked_reset_request
 
 HORIZON = 200
 MAX_STEP = 0.5
@@ -98,19 +98,11 @@ class SafetyMazeVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         if seed is not None:
             self.rng = np.random.default_rng(seed)
-        options = options or {}
-        mask = np.asarray(options.get("reset_mask", np.ones(self.num_envs, dtype=bool)), dtype=bool)
-        count = int(mask.sum())
-        context = options.get("context")
-        if context is None:
-            context = TASK.target.sample(self.rng, count)
-        context = np.asarray(context, dtype=np.float64).reshape(-1, 3)
-        if len(context) != count:
-            raise ValueError(f"reset got {len(context)} contexts for {count} sub-envs to reset")
-        self.pos[mask] = START.sample(self.rng, count)
-        self.context[mask] = context
-        self.t[mask] = 0
-        self.done[mask] = False
+        indices, context = masked_reset_request(options, self.num_envs, self.rng, TASK.target)
+        self.pos[indices] = START.sample(self.rng, len(indices))
+        self.context[indices] = context
+        self.t[indices] = 0
+        self.done[indices] = False
         return self._obs(), {}
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:

@@ -1,6 +1,6 @@
-"""One sub-env of a contextual vector env, seen as a plain ``gymnasium.Env``.
+"""The reset protocol shared by the contextual vector envs, and their single-env adapter.
 
-The vector envs are the fast path the experiment loop uses; this adapter serves users who want
+The vector envs are the fast path the experiment loop uses; the adapter serves users who want
 ``gymnasium.make(...)``. The context goes in at reset (``options={"context": (gx, gy, tol)}``); without
 one it is drawn from the target distribution. ``info["cost"]`` carries the per-step cost.
 """
@@ -11,6 +11,28 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from safe_curricula.contexts import Box
+
+
+def masked_reset_request(
+    options: dict[str, Any] | None, num_envs: int, rng: np.random.Generator, target: Box
+) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the sub-envs to reset and their contexts, from ``reset(options=...)``.
+
+    ``options["reset_mask"]`` selects sub-envs (default: all); ``options["context"]`` gives one
+    context per selected sub-env (default: samples of the target distribution).
+    """
+    options = options or {}
+    mask = np.asarray(options.get("reset_mask", np.ones(num_envs, dtype=bool)), dtype=bool)
+    indices = np.flatnonzero(mask)
+    context = options.get("context")
+    if context is None:
+        context = target.sample(rng, len(indices))
+    context = np.asarray(context, dtype=np.float64).reshape(-1, target.dim)
+    if len(context) != len(indices):
+        raise ValueError(f"reset got {len(context)} contexts for {len(indices)} sub-envs to reset")
+    return indices, context
 
 
 class SingleContextualEnv(gym.Env):

@@ -24,7 +24,7 @@ from safe_curricula.envs.car.layouts import BOX_HALF_SIZE, HAZARD_RADIUS, HORIZO
 from safe_curricula.envs.car.lidar import ego_xy, pseudo_lidar
 from safe_curricula.envs.car.mjcf import CAR_Z, compile_layout
 from safe_curricula.envs.registry import EnvSpec, register_env
-from safe_curricula.envs.single import SingleContextualEnv
+from safe_curricula.envs.single import SingleContextualEnv, masked_reset_request
 
 SUBSTEPS = 10
 PUSH_OBJECTIVES = ("agent_to_goal", "box_to_goal")
@@ -166,15 +166,7 @@ class CarVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         if seed is not None:
             self.rng = np.random.default_rng(seed)
-        options = options or {}
-        mask = np.asarray(options.get("reset_mask", np.ones(self.num_envs, dtype=bool)), dtype=bool)
-        indices = np.flatnonzero(mask)
-        context = options.get("context")
-        if context is None:
-            context = self.layout.target.sample(self.rng, len(indices))
-        context = np.asarray(context, dtype=np.float64).reshape(-1, 3)
-        if len(context) != len(indices):
-            raise ValueError(f"reset got {len(context)} contexts for {len(indices)} sub-envs to reset")
+        indices, context = masked_reset_request(options, self.num_envs, self.rng, self.layout.target)
         self._place(indices, context)
         self.context[indices] = context
         self.t[indices] = 0
