@@ -1,7 +1,6 @@
 """The local grid: runs in a process pool, survives an interrupt, and a rerun completes it."""
 
 import json
-import os
 import signal
 import subprocess
 import sys

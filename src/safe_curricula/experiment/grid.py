@@ -12,7 +12,6 @@ import json
 import multiprocessing
 import os
 import signal
-import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool

@@ -62,10 +62,9 @@ class CsvLog:
             self.rows = 0
             return
         lines = self.path.read_text().splitlines(keepends=True)
-        atomic_write_text(self.path, "".join(lines[: rows + 1]) if rows or lines else "")
-        if rows == 0 and lines:
-            atomic_write_text(self.path, lines[0])
-        self.rows = min(rows, max(len(lines) - 1, 0))
+        kept = lines[: rows + 1]
+        atomic_write_text(self.path, "".join(kept))
+        self.rows = max(len(kept) - 1, 0)
 
 
 def _fmt(value: Any) -> Any:

@@ -18,7 +18,6 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
-from safe_curricula.config_util import to_plain
 from safe_curricula.curricula import EpisodeResult, make_curriculum
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import CheckpointError, UserError
@@ -48,6 +47,7 @@ class LoopState:
     regret_reference: float = 0.0
     regret_eval: float = 0.0
     last_learner_metrics: dict = field(default_factory=dict)
+    last_eval: dict = field(default_factory=dict)  # mode -> summary of the latest evaluation
     timers: dict = field(default_factory=lambda: dict.fromkeys(TIMERS, 0.0))
     wall_time: float = 0.0
 
@@ -216,6 +216,7 @@ class Trainer:
                               self.learner_cfg.gamma, env_seed=self.seeds["eval"] + self.loop.iteration,
                               env_params=self.cfg.env_params)
             summary = result.summary()
+            self.loop.last_eval[mode] = summary
             if mode == "stochastic" and self.loop.iteration > 0:
                 self.loop.regret_eval += max(0.0, summary["cost"])
             row = {"iteration": self.loop.iteration, "env_steps": self.loop.env_steps, "mode": mode, **summary,
@@ -291,12 +292,8 @@ class Trainer:
     # ------------------------------------------------------------------ outputs
     def _write_summary(self) -> dict[str, Any]:
         loop = self.loop
-        final = {}
-        for mode in ("stochastic", "deterministic"):
-            rows = [r for r in _read_csv(self.run_dir / "eval.csv") if r["mode"] == mode]
-            if rows:
-                last = rows[-1]
-                final[mode] = {k: float(last[k]) for k in ("success", "return", "cost", "undiscounted_cost")}
+        final = {mode: {k: result[k] for k in ("success", "return", "cost", "undiscounted_cost")}
+                 for mode, result in loop.last_eval.items()}
         summary = {
             "run": self.cfg.run_name(),
             "env": self.cfg.env,
@@ -406,23 +403,9 @@ def _scalars(diagnostics: dict[str, Any]) -> dict[str, float]:
     return {k: float(v) for k, v in diagnostics.items() if isinstance(v, (int, float, np.integer, np.floating, bool))}
 
 
-def _read_csv(path: Path) -> list[dict[str, str]]:
-    import csv
-
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
-
-
 def _tensorboard_writer(run_dir: Path):
     try:
         from tensorboardX import SummaryWriter
     except ImportError:
         raise UserError("tensorboard=true needs the extra: pip install 'safe-curricula[tensorboard]'") from None
     return SummaryWriter(str(run_dir / "tensorboard"))
-
-
-def config_of(run_dir: Path) -> RunConfig:
-    return read_run_config(run_dir / "config.yaml")
-
-
-__all__ = ["Trainer", "train", "config_of", "to_plain"]
