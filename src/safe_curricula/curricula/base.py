@@ -14,6 +14,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from safe_curricula.contexts import Box, ContextSpace
+from safe_curricula.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -124,6 +125,4 @@ def _parse_ints(value: Any) -> Any:
 def reject_params(name: str, params: dict[str, Any]) -> None:
     """For methods without parameters: refuse overrides instead of silently ignoring them."""
     if params:
-        from safe_curricula.errors import ConfigError
-
         raise ConfigError(f"curriculum '{name}' takes no parameters, got: {', '.join(params)}")
