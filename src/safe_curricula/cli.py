@@ -74,22 +74,18 @@ def _list(args: argparse.Namespace) -> int:
     from safe_curricula.experiment.studies import study_description, study_names
     from safe_curricula.learners import LEARNERS
 
-    print("envs:")
-    for name in env_names():
-        print(f"  {name:<18} {get_env_spec(name).summary}")
-    print("curricula:")
-    for entry in curriculum_entries():
-        print(f"  {entry.name:<18} {entry.summary}")
-    print("learners:")
-    for entry in LEARNERS.values():
-        print(f"  {entry.name:<18} {entry.summary}")
-    print("env presets (paper settings per env):")
-    for name in preset_names():
-        print(f"  {name}")
-    print("studies (safe-curricula grid NAME):")
-    for name in study_names():
-        print(f"  {name:<22} {study_description(name)}")
+    _section("envs", [(name, get_env_spec(name).summary) for name in env_names()])
+    _section("curricula", [(entry.name, entry.summary) for entry in curriculum_entries()])
+    _section("learners", [(entry.name, entry.summary) for entry in LEARNERS.values()])
+    _section("env presets (paper settings per env)", [(name, "") for name in preset_names()])
+    _section("studies (safe-curricula grid NAME)", [(name, study_description(name)) for name in study_names()], width=22)
     return 0
+
+
+def _section(title: str, rows: list[tuple[str, str]], width: int = 18) -> None:
+    print(f"{title}:")
+    for name, summary in rows:
+        print(f"  {name:<{width}} {summary}".rstrip())
 
 
 def build_parser() -> argparse.ArgumentParser:
