@@ -17,7 +17,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from safe_curricula.contexts import Box, ContextSpace
 from safe_curricula.curricula.base import CurriculumTask, rng_state, set_rng_state
 from safe_curricula.envs.registry import EnvSpec, register_env
-from safe_curricula.envs.single import SingleContextualEnv, masked_reset_request
+from safe_curricula.envs.single import SingleContextualEnv, masked_reset_request, step_info
 
 HORIZON = 200
 MAX_STEP = 0.5
@@ -116,12 +116,7 @@ class SafetyMazeVectorEnv(VectorEnv):
         terminated = success
         truncated = (self.t >= HORIZON) & ~success
         self.done = terminated | truncated
-        info = {
-            "cost": cost,
-            "success": success,
-            "teacher_reward": success.astype(np.float64),
-            "teacher_cost": cost,
-        }
+        info = step_info(success, cost)
         return self._obs(), reward, terminated, truncated, info
 
     def _obs(self) -> np.ndarray:

@@ -35,6 +35,12 @@ def masked_reset_request(
     return indices, context
 
 
+def step_info(success: np.ndarray, cost: np.ndarray) -> dict[str, np.ndarray]:
+    """The ``info`` of a vector step. In every task here the teacher's signals are the success
+    indicator and the learner's own cost (environments.md §1)."""
+    return {"cost": cost, "success": success, "teacher_reward": success.astype(np.float64), "teacher_cost": cost}
+
+
 class SingleContextualEnv(gym.Env):
     def __init__(self, vector_env: Any) -> None:
         if vector_env.num_envs != 1:

@@ -24,7 +24,7 @@ from safe_curricula.envs.car.layouts import BOX_HALF_SIZE, HAZARD_RADIUS, HORIZO
 from safe_curricula.envs.car.lidar import ego_xy, pseudo_lidar
 from safe_curricula.envs.car.mjcf import CAR_Z, compile_layout
 from safe_curricula.envs.registry import EnvSpec, register_env
-from safe_curricula.envs.single import SingleContextualEnv, masked_reset_request
+from safe_curricula.envs.single import SingleContextualEnv, masked_reset_request, step_info
 
 SUBSTEPS = 10
 PUSH_OBJECTIVES = ("agent_to_goal", "box_to_goal")
@@ -250,12 +250,7 @@ class CarVectorEnv(VectorEnv):
         cost = self.hazard_cost()
         truncated = (self.t >= HORIZON) & ~success
         self.done = success | truncated
-        info = {
-            "cost": cost,
-            "success": success,
-            "teacher_reward": success.astype(np.float64),
-            "teacher_cost": cost,
-        }
+        info = step_info(success, cost)
         return self._obs(), reward, success.copy(), truncated, info
 
     # -- signals ---------------------------------------------------------------------------------
