@@ -154,7 +154,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"safe-curricula: error: {exc}", file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyboardInterrupt:
-        print("safe-curricula: interrupted; resume with --resume (finished checkpoints are kept)", file=sys.stderr)
+        how = "rerun the same command" if args.command == "grid" else "add --resume to the same command"
+        print(f"safe-curricula: interrupted; to continue, {how} (finished checkpoints are kept)", file=sys.stderr)
         return 130
 
 

@@ -49,3 +49,8 @@ def test_bad_studies_are_rejected_with_the_reason(tmp_path, text, fragment):
 def test_unknown_study_name():
     with pytest.raises(ConfigError, match="unknown study 'nope'"):
         load_study("nope")
+
+
+def test_runs_are_seed_major_so_a_partial_grid_is_balanced(tiny_study):
+    study = load_study(str(tiny_study("s", ["default", "uniform"], seeds=(1, 2))))
+    assert [(r.seed, r.curriculum) for r in study.runs] == [(1, "default"), (1, "uniform"), (2, "default"), (2, "uniform")]

@@ -46,11 +46,9 @@ def load_study(name_or_path: str, overrides: Mapping[str, Any] | None = None, se
     if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) for s in seeds):
         raise ConfigError(f"study '{name}': 'seeds' must be a non-empty list of integers")
     shared = _merge({"env": spec.get("env", "maze")}, spec.get("overrides") or {})
-    runs = []
-    for entry in entries:
-        for seed in seeds:
-            base = _merge(shared, entry)
-            runs.append(resolve_config(base, _merge(dict(overrides or {}), {"seed": seed})))
+    # seed-major order: a grid stopped part-way leaves every method with the same finished seeds
+    runs = [resolve_config(_merge(shared, entry), _merge(dict(overrides or {}), {"seed": seed}))
+            for seed in seeds for entry in entries]
     names = [run.run_name() for run in runs]
     duplicates = {n for n in names if names.count(n) > 1}
     if duplicates:
