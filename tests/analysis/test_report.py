@@ -9,7 +9,7 @@ from analysis_support import write_run
 
 from safe_curricula.analysis import plots
 from safe_curricula.analysis.metrics import CURVES, ContextSnapshot
-from safe_curricula.analysis.report import build_report, snapshot_selection
+from safe_curricula.analysis.report import build_report, progression_iterations, snapshot_selection
 from safe_curricula.envs.registry import curriculum_task
 
 METHODS = {"scg": (1.0, 0.5), "currot": (2.0, 3.0), "default": (4.0,)}  # per method: one scale per seed
@@ -99,3 +99,8 @@ def test_snapshot_selection_favours_early_training():
     assert snapshot_selection(list(range(5, 505, 5)), 4) == [5, 25, 110, 500]
     assert snapshot_selection([5, 10], 4) == [5, 10]
     assert snapshot_selection([], 4) == []
+
+
+def test_progression_uses_the_papers_iterations_when_the_run_has_them():
+    assert progression_iterations(list(range(5, 505, 5))) == [10, 50, 100, 450]
+    assert progression_iterations(list(range(5, 105, 5))) == snapshot_selection(list(range(5, 105, 5)), 4)

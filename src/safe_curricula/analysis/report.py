@@ -43,6 +43,7 @@ from safe_curricula.errors import UserError
 PAPER_ENVS = ("maze", "goal", "push")
 MAP_ENV = "maze"  # the env whose progression is drawn on its map
 PROGRESSION_COLUMNS = 4  # snapshots per method on the maze map, as in the paper's Fig. 3
+PAPER_PROGRESSION = (10, 50, 100, 450)  # the iterations of the paper's Safety-Maze progression figure
 #: Table columns: metric key and heading; the first table shows mean ± SE, the second IQM [95% CI].
 TABLE_METRICS = (
     ("success", "success"), ("return", "return"), ("cost", "cost"), ("cv_regret", "CV regret"),
@@ -210,7 +211,7 @@ def _progression_row(entry: MethodRuns, few: bool, warnings: list[str]) -> Progr
     """The lowest seed's snapshots (the paper shows seed 1); ``few`` picks a handful of them."""
     run = min(entry.runs, key=lambda r: r.seed)
     available = list(run.snapshot_paths)
-    iterations = snapshot_selection(available, PROGRESSION_COLUMNS) if few else available
+    iterations = progression_iterations(available) if few else available
     if not iterations:
         warnings.append(f"run '{run.name}': no curriculum snapshots, left out of the progression figure")
         return None
@@ -222,11 +223,18 @@ def _progression_row(entry: MethodRuns, few: bool, warnings: list[str]) -> Progr
     return ProgressionRow(entry.method, run.seed, source, snapshots)
 
 
+def progression_iterations(available: Sequence[int]) -> list[int]:
+    """The paper's iterations when the run has snapshots of all of them, else a geometric pick."""
+    if set(PAPER_PROGRESSION) <= set(available):
+        return list(PAPER_PROGRESSION)
+    return snapshot_selection(available, PROGRESSION_COLUMNS)
+
+
 def snapshot_selection(available: Sequence[int], count: int) -> list[int]:
     """``count`` snapshot iterations spaced geometrically, as curricula move most early on.
 
-    With 100 snapshots every 5 iterations this picks iterations 5, 25, 110, 500 (the paper
-    shows 10, 50, 100, 450).
+    With 100 snapshots every 5 iterations this would pick iterations 5, 25, 110, 500; used for
+    runs too short for the paper's iterations.
     """
     if not available:
         return []
