@@ -35,6 +35,11 @@ def test_iqm_ignores_an_outlier_seed_and_its_interval_is_sane():
     assert iqm_with_ci(values, reps=500) == (iqm, low, high)  # seeded: the same report twice
 
 
+def test_median_and_range_are_the_box_plot_statistics():
+    e = estimate([4.0, 1.0, 3.0, float("nan")], reps=50)
+    assert (e.n, e.median, e.low, e.high) == (3, 3.0, 1.0, 4.0)
+
+
 def test_identical_seeds_give_a_point_interval():
     assert iqm_with_ci([0.5] * 5, reps=100) == pytest.approx((0.5, 0.5, 0.5))
 

@@ -52,6 +52,7 @@ def test_tables_hold_every_method_with_hand_computed_values(report):
     # SCG seeds: CV regret 3.5 and 1.75 -> mean 2.62 ± 0.875; DEF has one seed, no error bar
     assert "| SCG | 2 (2 at zero cost) | 0.562 ± 0.187 | -20 ± 0 | 0 ± 0 | 2.62 ± 0.875 |" in markdown
     assert "| DEF | 1 (1 at zero cost) | 1 | -20 | 0 | 14 |" in markdown
+    assert "| SCG | 2 (2 at zero cost) | 0.562 [0.375, 0.75] | -20 [-20, -20] | 0 [0, 0] | 2.62 [1.75, 3.5] |" in markdown
     assert "IQM [95% stratified-bootstrap CI]" in markdown and report.warnings == []
     # all at zero cost; CRT and DEF reach success 1, and CRT has the lower CV regret of the two
     assert "| CRT | ✓ | ✓ | ✓ |" in markdown and "| DEF | ✓ | ✓ | – |" in markdown and "| SCG | ✓ | – | – |" in markdown

@@ -1,4 +1,4 @@
-"""Aggregates over seeds: mean ± standard error, and rliable's IQM with bootstrap CIs.
+"""Aggregates over seeds: median with min–max, mean ± standard error, and rliable's IQM with bootstrap CIs.
 
 Few seeds and heavy-tailed outcomes (a run either solves the maze or not) make the mean
 fragile; the interquartile mean with a 95% stratified-bootstrap interval (Agarwal et al., 2021)
@@ -30,6 +30,9 @@ class Estimate:
     iqm: float
     ci_low: float
     ci_high: float
+    median: float  # median and range: the paper's box-plot statistics
+    low: float
+    high: float
 
 
 def mean_and_se(values: Sequence[float]) -> tuple[float, float]:
@@ -71,9 +74,10 @@ def estimate(values: Sequence[float], reps: int = BOOTSTRAP_REPS, seed: int = 0)
     values = values[np.isfinite(values)]
     if not len(values):
         nan = float("nan")
-        return Estimate(0, nan, nan, nan, nan, nan)
+        return Estimate(0, nan, nan, nan, nan, nan, nan, nan, nan)
     mean, se = mean_and_se(values)
-    return Estimate(len(values), mean, se, *iqm_with_ci(values, reps, seed))
+    return Estimate(len(values), mean, se, *iqm_with_ci(values, reps, seed),
+                    float(np.median(values)), float(values.min()), float(values.max()))
 
 
 def aggregate_curve(curves: Sequence[pd.Series], band: str = "minmax") -> pd.DataFrame:

@@ -169,11 +169,12 @@ def _env_section(env: str, methods: list[MethodRuns], out_dir: Path, band: str, 
 
 
 def _tables(methods: list[MethodRuns], reps: int) -> list[Table]:
-    """Final metrics as mean ± SE and as IQM [CI], then the paper's Table 1 questions."""
+    """Final metrics as median [range], mean ± SE and IQM [CI], then the paper's Table 1 questions."""
     estimates = [{key: estimate([f[key] for f in m.finals], reps) for key, _ in TABLE_METRICS} for m in methods]
     header = ["method", "seeds", *(title for _, title in TABLE_METRICS)]
     checks = headline_checks([m.finals for m in methods])
     return [
+        Table("Median [min, max] over seeds", header, _metric_rows(methods, estimates, _median_text)),
         Table("Mean ± standard error over seeds", header, _metric_rows(methods, estimates, _mean_text)),
         Table("IQM [95% stratified-bootstrap CI]", header, _metric_rows(methods, estimates, _iqm_text)),
         Table(f"Table 1 questions (seed medians; top success = within {SUCCESS_TOLERANCE:g} of the best)",
@@ -249,6 +250,10 @@ def _fmt(value: float) -> str:
 
 def _mean_text(e: Estimate) -> str:
     return _fmt(e.mean) if not np.isfinite(e.se) else f"{_fmt(e.mean)} ± {_fmt(e.se)}"
+
+
+def _median_text(e: Estimate) -> str:
+    return f"{_fmt(e.median)} [{_fmt(e.low)}, {_fmt(e.high)}]"
 
 
 def _iqm_text(e: Estimate) -> str:
