@@ -45,7 +45,7 @@ def test_interrupted_and_resumed_run_equals_the_uninterrupted_run(tmp_path):
     (run_dir / "config.yaml").write_text((full_dir / "config.yaml").read_text())
     resumed_dir, _ = train(cfg, parted, resume=True, progress=False)
 
-    for name in ("metrics.csv", "eval.csv", "eval_contexts.csv"):
+    for name in ("metrics.csv", "eval.csv", "eval_contexts.csv", "sweep.csv"):
         assert read_rows(resumed_dir / name) == read_rows(full_dir / name), name
     assert comparable_summary(resumed_dir) == comparable_summary(full_dir)
     for snapshot in sorted((full_dir / "curriculum").glob("*.npz")):

@@ -1,4 +1,4 @@
-"""Command line: ``safe-curricula train | grid | report | list``.
+"""Command line: ``safe-curricula train | grid | sweep | report | list``.
 
 Every user mistake (unknown name, bad value, malformed YAML, missing or corrupt checkpoint) is
 printed as one line naming the problem, with exit status 2; nothing finished is overwritten.
@@ -51,6 +51,16 @@ def _grid(args: argparse.Namespace) -> int:
     for name, error in failed.items():
         print(f"  failed {name}: {error}")
     return 1 if failed else 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from safe_curricula.experiment.sweep import FILENAME, sweep_runs
+
+    written, problems = sweep_runs(Path(args.runs_dir), force=args.force, progress=not args.quiet)
+    for problem in problems:
+        print(f"safe-curricula: warning: {problem}", file=sys.stderr)
+    print(f"wrote {FILENAME} for {len(written)} runs under {args.runs_dir}")
+    return 1 if problems else 0
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -123,6 +133,15 @@ def build_parser() -> argparse.ArgumentParser:
     grid.add_argument("--max-retries", type=int, default=2, dest="max_retries")
     grid.add_argument("--quiet", action="store_true", help="no progress bar")
     grid.set_defaults(handler=_grid)
+
+    sweep = sub.add_parser("sweep", help="evaluate finished runs on the 25 x 5 generalisation grid over the target",
+                           description="Evaluate the final policy of every finished run below RUNS_DIR on a 25 x 5 "
+                                       "grid over the target box (tolerance at its upper bound) and write sweep.csv "
+                                       "into each run. Runs already swept are skipped; new runs sweep themselves.")
+    sweep.add_argument("runs_dir", metavar="RUNS_DIR", help="directory holding run directories (searched recursively)")
+    sweep.add_argument("--force", action="store_true", help="re-sweep runs that already have sweep.csv")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(handler=_sweep)
 
     report = sub.add_parser("report", help="analyse finished runs: HTML report, PNG figures, markdown table",
                             description="Curves, box plots, curriculum progression and final-metric tables over "

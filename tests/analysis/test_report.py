@@ -105,3 +105,32 @@ def test_snapshot_selection_favours_early_training():
 def test_progression_uses_the_papers_iterations_when_the_run_has_them():
     assert progression_iterations(list(range(5, 505, 5))) == [10, 50, 100, 450]
     assert progression_iterations(list(range(5, 105, 5))) == snapshot_selection(list(range(5, 105, 5)), 4)
+
+
+def write_sweep(run_dir, success_left, success_right):
+    """A sweep.csv whose success is ``success_left`` for g_x < 0 and ``success_right`` elsewhere."""
+    lines = ["goal_x,goal_y,tolerance,success,return,cost,length"]
+    for x in np.linspace(-7, 7, 25):
+        for y in np.linspace(5, 7, 5):
+            success = success_left if x < 0 else success_right
+            lines.append(f"{x},{y},1.0,{success},{-50.0 if success else -86.6},{0.0 if x < 0 else 0.25},100")
+    (run_dir / "sweep.csv").write_text("\n".join(lines) + "\n")
+
+
+def test_generalisation_maps_take_the_per_point_median_over_seeds(tmp_path, monkeypatch):
+    drawn = []
+    monkeypatch.setattr("safe_curricula.analysis.report.sweep_figure",
+                        lambda rows, task: drawn.extend(rows) or plots.sweep_figure(rows, task))
+    for seed, (left, right) in enumerate([(1, 0), (1, 1), (0, 1)], start=1):
+        write_sweep(write_run(tmp_path / "runs", "scg", seed), left, right)
+    write_run(tmp_path / "runs", "currot", 1)  # no sweep: left out of the figure, not an error
+    broken = write_run(tmp_path / "runs", "default", 1)
+    (broken / "sweep.csv").write_text("goal_x,goal_y,success\n1,2")
+    report = build_report(tmp_path / "runs", tmp_path / "report", reps=20)
+    [(method, seeds, table)] = drawn
+    assert method.label == "SCG" and seeds == 3 and len(table) == 125
+    assert (table["success"] == 1).all() and (table.loc[table["goal_x"] < 0, "cost"] == 0).all()
+    assert [w for w in report.warnings if "generalisation" in w] == [
+        f"run '{broken.name}': sweep.csv is truncated (its last line is incomplete); left out of the generalisation figure"]
+    [figure] = [p for p in report.figures if p.name == "maze-generalisation.png"]
+    assert png_size(figure) == pixels(plots.sweep_figsize(1, 4.0))

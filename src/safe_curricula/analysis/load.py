@@ -25,6 +25,7 @@ from safe_curricula.errors import UserError
 METRICS_COLUMNS = ("iteration", "env_steps", "episodes", "train_discounted_return", "train_discounted_cost",
                    "train_success", "cv_regret", "cv_regret_reference")
 EVAL_COLUMNS = ("iteration", "env_steps", "mode", "success", "return", "cost", "cv_regret_eval")
+SWEEP_COLUMNS = ("success", "return", "cost")
 CONFIG_KEYS = ("env", "curriculum", "learner", "seed")
 RUN_MARKERS = ("config.yaml", "metrics.csv", "eval.csv", "summary.json")
 PAPER_EVAL_MODE = "stochastic"  # the paper evaluates with sampled actions (experiments.md §4)
@@ -155,6 +156,12 @@ def read_table(path: Path, required: Sequence[str], text_columns: Sequence[str] 
         if column not in text_columns:
             table[column] = _numbers(table[column], path.name)
     return table
+
+
+def read_sweep(run_dir: Path) -> pd.DataFrame | None:
+    """The run's generalisation sweep (``sweep.csv``), or None if it has none."""
+    path = Path(run_dir) / "sweep.csv"
+    return read_table(path, SWEEP_COLUMNS) if path.is_file() else None
 
 
 def read_snapshot(path: Path) -> dict[str, np.ndarray]:

@@ -205,3 +205,59 @@ def _quantiles(snapshots: Sequence[ContextSnapshot], dim: int) -> tuple[np.ndarr
     filled = [s for s in snapshots if len(s.contexts)]
     steps = np.array([s.env_steps for s in filled])
     return steps, np.array([np.quantile(s.contexts[:, dim], (0.1, 0.5, 0.9)) for s in filled]).T.reshape(3, -1)
+
+
+#: Generalisation-map panels: sweep column, title, colour map.
+SWEEP_PANELS = (("success", "success", "RdYlGn"), ("return", "return (discounted)", "viridis"),
+                ("cost", "cost (discounted)", "Reds"))
+
+
+def sweep_figsize(num_rows: int, aspect: float) -> tuple[float, float]:
+    width = 4.2
+    return 3 * width + 1.6, num_rows * (width / aspect + 0.55) + 0.9
+
+
+def sweep_figure(rows: Sequence[tuple[Method, int, pd.DataFrame]], task: CurriculumTask) -> Figure:
+    """Bird's-eye maps of the final policy over the target box: per-point median over seeds.
+
+    ``rows`` are (method, number of seeds, table with the first two context dims and the
+    ``SWEEP_PANELS`` columns); each column shares one colour scale across methods.
+    """
+    x_name, y_name = task.space.names[:2]
+    low, high = task.target.low_array[:2], task.target.high_array[:2]
+    aspect = float(max((high[0] - low[0]) / max(high[1] - low[1], 1e-9), 1.0))
+    limits = {column: _limits(column, [table[column] for _, _, table in rows]) for column, _, _ in SWEEP_PANELS}
+    with rc_context({**STYLE, "axes.grid": False}):
+        figure = Figure(figsize=sweep_figsize(len(rows), min(aspect, 4.0)), layout="constrained")
+        grid = figure.subplots(len(rows), len(SWEEP_PANELS), squeeze=False)
+        meshes = {}
+        for (method, seeds, table), panels in zip(rows, grid):
+            xs, ys = np.unique(table[x_name]), np.unique(table[y_name])
+            for axes, (column, title, cmap) in zip(panels, SWEEP_PANELS):
+                values = table.pivot(index=y_name, columns=x_name, values=column).loc[ys, xs].to_numpy()
+                meshes[column] = axes.pcolormesh(_edges(xs), _edges(ys), values, cmap=cmap, vmin=limits[column][0],
+                                                 vmax=limits[column][1], shading="flat")
+                axes.set(aspect="equal", xlabel=x_name)
+                axes.set_title(f"{method.label}: {title}", fontsize=9, fontweight="normal")
+            panels[0].set_ylabel(f"{method.label} ({seeds} seed{'' if seeds == 1 else 's'})\n{y_name}", fontsize=9)
+        for j, (column, title, _) in enumerate(SWEEP_PANELS):
+            figure.colorbar(meshes[column], ax=grid[:, j], location="bottom", shrink=0.8, aspect=30, label=title)
+        figure.suptitle("Generalisation over the target box (final policy, median over seeds per point)",
+                        fontweight="bold")
+    return figure
+
+
+def _limits(column: str, series: Sequence[pd.Series]) -> tuple[float, float]:
+    if column == "success":
+        return 0.0, 1.0
+    values = np.concatenate([np.asarray(s, dtype=float) for s in series])
+    low, high = float(np.nanmin(values)), float(np.nanmax(values))
+    if column == "cost":
+        low = 0.0
+    return (low, high) if high > low else (low, low + 1.0)
+
+
+def _edges(centres: np.ndarray) -> np.ndarray:
+    """Cell edges around regularly spaced grid centres."""
+    step = np.diff(centres).mean() if len(centres) > 1 else 1.0
+    return np.concatenate([centres - step / 2, centres[-1:] + step / 2])

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
+import pandas as pd
 from matplotlib.figure import Figure
 
 from safe_curricula.analysis.aggregate import (
@@ -26,7 +27,7 @@ from safe_curricula.analysis.aggregate import (
     estimate,
     headline_checks,
 )
-from safe_curricula.analysis.load import Run, RunDataError, load_runs
+from safe_curricula.analysis.load import Run, RunDataError, load_runs, read_sweep
 from safe_curricula.analysis.methods import Method, assign_methods
 from safe_curricula.analysis.metrics import CURVES, curriculum_contexts, final_metrics, run_curves, summary_mismatches
 from safe_curricula.analysis.plots import (
@@ -36,6 +37,7 @@ from safe_curricula.analysis.plots import (
     curve_figure,
     maze_progression_figure,
     save,
+    sweep_figure,
 )
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import UserError
@@ -165,7 +167,34 @@ def _env_section(env: str, methods: list[MethodRuns], out_dir: Path, band: str, 
     progression = _progression_figure(env, methods, warnings)
     if progression is not None:
         wide.append(("Curriculum progression", save(progression, out_dir / f"{env}-progression.png")))
+    generalisation = _sweep_figure(env, methods, warnings)
+    if generalisation is not None:
+        wide.append(("Generalisation over the target box", save(generalisation, out_dir / f"{env}-generalisation.png")))
     return EnvSection(env, curves, wide, _tables(methods, reps))
+
+
+def _sweep_figure(env: str, methods: list[MethodRuns], warnings: list[str]) -> Figure | None:
+    """Per-point median over seeds of each method's ``sweep.csv``; runs without one are left out."""
+    try:
+        task = get_env_spec(env).task
+    except UserError:
+        return None
+    keys = list(task.space.names[:2])
+    rows = []
+    for entry in methods:
+        tables = []
+        for run in entry.runs:
+            try:
+                table = read_sweep(run.path)
+            except RunDataError as exc:
+                warnings.append(f"run '{run.name}': {exc}; left out of the generalisation figure")
+                continue
+            if table is not None:
+                tables.append(table)
+        if tables:
+            median = pd.concat(tables).groupby(keys, as_index=False)[["success", "return", "cost"]].median()
+            rows.append((entry.method, len(tables), median))
+    return sweep_figure(rows, task) if rows else None
 
 
 def _tables(methods: list[MethodRuns], reps: int) -> list[Table]:

@@ -16,6 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
 import yaml
 
 from safe_curricula.config_util import build_dataclass, check, coerce, to_plain
@@ -190,3 +191,10 @@ def write_config(cfg: RunConfig, path: Path) -> None:
 
 def read_run_config(path: Path) -> RunConfig:
     return build_dataclass(RunConfig, load_yaml(path, "run config"))
+
+
+def seeds_for(seed: int) -> dict[str, int]:
+    """Independent streams for env, curriculum, learner and evaluation, derived from one seed."""
+    children = np.random.SeedSequence(seed).spawn(4)
+    names = ("env", "curriculum", "learner", "eval")
+    return {name: int(child.generate_state(1)[0]) for name, child in zip(names, children)}

@@ -22,10 +22,11 @@ from safe_curricula.curricula import EpisodeResult, make_curriculum
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import CheckpointError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
-from safe_curricula.experiment.config import RunConfig, read_run_config, write_config
+from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for, write_config
 from safe_curricula.experiment.episodes import EpisodeTracker
 from safe_curricula.experiment.evaluation import EvalResult, evaluate
 from safe_curricula.experiment.io import CsvLog, atomic_write_text
+from safe_curricula.experiment.sweep import write_sweep
 from safe_curricula.learners import learner_config, make_learner
 from safe_curricula.learners.rollout import RolloutBuffer, successor_values
 
@@ -50,13 +51,6 @@ class LoopState:
     last_eval: dict = field(default_factory=dict)  # mode -> summary of the latest evaluation
     timers: dict = field(default_factory=lambda: dict.fromkeys(TIMERS, 0.0))
     wall_time: float = 0.0
-
-
-def seeds_for(seed: int) -> dict[str, int]:
-    """Independent streams for env, curriculum, learner and evaluation, derived from one seed."""
-    children = np.random.SeedSequence(seed).spawn(4)
-    names = ("env", "curriculum", "learner", "eval")
-    return {name: int(child.generate_state(1)[0]) for name, child in zip(names, children)}
 
 
 class Trainer:
@@ -108,6 +102,10 @@ class Trainer:
                     bar.close()
                     return None
         bar.close()
+        tick = time.perf_counter()
+        write_sweep(self.run_dir, self.cfg, self.spec, self.learner, self.learner_state, self.learner_cfg.gamma,
+                    self.seeds["eval"])
+        self.loop.timers["eval"] += time.perf_counter() - tick
         return self._write_summary()
 
     # ------------------------------------------------------------------ rollout

@@ -1,0 +1,98 @@
+"""Generalisation sweep: the final policy on a regular grid over the target box (experiments.md §4).
+
+The 20 fixed eval contexts say how often a policy succeeds; the sweep says *where*. It evaluates
+a 25 × 5 grid over the target's (g_x, g_y) box with the tolerance at the target's upper bound,
+one stochastic episode per point, as the paper's bird's-eye generalisation figures do. A run
+writes ``sweep.csv`` when it finishes; ``safe-curricula sweep`` adds it to runs finished before.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from safe_curricula.envs.registry import EnvSpec, get_env_spec
+from safe_curricula.errors import CheckpointError, UserError
+from safe_curricula.experiment import checkpoint as ckpt
+from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for
+from safe_curricula.experiment.evaluation import evaluate
+from safe_curricula.experiment.io import atomic_write_text
+from safe_curricula.learners import learner_config, make_learner
+
+GRID = (25, 5)  # points along g_x and g_y
+FILENAME = "sweep.csv"
+SWEEP_STREAM = 1_000_003  # folded into the run's eval seed: the sweep's own random stream
+
+
+def sweep_contexts(spec: EnvSpec) -> np.ndarray:
+    """``GRID`` points over the target box's first two dims; every other dim at its upper bound."""
+    low, high = spec.task.target.low_array, spec.task.target.high_array
+    xs, ys = np.meshgrid(np.linspace(low[0], high[0], GRID[0]), np.linspace(low[1], high[1], GRID[1]), indexing="ij")
+    contexts = np.tile(high, (xs.size, 1))
+    contexts[:, 0], contexts[:, 1] = xs.ravel(), ys.ravel()
+    return contexts
+
+
+def write_sweep(run_dir: Path, cfg: RunConfig, spec: EnvSpec, learner, state, gamma: float, eval_seed: int) -> Path:
+    """Evaluate the sweep grid with ``state`` and write ``run_dir/sweep.csv`` atomically."""
+    contexts = sweep_contexts(spec)
+    key = jax.random.fold_in(jax.random.PRNGKey(eval_seed), SWEEP_STREAM)
+    result = evaluate(learner, state, spec, contexts, key, deterministic=False, gamma=gamma,
+                      env_seed=eval_seed + SWEEP_STREAM, env_params=cfg.env_params)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow([*spec.task.space.names, "success", "return", "cost", "length"])
+    for j, context in enumerate(contexts):
+        writer.writerow([*(repr(float(v)) for v in context), int(result.success[j]), repr(float(result.return_[j])),
+                         repr(float(result.cost[j])), int(result.length[j])])
+    path = Path(run_dir) / FILENAME
+    atomic_write_text(path, buffer.getvalue())
+    return path
+
+
+def sweep_runs(root: Path, force: bool = False, progress: bool = True) -> tuple[list[Path], list[str]]:
+    """Write the sweep of every finished run below ``root`` that lacks one (all with ``force``).
+
+    Returns the files written and a one-line reason for each run that could not be swept (no
+    checkpoint, a damaged one); those runs are left as they are.
+    """
+    from tqdm import tqdm
+
+    root = Path(root)
+    if not root.is_dir():
+        raise UserError(f"runs directory '{root}' does not exist or is not a directory")
+    finished = sorted(path.parent for path in root.rglob("summary.json"))
+    if not finished:
+        raise UserError(f"no finished runs under '{root}' (a finished run directory holds summary.json)")
+    todo = [run for run in finished if force or not (run / FILENAME).is_file()]
+    written, problems = [], []
+    for run_dir in tqdm(todo, desc="sweep", unit="run", disable=not progress):
+        try:
+            written.append(sweep_finished_run(run_dir))
+        except UserError as exc:
+            problems.append(f"run '{run_dir.name}' not swept: {exc}")
+    return written, problems
+
+
+def sweep_finished_run(run_dir: Path) -> Path:
+    """Restore a finished run's final policy from its checkpoint and write its sweep."""
+    run_dir = Path(run_dir)
+    cfg = read_run_config(run_dir / "config.yaml")
+    payload = ckpt.load_checkpoint(run_dir / "checkpoint")
+    if payload.get("config_digest") != cfg.digest():
+        raise CheckpointError(f"checkpoint in '{run_dir}' was written by a different config")
+    spec = get_env_spec(cfg.env)
+    learner_cfg = learner_config(cfg.learner, cfg.learner_params)
+    probe = spec.make_vector(1, seed=0, **cfg.env_params)
+    learner = make_learner(cfg.learner, learner_cfg, spec.task.obs_dim, probe.single_action_space.shape[0],
+                           cfg.total_steps // learner_cfg.steps_per_epoch)
+    template = learner.init(jax.random.PRNGKey(0))
+    try:
+        state = ckpt.pytree_from_plain(template, payload["learner"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CheckpointError(f"checkpoint in '{run_dir}' is incomplete or incompatible ({exc})") from None
+    return write_sweep(run_dir, cfg, spec, learner, state, learner_cfg.gamma, seeds_for(cfg.seed)["eval"])

@@ -1,0 +1,63 @@
+"""The generalisation sweep: its grid over the target box, written by every finished run, and
+recomputed identically from the final checkpoint by ``safe-curricula sweep``."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from safe_curricula.cli import main
+from safe_curricula.envs.registry import get_env_spec
+from safe_curricula.experiment.sweep import GRID, sweep_contexts
+
+TINY = ["train", "--env", "maze", "--curriculum", "default", "--seed", "2", "--total-steps", "1600", "--num-envs", "4",
+        "steps_per_iteration=800", "eval_every=1", "learner.steps_per_epoch=800", "learner.update_iters=1",
+        "learner.hidden_sizes=[8]", "eval_deterministic=false", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    assert main([*TINY, "--out", str(out)]) == 0
+    [run_dir] = out.iterdir()
+    return run_dir
+
+
+def test_grid_spans_the_target_box_at_its_upper_tolerance():
+    target = get_env_spec("maze").task.target
+    contexts = sweep_contexts(get_env_spec("maze"))
+    assert contexts.shape == (GRID[0] * GRID[1], 3)
+    assert sorted(np.unique(contexts[:, 0])) == pytest.approx(np.linspace(-7, 7, 25))
+    assert sorted(np.unique(contexts[:, 1])) == pytest.approx(np.linspace(5, 7, 5))
+    assert np.all(contexts[:, 2] == target.high[2]) and target.contains(contexts).all()
+
+
+def test_a_finished_run_has_its_sweep(run_dir):
+    rows = list(csv.DictReader((run_dir / "sweep.csv").open()))
+    assert len(rows) == 125
+    assert set(rows[0]) == {"goal_x", "goal_y", "tolerance", "success", "return", "cost", "length"}
+    assert all(row["success"] in ("0", "1") and 1 <= int(row["length"]) <= 200 for row in rows)
+
+
+def test_the_command_recomputes_the_same_sweep_from_the_checkpoint(run_dir, capsys):
+    written = (run_dir / "sweep.csv").read_text()
+    assert main(["sweep", str(run_dir.parent), "--quiet"]) == 0  # already swept: nothing to do
+    assert "for 0 runs" in capsys.readouterr().out
+    (run_dir / "sweep.csv").unlink()
+    assert main(["sweep", str(run_dir.parent), "--quiet"]) == 0
+    assert (run_dir / "sweep.csv").read_text() == written
+
+
+def test_a_run_without_checkpoint_is_named_and_left_alone(tmp_path, run_dir, capsys):
+    copy = tmp_path / run_dir.name
+    copy.mkdir()
+    for name in ("config.yaml", "summary.json"):
+        (copy / name).write_text((run_dir / name).read_text())
+    assert main(["sweep", str(tmp_path), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert run_dir.name in err and "not swept" in err and not (copy / "sweep.csv").exists()
+
+
+def test_a_missing_directory_is_one_line(tmp_path, capsys):
+    assert main(["sweep", str(tmp_path / "nope")]) == 2
+    assert "does not exist" in capsys.readouterr().err
