@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import io
 from pathlib import Path
+from typing import Any
 
 import jax
 import numpy as np
@@ -78,8 +79,8 @@ def sweep_runs(root: Path, force: bool = False, progress: bool = True) -> tuple[
     return written, problems
 
 
-def sweep_finished_run(run_dir: Path) -> Path:
-    """Restore a finished run's final policy from its checkpoint and write its sweep."""
+def restore_final_policy(run_dir: Path) -> tuple[RunConfig, EnvSpec, Any, Any, float]:
+    """A finished run's config, env spec, learner, final learner state (from its checkpoint) and γ."""
     run_dir = Path(run_dir)
     cfg = read_run_config(run_dir / "config.yaml")
     payload = ckpt.load_checkpoint(run_dir / "checkpoint")
@@ -95,4 +96,10 @@ def sweep_finished_run(run_dir: Path) -> Path:
         state = ckpt.pytree_from_plain(template, payload["learner"])
     except (KeyError, TypeError, ValueError) as exc:
         raise CheckpointError(f"checkpoint in '{run_dir}' is incomplete or incompatible ({exc})") from None
-    return write_sweep(run_dir, cfg, spec, learner, state, learner_cfg.gamma, seeds_for(cfg.seed)["eval"])
+    return cfg, spec, learner, state, learner_cfg.gamma
+
+
+def sweep_finished_run(run_dir: Path) -> Path:
+    """Restore a finished run's final policy from its checkpoint and write its sweep."""
+    cfg, spec, learner, state, gamma = restore_final_policy(run_dir)
+    return write_sweep(run_dir, cfg, spec, learner, state, gamma, seeds_for(cfg.seed)["eval"])
