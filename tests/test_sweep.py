@@ -10,17 +10,10 @@ from safe_curricula.cli import main
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.experiment.sweep import GRID, sweep_contexts
 
-TINY = ["train", "--env", "maze", "--curriculum", "default", "--seed", "2", "--total-steps", "1600", "--num-envs", "4",
-        "steps_per_iteration=800", "eval_every=1", "learner.steps_per_epoch=800", "learner.update_iters=1",
-        "learner.hidden_sizes=[8]", "eval_deterministic=false", "--quiet"]
-
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("runs")
-    assert main([*TINY, "--out", str(out)]) == 0
-    [run_dir] = out.iterdir()
-    return run_dir
+def run_dir(train_tiny):
+    return train_tiny(2)
 
 
 def test_grid_spans_the_target_box_at_its_upper_tolerance():

@@ -10,19 +10,11 @@ from tensorboardX.proto import event_pb2
 from safe_curricula.analysis.load import load_run, read_table
 from safe_curricula.analysis.metrics import final_metrics, summary_mismatches
 from safe_curricula.analysis.report import build_report
-from safe_curricula.cli import main
-
-TINY = ["train", "--env", "maze", "--curriculum", "default", "--seed", "1", "--total-steps", "1600", "--num-envs", "4",
-        "steps_per_iteration=800", "eval_every=1", "learner.steps_per_epoch=800", "learner.update_iters=1",
-        "learner.hidden_sizes=[8]", "eval_deterministic=false", "--quiet", "--tensorboard"]
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("runs")
-    assert main([*TINY, "--out", str(out)]) == 0
-    [run_dir] = out.iterdir()
-    return run_dir
+def run_dir(train_tiny):
+    return train_tiny(1, "--tensorboard")
 
 
 def read_scalars(path):
