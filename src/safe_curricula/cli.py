@@ -40,7 +40,7 @@ def _grid(args: argparse.Namespace) -> int:
     from safe_curricula.experiment.grid import run_grid
     from safe_curricula.experiment.studies import load_study
 
-    seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else None
+    seeds = _seed_list(args.seeds, "--seeds") if args.seeds else None
     study = load_study(args.study, parse_overrides(args.overrides), seeds)
     out = Path(args.out or f"runs/{study.name}")
     print(f"study {study.name}: {len(study.runs)} runs -> {out} ({args.backend} backend)")
@@ -63,6 +63,13 @@ def _sweep(args: argparse.Namespace) -> int:
     return 1 if problems else 0
 
 
+def _seed_list(text: str, flag: str) -> list[int]:
+    try:
+        return [int(item) for item in text.split(",")]
+    except ValueError:
+        raise UserError(f"{flag} takes comma-separated integers, got '{text}'") from None
+
+
 def _report(args: argparse.Namespace) -> int:
     try:
         from safe_curricula.analysis.report import build_report
@@ -70,7 +77,8 @@ def _report(args: argparse.Namespace) -> int:
         raise UserError(f"report needs the extra ({exc.name} is missing): pip install 'safe-curricula[analysis]'") from None
 
     out = Path(args.out) if args.out else Path(args.runs_dir) / "report"
-    report = build_report(Path(args.runs_dir), out, band=args.band, reps=args.reps)
+    seeds = _seed_list(args.seeds, "--seeds") if args.seeds else None
+    report = build_report(Path(args.runs_dir), out, band=args.band, reps=args.reps, seeds=seeds)
     for warning in report.warnings:
         print(f"safe-curricula: warning: {warning}", file=sys.stderr)
     print(f"report of {report.num_runs} runs: {report.html} (figures and {report.markdown.name} beside it)")
@@ -152,6 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--band", choices=("minmax", "se"), default="minmax",
                         help="curve band over seeds: median with min-max (paper) or mean +- standard error")
     report.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the IQM intervals")
+    report.add_argument("--seeds", help="comma-separated seeds to report (default: every seed found)")
     report.set_defaults(handler=_report)
 
     lister = sub.add_parser("list", help="list envs, curricula, learners and presets")

@@ -28,8 +28,21 @@ def test_default_output_is_inside_the_runs_directory_and_is_no_run(tmp_path, cap
     assert len(loaded.runs) == 1 and loaded.skipped == []
 
 
+def test_a_seed_selection_reports_only_those_seeds_without_warnings(tmp_path, capsys):
+    for seed in (1, 2, 3):
+        write_run(tmp_path / "runs", "scg", seed)
+    unfinished = write_run(tmp_path / "runs", "scg", 4)
+    (unfinished / "summary.json").unlink()
+    assert main(["report", str(tmp_path / "runs"), "--seeds", "1,3", "--out", str(tmp_path / "out"), "--reps", "20"]) == 0
+    assert capsys.readouterr().err == ""  # the unfinished seed-4 run is outside the selection
+    markdown = (tmp_path / "out" / "report.md").read_text()
+    assert "2 finished runs; seeds 1, 3 (selected)." in markdown and "| SCG | 2 (2 at zero cost) |" in markdown
+
+
 @pytest.mark.parametrize("setup, args, fragment", [
     (lambda root: None, [], "no run directories under"),
+    (lambda root: write_run(root), ["--seeds", "7,8"], "no run under"),
+    (lambda root: write_run(root), ["--seeds", "one"], "--seeds takes comma-separated integers, got 'one'"),
     (lambda root: (write_run(root) / "summary.json").unlink(), [], "no finished runs under"),
     (lambda root: write_run(root), ["--reps", "0"], "bootstrap resamples must be >= 1"),
     (lambda root: (write_run(root), (root / "taken").write_text("")), ["--out", "{root}/taken"], "is not a directory"),

@@ -75,8 +75,11 @@ class LoadedRuns:
     skipped: list[str] = field(default_factory=list)
 
 
-def load_runs(root: Path) -> LoadedRuns:
+def load_runs(root: Path, seeds: Sequence[int] | None = None) -> LoadedRuns:
     """Every finished run below ``root`` (searched recursively, so grid layouts work too).
+
+    With ``seeds``, runs of other seeds are left out silently (a selection, not a problem); a run
+    whose config cannot be read is still loaded so that its problem is reported.
 
     Raises :class:`UserError` when ``root`` is not a directory, holds no run directory, or holds
     no run that can be read; a single bad run only adds to ``skipped``.
@@ -87,6 +90,8 @@ def load_runs(root: Path) -> LoadedRuns:
     candidates = find_run_dirs(root)
     if not candidates:
         raise UserError(f"no run directories under '{root}' (a run directory holds config.yaml and metrics.csv)")
+    if seeds is not None:
+        candidates = [path for path in candidates if _seed_of(path) in (*seeds, None)]
     loaded = LoadedRuns(runs=[])
     for path in candidates:
         try:
@@ -94,9 +99,19 @@ def load_runs(root: Path) -> LoadedRuns:
         except RunDataError as exc:
             loaded.skipped.append(f"run '{path.name}' skipped: {exc}")
     if not loaded.runs:
+        if not candidates:
+            raise UserError(f"no run under '{root}' has seed {', '.join(map(str, seeds or ()))}")
         raise UserError(f"no finished runs under '{root}' ({len(candidates)} run directories, none usable; "
                         f"first problem: {loaded.skipped[0]})")
     return loaded
+
+
+def _seed_of(path: Path) -> int | None:
+    """The run's seed from its config, or None if the config cannot be read."""
+    try:
+        return int(_read_config(path / "config.yaml")["seed"])
+    except (RunDataError, TypeError, ValueError):
+        return None
 
 
 def find_run_dirs(root: Path) -> list[Path]:

@@ -110,13 +110,20 @@ class Report:
     num_runs: int
 
 
-def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int = BOOTSTRAP_REPS) -> Report:
-    """Analyse every finished run under ``runs_dir`` and write the report into ``out_dir``."""
+def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int = BOOTSTRAP_REPS,
+                 seeds: Sequence[int] | None = None) -> Report:
+    """Analyse every finished run under ``runs_dir`` (only ``seeds``, if given) into ``out_dir``.
+
+    A seed selection keeps a comparison balanced while a grid is still running, and gives the
+    paper's per-env seed sets (e.g. Safety-Push {1, 3, 4, 5, 6}).
+    """
+    if seeds is not None and not seeds:
+        raise UserError("the seed selection is empty")
     if reps < 1:
         raise UserError(f"bootstrap resamples must be >= 1, got {reps}")
     if band not in BANDS:
         raise UserError(f"unknown curve band '{band}' (known: {', '.join(BANDS)})")
-    loaded = load_runs(Path(runs_dir))
+    loaded = load_runs(Path(runs_dir), seeds)
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"report output '{out_dir}' exists and is not a directory")
@@ -126,9 +133,10 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
     sections = [_env_section(env, methods, out_dir, band, reps, warnings) for env, methods in groups.items()]
     figures = [path for section in sections for _, path in section.figures]
     markdown = out_dir / "report.md"
-    markdown.write_text(_markdown(sections, warnings))
+    scope = _scope_text(loaded.runs, seeds)
+    markdown.write_text(_markdown(sections, warnings, scope))
     page = out_dir / "report.html"
-    page.write_text(_html(sections, warnings, Path(runs_dir), len(loaded.runs), band))
+    page.write_text(_html(sections, warnings, Path(runs_dir), scope, band))
     table = _write_final_csv(out_dir / "final_metrics.csv", groups)
     return Report(out_dir, page, markdown, table, figures, warnings, len(loaded.runs))
 
@@ -299,8 +307,14 @@ def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in rows])
 
 
-def _markdown(sections: list[EnvSection], warnings: list[str]) -> str:
-    parts = ["# Final metrics per method", "", METRIC_NOTE, ""]
+def _scope_text(runs: Sequence[Run], seeds: Sequence[int] | None) -> str:
+    """What the report covers, e.g. ``30 finished runs; seeds 1, 2, 3 (selected)``."""
+    found = ", ".join(str(seed) for seed in sorted({run.seed for run in runs}))
+    return f"{len(runs)} finished runs; seeds {found}" + (" (selected)" if seeds is not None else "")
+
+
+def _markdown(sections: list[EnvSection], warnings: list[str], scope: str) -> str:
+    parts = ["# Final metrics per method", "", f"{scope}.", "", METRIC_NOTE, ""]
     for section in sections:
         parts += [f"## {section.env}", ""]
         for table in section.tables:
@@ -322,9 +336,9 @@ def _embedded(title: str, path: Path) -> str:
     return f'<figure><img alt="{html.escape(title)}" src="data:image/png;base64,{data}"></figure>'
 
 
-def _html(sections: list[EnvSection], warnings: list[str], runs_dir: Path, num_runs: int, band: str) -> str:
+def _html(sections: list[EnvSection], warnings: list[str], runs_dir: Path, scope: str, band: str) -> str:
     band_text = "median with min–max band" if band == "minmax" else "mean ± standard error band"
-    body = [f"<h1>safe-curricula report</h1><p class=meta>{num_runs} finished runs from "
+    body = [f"<h1>safe-curricula report</h1><p class=meta>{html.escape(scope)} from "
             f"<code>{html.escape(str(runs_dir))}</code>; curves: {band_text} over seeds.</p>",
             f"<p>{html.escape(METRIC_NOTE)}</p>"]
     for section in sections:
