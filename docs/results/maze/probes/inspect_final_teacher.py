@@ -1,0 +1,57 @@
+"""Open the teacher of a finished SCG/CURROT-family run at its final checkpoint.
+
+Used for the Safety-Maze study (see ../README.md) to see why particles stopped moving:
+
+    python docs/results/maze/probes/inspect_final_teacher.py docs/results/maze/runs/maze-scg-ppo_lag-s3-dcc5f079
+
+It reports where the particles are, how many meet the thresholds (may move), how far each may
+move along its straight OT path to a target sample before the estimates forbid it (the path
+frontier u), and the GP estimates along the way. Needs the run's checkpoint (not committed).
+"""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from safe_curricula.curricula import make_curriculum
+from safe_curricula.curricula.interpolation import frontier_fractions
+from safe_curricula.curricula.ot import ot_displacement
+from safe_curricula.envs.registry import get_env_spec
+from safe_curricula.experiment import checkpoint as ckpt
+from safe_curricula.experiment.config import read_run_config, seeds_for
+
+
+def main(run_dir: Path) -> None:
+    cfg = read_run_config(run_dir / "config.yaml")
+    spec = get_env_spec(cfg.env)
+    teacher = make_curriculum(cfg.curriculum, spec.task, seeds_for(cfg.seed)["curriculum"], cfg.curriculum_params)
+    teacher.load_state_dict(ckpt.load_checkpoint(run_dir / "checkpoint")["curriculum"])
+    particles = teacher.particles
+    print(f"particles: median {np.round(np.median(particles, 0), 2)}, 10% {np.round(np.quantile(particles, 0.1, 0), 2)}, "
+          f"90% {np.round(np.quantile(particles, 0.9, 0), 2)}; in target box {spec.task.target.contains(particles).mean():.2f}")
+    margin = teacher._margin(particles)
+    movable = margin > 0
+    print(f"meet the thresholds (may move): {movable.mean():.2f}; unsatisfied (reset): {(margin < 0).mean():.2f}")
+    if teacher.gp_return is not None:
+        print(f"GP return at particles: median {np.median(teacher.gp_return.predict(particles)):.3f} (delta {teacher.rules.delta})")
+    targets = spec.task.target.sample(np.random.default_rng(0), len(particles))
+    displacement = ot_displacement(particles, targets, teacher.config.sinkhorn_reg)
+    if movable.any():
+        caps = frontier_fractions(teacher._margin, particles[movable], displacement[movable])
+        print(f"path frontier u of the movable particles: median {np.median(caps):.4f}, 90% {np.quantile(caps, 0.9):.4f}, "
+              f"share with u < 0.01: {(caps < 0.01).mean():.2f}")
+    i = int(np.argmin(np.abs(margin))) if not movable.any() else int(np.flatnonzero(movable)[0])
+    print(f"along the path of particle {i} ({np.round(particles[i], 2)} -> {np.round(particles[i] + displacement[i], 2)}):")
+    for t in (0.0, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0):
+        point = particles[i] + t * displacement[i]
+        estimates = []
+        if teacher.gp_return is not None:
+            estimates.append(f"return {teacher.gp_return.predict(point[None])[0]:.3f}")
+        if teacher.gp_cost is not None:
+            estimates.append(f"cost {teacher.gp_cost.predict(point[None])[0]:.3f}")
+        print(f"  t={t:.2f} {np.round(point, 2)}: {', '.join(estimates)}")
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]))
