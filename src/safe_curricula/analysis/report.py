@@ -46,7 +46,7 @@ PAPER_ENVS = ("maze", "goal", "push")
 MAP_ENV = "maze"  # the env whose progression is drawn on its map
 PROGRESSION_COLUMNS = 4  # snapshots per method on the maze map, as in the paper's Fig. 3
 PAPER_PROGRESSION = (10, 50, 100, 450)  # the iterations of the paper's Safety-Maze progression figure
-#: Table columns: metric key and heading; the first table shows mean ± SE, the second IQM [95% CI].
+#: Table columns: metric key and heading, shown as median [range], mean ± SE and IQM [95% CI].
 TABLE_METRICS = (
     ("success", "success"), ("return", "return"), ("cost", "cost"), ("cv_regret", "CV regret"),
     ("cv_regret_reference", "CV regret (every-5)"), ("cv_regret_eval", "CV regret (eval)"),
