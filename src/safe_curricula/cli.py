@@ -40,7 +40,7 @@ def _grid(args: argparse.Namespace) -> int:
     from safe_curricula.experiment.grid import run_grid
     from safe_curricula.experiment.studies import load_study
 
-    seeds = _seed_list(args.seeds, "--seeds") if args.seeds else None
+    seeds = _seed_list(args.seeds) if args.seeds else None
     study = load_study(args.study, parse_overrides(args.overrides), seeds)
     out = Path(args.out or f"runs/{study.name}")
     print(f"study {study.name}: {len(study.runs)} runs -> {out} ({args.backend} backend)")
@@ -63,11 +63,12 @@ def _sweep(args: argparse.Namespace) -> int:
     return 1 if problems else 0
 
 
-def _seed_list(text: str, flag: str) -> list[int]:
+def _seed_list(text: str) -> list[int]:
+    """The value of ``--seeds`` (grid and report) as integers."""
     try:
         return [int(item) for item in text.split(",")]
     except ValueError:
-        raise UserError(f"{flag} takes comma-separated integers, got '{text}'") from None
+        raise UserError(f"--seeds takes comma-separated integers, got '{text}'") from None
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -77,7 +78,7 @@ def _report(args: argparse.Namespace) -> int:
         raise UserError(f"report needs the extra ({exc.name} is missing): pip install 'safe-curricula[analysis]'") from None
 
     out = Path(args.out) if args.out else Path(args.runs_dir) / "report"
-    seeds = _seed_list(args.seeds, "--seeds") if args.seeds else None
+    seeds = _seed_list(args.seeds) if args.seeds else None
     report = build_report(Path(args.runs_dir), out, band=args.band, reps=args.reps, seeds=seeds)
     for warning in report.warnings:
         print(f"safe-curricula: warning: {warning}", file=sys.stderr)
