@@ -1,6 +1,7 @@
 """The command line: one-line errors with exit status 2, list, and a tiny end-to-end train."""
 
 import json
+import shutil
 import subprocess
 import sys
 
@@ -57,6 +58,20 @@ def test_train_then_resume_a_finished_run_and_refuse_to_overwrite(capsys, tmp_pa
     assert main(argv) == 2
     assert "already complete" in capsys.readouterr().err
     assert main([*argv, "--resume"]) == 0
+
+
+def test_a_run_killed_before_its_first_checkpoint_restarts_on_resume(capsys, tmp_path):
+    # killed during the first snapshot's evaluation: its metrics row is written, the checkpoint is not
+    argv = ["train", "--curriculum", "default", "--out", str(tmp_path), *SMALL]
+    assert main(argv) == 0
+    run_dir = next(tmp_path.iterdir())
+    finished = (run_dir / "metrics.csv").read_text().splitlines()
+    (run_dir / "summary.json").unlink()
+    shutil.rmtree(run_dir / "checkpoint")
+    (run_dir / "metrics.csv").write_text("\n".join(finished[:2]) + "\n")  # header + iteration 1 (eval_every=1)
+    assert main([*argv, "--resume"]) == 0
+    restarted = (run_dir / "metrics.csv").read_text().splitlines()
+    assert [row.split(",")[0] for row in restarted] == [row.split(",")[0] for row in finished]
 
 
 def test_missing_checkpoint_on_resume_of_a_partial_run(capsys, tmp_path):

@@ -1,8 +1,9 @@
 """Run inside a private network namespace (only loopback up): a tiny grid on a real Ray cluster.
 
 Usage: ray_driver.py STUDY_YAML OUT [--kill-one-worker]. Prints one JSON line with the outcome.
-With --kill-one-worker a thread SIGKILLs one Ray worker process executing a run as soon as that run
-has written its first checkpoint; the grid must still finish every run exactly once.
+With --kill-one-worker a thread SIGKILLs one Ray worker process executing a run as soon as any run
+has written its first checkpoint. The killed run may be mid-checkpoint or before its first one (even
+during that first snapshot's evaluation); the grid must still finish every run exactly once.
 """
 
 import json
@@ -57,7 +58,7 @@ def main() -> None:
     study = load_study(study_file)
     state = run_grid(list(study.runs), out, backend="ray", max_retries=2, progress=False)
     print(json.dumps({"node_ip": node_ip, "gcs_address": gcs_address, "killed": killed, "status": state.status,
-                      "attempts": state.attempts}))
+                      "attempts": state.attempts, "errors": state.errors}))
     ray.shutdown()
 
 

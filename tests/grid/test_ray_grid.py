@@ -50,7 +50,7 @@ def test_ray_grid_survives_a_killed_worker_without_losing_or_duplicating_runs(ti
     assert outcome["node_ip"] == "127.0.0.1"
     assert outcome["gcs_address"].startswith("127.0.0.1:")
     assert outcome["killed"], "no worker was killed; the fault path was not exercised"
-    assert set(outcome["status"].values()) == {"complete"}
+    assert set(outcome["status"].values()) == {"complete"}, outcome["errors"]
     runs = sorted(p.parent for p in out.glob("*/summary.json"))
     assert len(runs) == 3
     for run_dir in runs:

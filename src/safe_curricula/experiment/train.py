@@ -357,12 +357,14 @@ def train(cfg: RunConfig, out: Path, resume: bool = False, progress: bool = True
 def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
     """Resume of a run without checkpoint: fine if it never reached one (nothing to lose, start over).
 
-    A run that logged ``eval_every`` iterations must have written a checkpoint; if it is missing,
-    refuse rather than silently retrain over logged work.
+    The first checkpoint follows the evaluation of iteration ``eval_every``, whose metrics row is
+    already written, so a run killed during that evaluation has ``eval_every`` rows and no
+    checkpoint yet. A run that logged more must have written one; if it is missing, refuse rather
+    than silently retrain over checkpointed work.
     """
     metrics = run_dir / "metrics.csv"
     logged = CsvLog(metrics).rows if metrics.exists() else 0
-    if logged >= cfg.eval_every:
+    if logged > cfg.eval_every:
         raise CheckpointError(f"cannot resume '{run_dir}': its checkpoint is missing; delete the directory to restart")
     for name in ("metrics.csv", "eval.csv", "eval_contexts.csv"):
         (run_dir / name).unlink(missing_ok=True)
