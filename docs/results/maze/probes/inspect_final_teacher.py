@@ -35,6 +35,8 @@ def main(run_dir: Path) -> None:
     print(f"meet the thresholds (may move): {movable.mean():.2f}; unsatisfied (reset): {(margin < 0).mean():.2f}")
     if teacher.gp_return is not None:
         print(f"GP return at particles: median {np.median(teacher.gp_return.predict(particles)):.3f} (delta {teacher.rules.delta})")
+        hp = teacher.gp_return.hyperparameters
+        print(f"GP return hyper-parameters: lengthscale {hp.lengthscale:.3g}, output scale {hp.outputscale:.3g}, noise {hp.noise:.3g}")
     targets = spec.task.target.sample(np.random.default_rng(0), len(particles))
     displacement = ot_displacement(particles, targets, teacher.config.sinkhorn_reg)
     if movable.any():

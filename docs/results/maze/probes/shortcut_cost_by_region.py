@@ -1,0 +1,51 @@
+"""When does a run's learner stop taking the lava shortcut to the top-left targets? (finding 2)
+
+Usage: python docs/results/maze/probes/shortcut_cost_by_region.py [CURRICULUM]   (default: scg)
+
+Reads only committed data: the training episodes stored in each curriculum snapshot
+(``trace_context``, ``trace_cost``) and ``metrics.csv``. For every seed and snapshot iteration it
+prints the share of training episodes that incurred cost, left of g_x = -3 (where the shortcut
+through the lava corridor is the short way to the goal) / right of it, then the share of particles
+on the left, the multiplier, and how the run's CV regret splits over iteration windows.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+RUNS = Path(__file__).resolve().parents[1] / "runs"
+LEFT = -3.0
+ITERATIONS = (50, 100, 125, 150, 175, 200, 250, 300, 350, 400, 500)
+WINDOWS = ((1, 100), (101, 300), (301, 500))
+
+
+def cost_shares(run_dir: Path, iteration: int) -> tuple[float, float, float]:
+    snapshot = np.load(run_dir / "curriculum" / f"iteration-{iteration:04d}.npz")
+    left = snapshot["trace_context"][:, 0] < LEFT
+    costly = snapshot["trace_cost"] > 0
+    particles_left = float((snapshot["curriculum_particles"][:, 0] < LEFT).mean())
+    return float(costly[left].mean()), float(costly[~left].mean()), particles_left
+
+
+def main() -> None:
+    curriculum = sys.argv[1] if len(sys.argv) > 1 else "scg"
+    run_dirs = sorted(RUNS.glob(f"maze-{curriculum}-ppo_lag-s*/summary.json"), key=lambda p: int(p.parent.name.split("-s")[-1].split("-")[0]))
+    print("iteration: costly share of training episodes left/right of g_x = -3 [particle share left] multiplier")
+    for summary in run_dirs:
+        run_dir = summary.parent
+        metrics = pd.read_csv(run_dir / "metrics.csv").set_index("iteration")
+        cells = []
+        for iteration in ITERATIONS:
+            left, right, particles = cost_shares(run_dir, iteration)
+            cells.append(f"{iteration}: {left:.2f}/{right:.2f} [{particles:.2f}] {metrics.learner_lagrange_multiplier[iteration]:.1f}")
+        regret = metrics.cv_regret  # cumulative over training
+        split = ", ".join(f"{lo}-{hi}: {regret[hi] - regret.get(lo - 1, 0.0):.0f}" for lo, hi in WINDOWS)
+        print(f"{run_dir.name}\n  " + "\n  ".join(cells) + f"\n  CV regret by iterations {split}; total {regret.iloc[-1]:.0f}")
+
+
+if __name__ == "__main__":
+    main()
