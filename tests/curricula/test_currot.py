@@ -188,7 +188,11 @@ def test_diagnostics_expose_phase_thresholds_fill_and_particles():
     assert info["phase"] == int(Phase.FINAL) and info["delta"] == 0.6
     assert info["buffer_fill"] == pytest.approx(len(cur.buffer) / 20)
     assert isinstance(info["particles"], np.ndarray) and info["particles"].shape == (20, 3)
-    assert all(np.isscalar(v) for k, v in info.items() if k != "particles")
+    hp = cur.gp_return.hyperparameters
+    np.testing.assert_array_equal(info["gp_return_hyperparameters"], [hp.lengthscale, hp.outputscale, hp.noise])
+    assert "gp_cost_hyperparameters" not in info  # CURROT has no cost GP
+    arrays = {"particles", "gp_return_hyperparameters"}
+    assert all(np.isscalar(v) for k, v in info.items() if k not in arrays)
 
 
 @pytest.mark.parametrize("constrain", ["return", "cost"])
