@@ -1,7 +1,7 @@
 """Print every table the study README quotes, recomputed from the committed run data, as markdown.
 
 Usage: python docs/results/maze/readme_numbers.py [--seeds 1,2,3,4,5]   (default: the seeds
-finished by every curriculum). Reads only ``runs/*/summary.json`` and ``runs/*/sweep.csv``, so
+finished by every curriculum). Reads only ``runs/*/summary.json``, ``runs/*/sweep.csv`` and ``runs/*/metrics.csv``, so
 the README's numbers can be checked against the data without re-running anything.
 """
 
@@ -23,6 +23,7 @@ LABELS = {"scg": "SCG", "currot": "CURROT", "naive_safe_currot": "NaiveSafeCURRO
           "goal_gan": "GoalGAN"}
 CLAIM_METHODS = ["scg", "currot", "naive_safe_currot", "currot4cost", "default"]
 SOLVED = 0.95  # the success a seed needs, at zero target cost, to count as solving the task safely
+EARLY = 100  # iterations in which the particle curricula travel to the target box (finding 2)
 
 
 def load_summaries() -> dict[str, dict[int, dict]]:
@@ -31,6 +32,9 @@ def load_summaries() -> dict[str, dict[int, dict]]:
         summary = json.loads(path.read_text())
         with (path.parent / "sweep.csv").open() as handle:
             summary["sweep"] = [float(row["success"]) for row in csv.DictReader(handle)]
+        with (path.parent / "metrics.csv").open() as handle:
+            rows = list(csv.DictReader(handle))
+        summary["early_regret"] = float(rows[EARLY - 1]["cv_regret"])  # cumulative CV regret
         by_method[summary["curriculum"]][summary["seed"]] = summary
     return by_method
 
@@ -68,6 +72,14 @@ def per_seed_table(by_method: dict[str, dict[int, dict]], seeds: list[int]) -> N
         print(f"| {LABELS[method]} | " + " | ".join(cells) + " |")
 
 
+def early_regret(by_method: dict[str, dict[int, dict]], seeds: list[int]) -> None:
+    print(f"\nCV regret over iterations 1-{EARLY}: median [min, max]; per seed")
+    for method in CLAIM_METHODS:
+        values = [by_method[method][s]["early_regret"] for s in seeds]
+        print(f"- {LABELS[method]}: {fmt(np.median(values))} [{fmt(min(values))}, {fmt(max(values))}]; "
+              + " / ".join(f"{v:.0f}" for v in values))
+
+
 def generalisation(by_method: dict[str, dict[int, dict]], seeds: list[int]) -> None:
     print("\ngeneralisation grid (sweep.csv): mean over points of the per-point seed median; then per seed")
     for method in ("scg", "currot", "default"):
@@ -91,6 +103,7 @@ def main() -> None:
     print(f"seeds {seeds}\n")
     summary_table(by_method, seeds)
     per_seed_table(by_method, seeds)
+    early_regret(by_method, seeds)
     generalisation(by_method, seeds)
     wall_times(by_method, seeds)
 
