@@ -500,10 +500,11 @@ class ParticleCurriculum(Curriculum):
         if self.rules.delta_c is not None:
             info.update(delta_c=self.rules.delta_c, max_cost=self.max_cost,
                         buffer_mean_cost=float(np.mean(real.costs)) if len(real) else np.nan)
-        # arrays go to the curriculum snapshots only, never to the metrics CSV: a run's columns stay fixed
+        # (lengthscale, output scale, noise) show when a GP degenerates and freezes the particles; as
+        # arrays they go to the curriculum snapshots only, so a run's metrics-CSV columns stay fixed
         for key, gp in (("gp_return", self.gp_return), ("gp_cost", self.gp_cost)):
             if gp is not None and gp.is_fitted:
-                hp = gp.hyperparameters  # why a teacher froze is read here (lengthscale, output scale, noise)
+                hp = gp.hyperparameters
                 info[f"{key}_hyperparameters"] = np.array([hp.lengthscale, hp.outputscale, hp.noise])
         # fixed keys for the whole run (they become metrics-CSV columns): NaN once no mixing applies
         info["annealing_weight"] = (

@@ -10,36 +10,29 @@ training success. With NUM_ENVS the run is re-trained with that many sub-envs in
 paper's protocol is 1), which changes its stream of randomness, so it is not compared row by row.
 """
 
-import csv
 import dataclasses
 import sys
 from pathlib import Path
 
 import numpy as np
+from rerun import metrics_rows, print_reproduction_check, rerun_to  # probes/rerun.py
 
 from safe_curricula.experiment.config import read_run_config
-from safe_curricula.experiment.train import Trainer
-
-NONDETERMINISTIC = ("wall_time", "steps_per_s")
 
 
 def main(source: Path, out: Path, stop: int, num_envs: int | None) -> None:
     cfg = read_run_config(source / "config.yaml")
     if num_envs is not None:
         cfg = dataclasses.replace(cfg, num_envs=num_envs)
-    out.mkdir(parents=True, exist_ok=True)
-    Trainer(cfg, out, progress=False).run(stop_after_iteration=stop)
-    rerun = list(csv.DictReader(open(out / "metrics.csv")))
+    rerun_to(cfg, out, stop)
     if num_envs is None:
-        committed = list(csv.DictReader(open(source / "metrics.csv")))[:stop]
-        same = len(committed) == len(rerun) and all(
-            a[k] == b[k] for a, b in zip(committed, rerun) for k in a if k not in NONDETERMINISTIC)
-        print(f"re-run reproduces the committed metrics.csv row for row up to iteration {stop}: {same}")
+        print_reproduction_check(source, out, stop)
+    rerun = metrics_rows(out)
     print("iteration | return GP lengthscale, output scale, noise | particle std (g_x, g_y, tol) | in target | train success")
     for snapshot in sorted((out / "curriculum").glob("iteration-*.npz")):
         arrays = np.load(snapshot)
         iteration = int(snapshot.stem.split("-")[1])
-        hp = arrays["curriculum_gp_return_hyperparameters"] if "curriculum_gp_return_hyperparameters" in arrays else [np.nan] * 3
+        hp = arrays.get("curriculum_gp_return_hyperparameters", [np.nan] * 3)
         particles = arrays["curriculum_particles"]
         row = rerun[iteration - 1]
         print(f"{iteration:4d} | {hp[0]:8.3g} {hp[1]:8.3g} {hp[2]:8.3g} | {np.round(particles.std(0), 3)} "

@@ -11,31 +11,21 @@ fail-buffer entries lie there and their teacher costs, what the cost GP predicts
 the learner's recent episodes there went, and how many particles sit there.
 """
 
-import csv
 import sys
 from pathlib import Path
 
 import numpy as np
+from rerun import print_reproduction_check, rerun_to  # probes/rerun.py
 
 from safe_curricula.experiment.config import read_run_config
-from safe_curricula.experiment.train import Trainer
-
-NONDETERMINISTIC = ("wall_time", "steps_per_s")
 
 
 def main(source: Path, out: Path, stop: int) -> None:
-    cfg = read_run_config(source / "config.yaml")
-    out.mkdir(parents=True, exist_ok=True)
-    trainer = Trainer(cfg, out, progress=True)
-    trainer.run(stop_after_iteration=stop)
-    committed = list(csv.DictReader(open(source / "metrics.csv")))[:stop]
-    rerun = list(csv.DictReader(open(out / "metrics.csv")))
-    same = len(committed) == len(rerun) and all(
-        a[k] == b[k] for a, b in zip(committed, rerun) for k in a if k not in NONDETERMINISTIC)
-    print(f"re-run reproduces the committed metrics.csv row for row up to iteration {stop}: {same}")
+    trainer = rerun_to(read_run_config(source / "config.yaml"), out, stop, progress=True)
+    print_reproduction_check(source, out, stop)
 
     teacher = trainer.curriculum
-    left = lambda contexts: contexts[:, 0] < -3  # noqa: E731
+    left = lambda contexts: contexts[:, 0] < -3
     for name, entries in (("success buffer", teacher.buffer.real()), ("fail buffer", teacher.failures)):
         mask = left(entries.contexts)
         cost = f"{entries.costs[mask].mean():.2f}" if mask.any() else "-"

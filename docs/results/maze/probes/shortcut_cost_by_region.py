@@ -11,6 +11,7 @@ on the left, the multiplier, and how the run's CV regret splits over iteration w
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -33,10 +34,9 @@ def cost_shares(run_dir: Path, iteration: int) -> tuple[float, float, float]:
 
 def main() -> None:
     curriculum = sys.argv[1] if len(sys.argv) > 1 else "scg"
-    run_dirs = sorted(RUNS.glob(f"maze-{curriculum}-ppo_lag-s*/summary.json"), key=lambda p: int(p.parent.name.split("-s")[-1].split("-")[0]))
+    finished = [path.parent for path in RUNS.glob(f"maze-{curriculum}-ppo_lag-s*/summary.json")]
     print("iteration: costly share of training episodes left/right of g_x = -3 [particle share left] multiplier")
-    for summary in run_dirs:
-        run_dir = summary.parent
+    for run_dir in sorted(finished, key=lambda d: json.loads((d / "summary.json").read_text())["seed"]):
         metrics = pd.read_csv(run_dir / "metrics.csv").set_index("iteration")
         cells = []
         for iteration in ITERATIONS:

@@ -1,0 +1,33 @@
+"""Shared by the probes that re-train a committed run: re-run it to an iteration, then check it.
+
+A re-run from the committed config must reproduce the committed ``metrics.csv`` row for row (runs
+are reproducible from config and seed); the probes print that check before they look inside.
+"""
+
+import csv
+from pathlib import Path
+
+from safe_curricula.experiment.config import RunConfig
+from safe_curricula.experiment.train import Trainer
+
+NONDETERMINISTIC = ("wall_time", "steps_per_s")
+
+
+def rerun_to(cfg: RunConfig, out: Path, stop: int, progress: bool = False) -> Trainer:
+    """Train ``cfg`` in ``out`` up to iteration ``stop``; the trainer keeps its teacher and learner."""
+    out.mkdir(parents=True, exist_ok=True)
+    trainer = Trainer(cfg, out, progress=progress)
+    trainer.run(stop_after_iteration=stop)
+    return trainer
+
+
+def metrics_rows(run_dir: Path) -> list[dict[str, str]]:
+    with (run_dir / "metrics.csv").open() as handle:
+        return list(csv.DictReader(handle))
+
+
+def print_reproduction_check(source: Path, out: Path, stop: int) -> None:
+    committed, rerun = metrics_rows(source)[:stop], metrics_rows(out)
+    same = len(committed) == len(rerun) and all(
+        a[k] == b[k] for a, b in zip(committed, rerun) for k in a if k not in NONDETERMINISTIC)
+    print(f"re-run reproduces the committed metrics.csv row for row up to iteration {stop}: {same}")
