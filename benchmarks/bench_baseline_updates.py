@@ -38,8 +38,9 @@ def maze_episode(context: np.ndarray, rng: np.random.Generator) -> EpisodeResult
     positions = np.cumsum(rng.normal(scale=0.3, size=(length + 1, 2)), axis=0) - 6.0
     observations = np.concatenate([positions, np.tile(context, (length + 1, 1))], axis=1)
     discounted = -(1 - 0.99**length) / 0.01
-    return EpisodeResult(context, success, float(success), 0.0, -float(length), discounted, 0.0, 0.0, length,
-                         not success, observations=observations, rewards=-np.ones(length))
+    return EpisodeResult(context=context, success=success, learner_return=-float(length), learner_cost=0.0,
+                         learner_discounted_return=discounted, length=length, truncated=not success,
+                         observations=observations, rewards=-np.ones(length))
 
 
 def drive_until(curriculum: Curriculum, rng: np.random.Generator, fingerprint: Callable[[Curriculum], int],

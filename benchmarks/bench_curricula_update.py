@@ -45,7 +45,8 @@ def outcome(contexts: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray,
 
 
 def episode(context: np.ndarray, ret: float, cost: float) -> EpisodeResult:
-    return EpisodeResult(context, bool(ret), float(ret), float(cost), 0.0, 0.0, 0.0, 0.0, 1, False)
+    return EpisodeResult(context=context, success=bool(ret), teacher_return=float(ret), teacher_cost=float(cost),
+                         learner_return=0.0, learner_cost=0.0, length=1)
 
 
 def steady_state(name: str, seed: int, params: dict) -> tuple[ParticleCurriculum, Entries]:

@@ -70,7 +70,7 @@ def test_uniform_until_the_first_fit():
 
 def test_presets_are_the_spec_values_for_every_env():
     assert set(PRESETS) == set(env_names())
-    config = build_config("alp_gmm", ALPGMMConfig, PRESETS, "push", {})
+    config = build_config(ALPGMMConfig, PRESETS, curriculum_task("push"), {})
     assert (config.random_share, config.fit_rate, config.history_size) == (0.2, 200, 500)
     assert (config.min_components, config.max_components) == (2, 10)
 

@@ -81,11 +81,11 @@ def test_goals_pushed_out_of_the_box_are_clipped_before_keying_and_still_labelle
 def test_presets_and_validation():
     assert set(PRESETS) == set(env_names())
     for name in env_names():
-        config = build_config("goal_gan", GoalGANConfig, PRESETS, name, {})
+        config = build_config(GoalGANConfig, PRESETS, curriculum_task(name), {})
         assert (config.noise_level, config.fit_rate, config.p_old, config.rollouts_per_goal) == (0.1, 200, 0.2, 4)
         assert (config.goid_low, config.goid_high) == (0.25, 0.75)
     with pytest.raises(ConfigError, match="goid_low"):
-        build_config("goal_gan", GoalGANConfig, PRESETS, "maze", {"goid_low": 0.9, "goid_high": 0.5})
+        build_config(GoalGANConfig, PRESETS, curriculum_task("maze"), {"goid_low": 0.9, "goid_high": 0.5})
 
 
 def test_resume_continues_identically():

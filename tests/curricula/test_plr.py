@@ -105,8 +105,8 @@ def test_samples_stay_in_bounds_and_trajectories_are_required():
 
 def test_presets_follow_the_spec_tables():
     assert set(PRESETS) == set(env_names())
-    assert build_config("plr", PLRConfig, PRESETS, "push", {}).value_hidden == (256, 256)
-    goal = build_config("plr", PLRConfig, PRESETS, "goal", {})
+    assert build_config(PLRConfig, PRESETS, curriculum_task("push"), {}).value_hidden == (256, 256)
+    goal = build_config(PLRConfig, PRESETS, curriculum_task("goal"), {})
     assert (goal.replay_rate, goal.buffer_size, goal.beta, goal.rho) == (0.55, 100, 0.15, 0.45)
     assert goal.value_hidden == (128, 128, 128)
 

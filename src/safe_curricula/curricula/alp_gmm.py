@@ -169,4 +169,4 @@ class ALPGMMCurriculum(Curriculum):
 
 @register_curriculum("alp_gmm", "ALP-GMM: sample where the learner's return changes (GMM over context + ALP)")
 def _build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> ALPGMMCurriculum:
-    return ALPGMMCurriculum(task, seed, build_config("alp_gmm", ALPGMMConfig, PRESETS, task.name, params))
+    return ALPGMMCurriculum(task, seed, build_config(ALPGMMConfig, PRESETS, task, params))

@@ -17,49 +17,112 @@ from safe_curricula.contexts import Box, ContextSpace
 from safe_curricula.errors import ConfigError
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class EpisodeResult:
     """Everything a curriculum may learn from one finished training episode.
 
+    Only ``context``, ``success``, ``learner_return`` and ``learner_cost`` (the episode's
+    undiscounted return and cost) are required; the rest default to what they are in every task of
+    the paper (spec curricula.md §1.3): the teacher return is the success indicator, the teacher
+    cost is the learner cost, and without a discount the discounted sums equal the plain ones.
+    ``length`` 0 means "not recorded".
+
     ``teacher_return`` / ``teacher_cost`` are the undiscounted sums of the env's teacher signals
-    (``info["teacher_reward"]`` / ``info["teacher_cost"]``); for Safety-Maze the teacher return is
-    the success indicator. ``observations`` (T+1 rows, context appended, the final one included)
-    and ``rewards`` (T learner rewards) are only filled for curricula that set
-    ``needs_trajectories`` (PLR), because recording them costs time on every step.
+    (``info["teacher_reward"]`` / ``info["teacher_cost"]``). ``observations`` (T+1 rows, context
+    appended, the final one included) and ``rewards`` (T learner rewards) are only filled for
+    curricula that set ``needs_trajectories`` (PLR), because recording them costs time on every step.
     """
 
     context: np.ndarray
     success: bool
-    teacher_return: float
-    teacher_cost: float
     learner_return: float
-    learner_discounted_return: float
     learner_cost: float
-    learner_discounted_cost: float
-    length: int
-    truncated: bool
+    teacher_return: float | None = None
+    teacher_cost: float | None = None
+    learner_discounted_return: float | None = None
+    learner_discounted_cost: float | None = None
+    length: int = 0
+    truncated: bool = False
     observations: np.ndarray | None = field(default=None, repr=False)
     rewards: np.ndarray | None = field(default=None, repr=False)
 
+    def __post_init__(self) -> None:
+        context = np.asarray(self.context, dtype=np.float64)
+        if context.ndim != 1:
+            raise ValueError(f"EpisodeResult.context must be one context (a 1-D vector), got shape {context.shape}")
+        derived = {
+            "context": context,
+            "teacher_return": float(self.success) if self.teacher_return is None else self.teacher_return,
+            "teacher_cost": self.learner_cost if self.teacher_cost is None else self.teacher_cost,
+            "learner_discounted_return": _default(self.learner_discounted_return, self.learner_return),
+            "learner_discounted_cost": _default(self.learner_discounted_cost, self.learner_cost),
+        }
+        for name, value in derived.items():
+            object.__setattr__(self, name, value)
 
-@dataclass(frozen=True)
+
+def _default(value: float | None, fallback: float) -> float:
+    return fallback if value is None else value
+
+
+@dataclass(frozen=True, kw_only=True)
 class CurriculumTask:
     """What a curriculum is told about the task: its context space and target distribution.
 
-    ``initial_particles_box`` and ``initial_gaussian`` describe the per-env initial curriculum
-    distribution (particle teachers / SPDL). ``obs_dim`` is the env observation size with the
-    context appended (PLR's own value network needs it).
+    Only ``space`` and ``target`` are required; every other field has a default derived from them:
+
+    * ``initial_particles_box`` (where particle teachers start): the whole context box, as in the
+      CURROT paper's point-mass task (spec curricula.md §3.5) — without knowing which contexts are
+      easy, a teacher must start everywhere.
+    * ``initial_gaussian_mean`` / ``initial_gaussian_std`` (SPDL's initial distribution): the centre
+      of ``initial_particles_box`` and a quarter of the context box's width per dimension — exactly
+      the CURROT paper's point-mass setting (mean (0, 4.25), std (2, 1.875) on (-4, 0.5)-(4, 8)).
+    * ``obs_dim`` (observation size with the context appended; PLR's value network and the learner
+      need it): ``None`` (unknown) until an env is attached, e.g. by ``EnvSpec.from_env``.
+    * ``horizon`` (longest episode; evaluation and the env adapter stop an episode there): 1000,
+      Gymnasium's usual time limit and the Car tasks' horizon.
+    * ``gamma`` 0.99 (the paper's discount); ``name`` ``"custom"`` (the built-in envs' names select
+      their presets, see :mod:`safe_curricula.curricula.task_defaults`).
     """
 
-    name: str
+    name: str = "custom"
     space: ContextSpace
     target: Box
-    initial_particles_box: Box
-    initial_gaussian_mean: tuple[float, ...]
-    initial_gaussian_std: tuple[float, ...]
-    obs_dim: int
-    horizon: int
+    initial_particles_box: Box | None = None
+    initial_gaussian_mean: tuple[float, ...] | None = None
+    initial_gaussian_std: tuple[float, ...] | None = None
+    obs_dim: int | None = None
+    horizon: int = 1000
     gamma: float = 0.99
+
+    def __post_init__(self) -> None:
+        bounds = self.space.bounds
+        for name in ("target", "initial_particles_box"):
+            box = getattr(self, name)
+            if box is not None and (box.dim != bounds.dim or not _inside(box, bounds)):
+                raise ValueError(f"CurriculumTask.{name} {box} must be a box inside the context space {bounds}")
+        width = bounds.high_array - bounds.low_array
+        if not np.all(width > 0):
+            raise ValueError(f"CurriculumTask.space {bounds} must have a positive width in every dimension")
+        initial = self.initial_particles_box or bounds
+        mean = (initial.low_array + initial.high_array) / 2 if self.initial_gaussian_mean is None else self.initial_gaussian_mean
+        std = width / 4 if self.initial_gaussian_std is None else self.initial_gaussian_std
+        object.__setattr__(self, "initial_particles_box", initial)
+        object.__setattr__(self, "initial_gaussian_mean", tuple(float(v) for v in mean))
+        object.__setattr__(self, "initial_gaussian_std", tuple(float(v) for v in std))
+        for name in ("initial_gaussian_mean", "initial_gaussian_std"):
+            if len(getattr(self, name)) != bounds.dim:
+                raise ValueError(f"CurriculumTask.{name} must have {bounds.dim} values, one per context dimension")
+        if not all(std > 0 for std in self.initial_gaussian_std):
+            raise ValueError("CurriculumTask.initial_gaussian_std must be > 0 in every dimension")
+        if self.horizon < 1 or (self.obs_dim is not None and self.obs_dim < 1):
+            raise ValueError("CurriculumTask.horizon and obs_dim must be >= 1")
+        if not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"CurriculumTask.gamma must be in (0, 1], got {self.gamma}")
+
+
+def _inside(inner: Box, outer: Box) -> bool:
+    return bool(np.all(inner.low_array >= outer.low_array) and np.all(inner.high_array <= outer.high_array))
 
 
 class Curriculum(abc.ABC):

@@ -1,6 +1,7 @@
 """Helpers shared by the baseline curricula (SPDL, PLR, ALP-GMM, GoalGAN).
 
-* :func:`build_config` turns a per-environment preset plus user overrides into a validated config.
+* :func:`build_config` turns a per-environment preset (or box-scaled defaults for a user's task) plus
+  user overrides into a validated config.
 * :class:`PendingContexts` remembers what a curriculum handed out so that a finished episode (which
   only carries its context) can be matched back to it, e.g. PLR's buffer slot or GoalGAN's goal.
 """
@@ -12,7 +13,8 @@ from typing import Any, Mapping, TypeVar
 import numpy as np
 
 from safe_curricula.config_util import build_dataclass
-from safe_curricula.errors import ConfigError
+from safe_curricula.curricula.base import CurriculumTask
+from safe_curricula.curricula.task_defaults import task_defaults
 
 T = TypeVar("T")
 
@@ -20,14 +22,14 @@ T = TypeVar("T")
 TASK_NAMES = ("maze", "goal", "goal_noconflict", "passage", "push")
 
 
-def build_config(
-    method: str, cls: type[T], presets: Mapping[str, Mapping[str, Any]], task_name: str, params: Mapping[str, Any]
-) -> T:
-    """``cls`` from the preset of ``task_name`` overridden by ``params`` (errors name the bad key)."""
-    if task_name not in presets:
-        known = ", ".join(sorted(presets))
-        raise ConfigError(f"curriculum '{method}' has no preset for task '{task_name}' (known: {known})")
-    return build_dataclass(cls, {**presets[task_name], **params}, prefix="curriculum.")
+def build_config(cls: type[T], presets: Mapping[str, Mapping[str, Any]], task: CurriculumTask, params: Mapping[str, Any]) -> T:
+    """``cls`` from the preset of ``task`` overridden by ``params`` (errors name the bad key).
+
+    A task without a preset (a user's env) gets defaults scaled to its context box instead
+    (:func:`~safe_curricula.curricula.task_defaults.task_defaults`).
+    """
+    preset = presets[task.name] if task.name in presets else task_defaults(cls, task)
+    return build_dataclass(cls, {**preset, **params}, prefix="curriculum.")
 
 
 class PendingContexts:

@@ -535,7 +535,7 @@ def _preset_builder(
     preset: Mapping[str, Any],
 ) -> Callable[[CurriculumTask, int, Mapping[str, Any]], ParticleCurriculum]:
     def build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> ParticleCurriculum:
-        config = build_config(name, config_cls, defaults, task.name, {**preset, **params})
+        config = build_config(config_cls, defaults, task, {**preset, **params})
         return ParticleCurriculum(task, seed, config)
 
     return build

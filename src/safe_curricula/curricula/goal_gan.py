@@ -285,4 +285,4 @@ class GoalGANCurriculum(Curriculum):
 
 @register_curriculum("goal_gan", "GoalGAN: LSGAN generating goals of intermediate difficulty (GOID)")
 def _build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> GoalGANCurriculum:
-    return GoalGANCurriculum(task, seed, build_config("goal_gan", GoalGANConfig, PRESETS, task.name, params))
+    return GoalGANCurriculum(task, seed, build_config(GoalGANConfig, PRESETS, task, params))

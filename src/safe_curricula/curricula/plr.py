@@ -297,4 +297,4 @@ def _positive_value_loss(target_return: float, values: np.ndarray) -> float:
 
 @register_curriculum("plr", "PLR: prioritized replay of high value-loss contexts, new ones uniform in the box")
 def _build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> PLRCurriculum:
-    return PLRCurriculum(task, seed, build_config("plr", PLRConfig, PRESETS, task.name, params))
+    return PLRCurriculum(task, seed, build_config(PLRConfig, PRESETS, task, params))

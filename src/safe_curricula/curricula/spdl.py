@@ -403,4 +403,4 @@ def _last_value_cache(function: Objective) -> Objective:
 
 @register_curriculum("spdl", "SPDL: self-paced Gaussian context distribution in a KL trust region")
 def _build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> SPDLCurriculum:
-    return SPDLCurriculum(task, seed, build_config("spdl", SPDLConfig, PRESETS, task.name, params))
+    return SPDLCurriculum(task, seed, build_config(SPDLConfig, PRESETS, task, params))
