@@ -24,6 +24,7 @@ truncated successes reported as failures (D7).
 from __future__ import annotations
 
 import abc
+import dataclasses
 import enum
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
@@ -33,8 +34,8 @@ import numpy as np
 from safe_curricula.config_util import check
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
 from safe_curricula.curricula.baseline_util import build_config
-from safe_curricula.curricula.gp import ExactGP, single_threaded_blas
-from safe_curricula.curricula.interpolation import interpolate
+from safe_curricula.curricula.gp import TARGET_TRANSFORMS, ExactGP, GPOptions, single_threaded_blas
+from safe_curricula.curricula.interpolation import Estimate, SolverReport, interpolate, reference_interpolate
 from safe_curricula.curricula.ot import assign_sources, ot_displacement
 from safe_curricula.curricula.registry import register_curriculum
 
@@ -53,6 +54,14 @@ class Phase(enum.IntEnum):
     FINAL = 3
 
 
+#: reference-code defects (curricula.md §9) that ``legacy_defects`` can switch back on.
+#: (D7, truncated P3 successes not reported, cannot arise here: new successes enter the buffer first
+#: and a batch is smaller than the buffer, so the truncation only ever cuts old entries.)
+LEGACY_DEFECTS = ("D1", "D2", "D4")
+PATH_CANDIDATES = ("straight", "axes")
+INTERPOLATIONS = ("exact", "reference")
+
+
 @dataclass(frozen=True, kw_only=True)
 class ParticleConfig(abc.ABC):
     """Hyper-parameters every particle curriculum has (spec §2.11; reference flags in brackets).
@@ -62,6 +71,30 @@ class ParticleConfig(abc.ABC):
     ``frontier_bisections`` set the resolution of the path-feasibility search of the
     interpolation; ``frontier_spacing`` (in GP lengthscales, 0 = off) lets paths that are short
     relative to the estimates' smoothness use fewer grid points.
+
+    **Exploration past the estimated frontier.** The exact solution of the stated problem only
+    moves a particle where the GP *means* already meet the thresholds; once the fitted lengthscale
+    collapses (a few hundredths of the context range on Safety-Maze) that region ends next to the
+    data and the particles freeze. The published SCG moves anyway because its solver accepts
+    infeasible points (D3). These fields make that exploration explicit and deterministic; at their
+    defaults the curriculum is the exact method, bit for bit:
+
+    * ``return_optimism`` beta: the return estimate is ``mean + beta * std`` (an upper confidence
+      bound: unexplored contexts count as possibly good until data says otherwise).
+    * ``cost_pessimism`` beta_c: the cost estimate is ``mean + beta_c * std`` (unexplored contexts
+      count as possibly unsafe). Both estimates serve the reset test, the movable mask and the path
+      constraints alike.
+    * ``frontier_slack``: a blocked particle may step up to this distance (context units) past the
+      first violation on its path, within the eps budget.
+    * ``path_candidates``: ``"axes"`` also tries the OT step restricted to each subset of the
+      context coordinates and takes the one that ends closest to the partner.
+    * ``gp_lengthscale_floor`` / ``gp_target_transform``: GP options (:class:`~.gp.GPOptions`).
+
+    ``interpolation = "reference"`` reproduces what the reference code computes instead (spec §2.9
+    and the correction under D3): constraints along the pre-reset positions, cost lower bound 0
+    (D5), and a general-purpose solver from ``x = 0`` stopped after ``solver_iterations``
+    iterations. ``legacy_defects`` switches the named reference defects back on (D1 cost-maximum
+    drift, D2 particle updates from the dummy entry, D4 P3 removal by return only).
     """
 
     num_particles: int  # [INIT_CONTEXT_NUM] = success-buffer capacity n
@@ -72,6 +105,15 @@ class ParticleConfig(abc.ABC):
     frontier_grid: int = 64
     frontier_bisections: int = 20
     frontier_spacing: float = 0.125
+    return_optimism: float = 0.0
+    cost_pessimism: float = 0.0
+    frontier_slack: float = 0.0
+    path_candidates: str = "straight"
+    gp_lengthscale_floor: float = 0.0
+    gp_target_transform: str = "none"
+    interpolation: str = "exact"
+    solver_iterations: int = 14
+    legacy_defects: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         check(self.num_particles >= 2, "num_particles", "must be >= 2")
@@ -83,6 +125,25 @@ class ParticleConfig(abc.ABC):
         check(self.frontier_grid >= 1, "frontier_grid", "must be >= 1")
         check(self.frontier_bisections >= 0, "frontier_bisections", "must be >= 0")
         check(self.frontier_spacing >= 0, "frontier_spacing", "must be >= 0 (0 = full grid)")
+        check(self.return_optimism >= 0, "return_optimism", "must be >= 0 (0 = the GP mean)")
+        check(self.cost_pessimism >= 0, "cost_pessimism", "must be >= 0 (0 = the GP mean)")
+        check(self.frontier_slack >= 0, "frontier_slack", "must be >= 0 (context units)")
+        check(self.path_candidates in PATH_CANDIDATES, "path_candidates", f"must be one of {', '.join(PATH_CANDIDATES)}")
+        check(self.gp_lengthscale_floor >= 0, "gp_lengthscale_floor", "must be >= 0")
+        check(self.gp_target_transform in TARGET_TRANSFORMS, "gp_target_transform",
+              f"must be one of {', '.join(TARGET_TRANSFORMS)}")
+        check(self.interpolation in INTERPOLATIONS, "interpolation", f"must be one of {', '.join(INTERPOLATIONS)}")
+        check(self.solver_iterations >= 1, "solver_iterations", "must be >= 1")
+        unknown = sorted(set(self.legacy_defects) - set(LEGACY_DEFECTS))
+        check(not unknown, "legacy_defects", f"knows only {', '.join(LEGACY_DEFECTS)}, got {', '.join(unknown)}")
+        explores = (self.return_optimism, self.cost_pessimism, self.frontier_slack) != (0.0, 0.0, 0.0) or \
+            self.path_candidates != "straight"
+        check(self.interpolation == "exact" or not explores, "interpolation",
+              "'reference' reproduces the reference solve; the exploration fields apply to 'exact' only")
+
+    @property
+    def gp_options(self) -> GPOptions:
+        return GPOptions(self.gp_lengthscale_floor, self.gp_target_transform)
 
     @abc.abstractmethod
     def rules(self) -> "SignalRules":
@@ -233,9 +294,14 @@ def removal_order(entries: Entries, rules: SignalRules) -> np.ndarray:
 
 
 def final_update(
-    buffer: Entries, batch: Entries, targets: np.ndarray, rules: SignalRules, capacity: int, max_reuse: int
+    buffer: Entries, batch: Entries, targets: np.ndarray, rules: SignalRules, capacity: int, max_reuse: int,
+    remove_by_return: bool = False,
 ) -> BufferUpdate:
-    """P3: successes either re-assign a full, clean buffer to the targets or replace bad entries."""
+    """P3: successes either re-assign a full, clean buffer to the targets or replace bad entries.
+
+    ``remove_by_return`` is the reference's rule (defect D4): with fewer successes than bad
+    entries it removes the lowest-return entries of the whole buffer, good ones included.
+    """
     success = is_success(batch, rules)
     if not success.any():
         return BufferUpdate(buffer, np.ones(len(batch), dtype=bool))
@@ -248,8 +314,10 @@ def final_update(
         new_buffer = sources.take(selected)
     else:
         bad_rows = np.flatnonzero(bad)
-        ranked = removal_order(buffer.take(bad_rows), rules)
-        remove = bad_rows[ranked[: min(winners.size, bad_rows.size)]]
+        if remove_by_return and winners.size < bad_rows.size:
+            remove = np.argsort(buffer.returns, kind="stable")[: winners.size]
+        else:
+            remove = bad_rows[removal_order(buffer.take(bad_rows), rules)[: min(winners.size, bad_rows.size)]]
         keep = np.setdiff1d(np.arange(len(buffer)), remove)
         merged = batch.take(winners).concat(buffer.take(keep))
         new_buffer = merged.take(np.arange(min(capacity, len(merged))))
@@ -273,12 +341,17 @@ def _safe_ratio(numerator: np.ndarray, denominator: float) -> np.ndarray:
 
 
 def noise_scales(
-    buffer: Entries, phase: Phase, rules: SignalRules, min_ret: float, max_cost: float
+    buffer: Entries, phase: Phase, rules: SignalRules, min_ret: float, max_cost: float,
+    cost_guard: float = COST_DENOMINATOR_GUARD,
 ) -> np.ndarray:
-    """Per-entry exploration scale in [0, 1]: how far the entry is from meeting the threshold."""
+    """Per-entry exploration scale in [0, 1]: how far the entry is from meeting the threshold.
+
+    ``cost_guard`` is added to the cost maximum in the denominator (0 under legacy D1, where the
+    running maximum itself has drifted by 1e-4 per update instead).
+    """
     if phase is Phase.COST or rules.delta is None:
         delta_c: float = rules.delta_c  # type: ignore[assignment]
-        return _safe_ratio(np.maximum(buffer.costs - delta_c, 0.0), max_cost + COST_DENOMINATOR_GUARD - delta_c)
+        return _safe_ratio(np.maximum(buffer.costs - delta_c, 0.0), max_cost + cost_guard - delta_c)
     shortfall = np.maximum(rules.delta - buffer.returns, 0.0)
     return _safe_ratio(shortfall, rules.delta - min_ret)
 
@@ -323,6 +396,34 @@ def perturb(
 # The curriculum
 
 
+def _bound(gp: ExactGP, points: np.ndarray, stds: float) -> np.ndarray:
+    """``mean + stds * posterior std`` (just the mean, without computing the std, when ``stds = 0``)."""
+    if stds == 0.0:
+        return gp.predict(points)
+    mean, std = gp.predict_with_std(points)
+    return mean + stds * std
+
+
+@dataclass(frozen=True)
+class MoveReport:
+    """The last particle update: movable particles, their mean step, and GP-mean threshold breaks.
+
+    ``*_violations`` count movable particles whose new position the GP *means* put below delta /
+    above delta_c (0 for the exact solve without exploration; the exploration fields and the
+    reference's solve produce them on purpose). ``solver_*`` describe the reference solve (NaN
+    otherwise); status 0 means it stopped on its iteration cap.
+    """
+
+    movable: int = 0
+    mean_step: float = 0.0
+    return_violations: int = 0
+    cost_violations: int = 0
+    max_return_violation: float = 0.0
+    max_cost_violation: float = 0.0
+    solver_status: float = np.nan
+    solver_iterations: float = np.nan
+
+
 class ParticleCurriculum(Curriculum):
     """Particles + success buffer + GP estimates: CURROT, its variants and SCG (see module doc)."""
 
@@ -343,8 +444,12 @@ class ParticleCurriculum(Curriculum):
         self.min_ret, self.max_cost = np.inf, -np.inf
         self.updates_in_phase = {Phase.COST: 0, Phase.RETURN: 0}
         self.num_updates = 0
-        self.gp_return = ExactGP() if self.rules.delta is not None else None
-        self.gp_cost = ExactGP() if self.rules.delta_c is not None else None
+        self.legacy = frozenset(config.legacy_defects)
+        options = config.gp_options
+        self.gp_return = ExactGP(options=options) if self.rules.delta is not None else None
+        self.gp_cost = ExactGP(options=options) if self.rules.delta_c is not None else None
+        self.last_move = MoveReport()
+        self.solves = self.capped_solves = 0
 
     # ---- protocol ----------------------------------------------------------------------------
 
@@ -370,13 +475,14 @@ class ParticleCurriculum(Curriculum):
         """One curriculum update from ``B`` episodes, in the order of spec §2.3."""
         assignment_targets = self.task.target.sample(self.rng, self.config.num_particles)
         self.min_ret = min(self.min_ret, float(np.min(batch.returns)))
-        self.max_cost = max(self.max_cost, float(np.max(batch.costs)))
+        drift = COST_DENOMINATOR_GUARD if "D1" in self.legacy else 0.0
+        self.max_cost = max(self.max_cost, float(np.max(batch.costs))) + drift
         result = self._update_buffer(batch, assignment_targets)
         newest = self.failures.concat(batch.take(np.flatnonzero(result.failed)))
         self.failures = newest.take(np.arange(max(0, len(newest) - self.config.num_particles), len(newest)))
         self._fit_estimates()
         self.num_updates += 1
-        if len(self.buffer.real()) == 0:
+        if len(self.buffer.real()) == 0 and "D2" not in self.legacy:
             return
         sources = self._noisy_sources()
         self.particles = self._move_particles(sources)
@@ -384,7 +490,8 @@ class ParticleCurriculum(Curriculum):
     def _update_buffer(self, batch: Entries, targets: np.ndarray) -> BufferUpdate:
         n = self.config.num_particles
         if self.phase is Phase.FINAL:
-            result = final_update(self.buffer, batch, targets, self.rules, n, self.config.max_reuse)
+            result = final_update(self.buffer, batch, targets, self.rules, n, self.config.max_reuse,
+                                  remove_by_return="D4" in self.legacy)
         else:
             result = median_admission(self.buffer, batch, self.phase, self.rules, n)
             if result.phase_done:
@@ -404,7 +511,8 @@ class ParticleCurriculum(Curriculum):
     def _noisy_sources(self) -> np.ndarray:
         """``n`` contexts around buffer entries, noisier the further an entry misses its threshold."""
         n, buffer = self.config.num_particles, self.buffer
-        scales = noise_scales(buffer, self.phase, self.rules, self.min_ret, self.max_cost)
+        guard = 0.0 if "D1" in self.legacy else COST_DENOMINATOR_GUARD
+        scales = noise_scales(buffer, self.phase, self.rules, self.min_ret, self.max_cost, guard)
         stds = self._min_std + scales[:, None] * self._delta_std[None, :]
         if self.phase is Phase.FINAL:
             refill = self.rng.integers(0, len(buffer), size=n - len(buffer))
@@ -417,12 +525,16 @@ class ParticleCurriculum(Curriculum):
         return perturb(buffer.contexts[rows], stds[rows], self._low, self._high, self.rng)
 
     def _margin(self, points: np.ndarray) -> np.ndarray:
-        """``>= 0`` iff the estimates meet every used threshold at ``points`` (non-strict)."""
+        """``>= 0`` iff the estimates meet every used threshold at ``points`` (non-strict).
+
+        The estimates are the GP means, shifted by ``return_optimism`` / ``cost_pessimism``
+        posterior standard deviations when those are set.
+        """
         margin = np.full(points.shape[0], np.inf)
         if self.gp_return is not None:
-            margin = np.minimum(margin, self.gp_return.predict(points) - self.rules.delta)
+            margin = np.minimum(margin, _bound(self.gp_return, points, self.config.return_optimism) - self.rules.delta)
         if self.gp_cost is not None:
-            margin = np.minimum(margin, self.rules.delta_c - self.gp_cost.predict(points))
+            margin = np.minimum(margin, self.rules.delta_c - _bound(self.gp_cost, points, self.config.cost_pessimism))
         return margin
 
     def _move_particles(self, sources: np.ndarray) -> np.ndarray:
@@ -435,11 +547,55 @@ class ParticleCurriculum(Curriculum):
         targets = self.task.target.sample(self.rng, self.config.num_particles)
         movable = self._margin(particles) > 0.0
         if not movable.any():
+            self.last_move = MoveReport()
             return particles
         displacement = ot_displacement(particles, targets, self.config.sinkhorn_reg)
         cfg = self.config
-        return interpolate(particles, displacement, movable, self._margin, cfg.eps,
-                           cfg.frontier_grid, cfg.frontier_bisections, self._frontier_spacing())
+        if cfg.interpolation == "reference":
+            moved, report = reference_interpolate(
+                self.particles, particles, displacement, movable, self._reference_estimates(), cfg.eps,
+                cfg.solver_iterations,
+            )
+            self.solves += 1
+            self.capped_solves += int(report.capped)
+        else:
+            moved, report = interpolate(
+                particles, displacement, movable, self._margin, cfg.eps, cfg.frontier_grid,
+                cfg.frontier_bisections, self._frontier_spacing(), cfg.frontier_slack,
+                cfg.path_candidates == "axes",
+            ), None
+        self.last_move = self._move_report(particles, moved, movable, report)
+        return moved
+
+    def _reference_estimates(self) -> list[Estimate]:
+        """The GP-mean constraint rows of the reference's solve, cost rows with lower bound 0 (D5)."""
+        rows = []
+        if self.gp_return is not None:
+            rows.append(Estimate(self.gp_return.predict, self.gp_return.gradient, self.rules.delta, np.inf))
+        if self.gp_cost is not None:
+            rows.append(Estimate(self.gp_cost.predict, self.gp_cost.gradient, 0.0, self.rules.delta_c))
+        return rows
+
+    def _move_report(
+        self, before: np.ndarray, after: np.ndarray, movable: np.ndarray, solver: SolverReport | None
+    ) -> "MoveReport":
+        """How far the movable particles went and how many end where the GP means break a threshold."""
+        moved = after[movable]
+        return_short = cost_excess = np.zeros(moved.shape[0])
+        if self.gp_return is not None:
+            return_short = np.maximum(self.rules.delta - self.gp_return.predict(moved), 0.0)
+        if self.gp_cost is not None:
+            cost_excess = np.maximum(self.gp_cost.predict(moved) - self.rules.delta_c, 0.0)
+        return MoveReport(
+            movable=int(movable.sum()),
+            mean_step=float(np.mean(np.linalg.norm(after[movable] - before[movable], axis=1))),
+            return_violations=int(np.sum(return_short > 0)),
+            cost_violations=int(np.sum(cost_excess > 0)),
+            max_return_violation=float(np.max(return_short, initial=0.0)),
+            max_cost_violation=float(np.max(cost_excess, initial=0.0)),
+            solver_status=np.nan if solver is None else float(solver.status),
+            solver_iterations=np.nan if solver is None else float(solver.iterations),
+        )
 
     def _frontier_spacing(self) -> float | None:
         """Largest grid spacing the path search needs: a fraction of the shortest GP lengthscale."""
@@ -463,6 +619,9 @@ class ParticleCurriculum(Curriculum):
             updates_in_cost_phase=self.updates_in_phase[Phase.COST],
             updates_in_return_phase=self.updates_in_phase[Phase.RETURN],
             num_updates=self.num_updates,
+            last_move=dataclasses.asdict(self.last_move),
+            solves=self.solves,
+            capped_solves=self.capped_solves,
             gp_return=None if self.gp_return is None else self.gp_return.state_dict(),
             gp_cost=None if self.gp_cost is None else self.gp_cost.state_dict(),
         )
@@ -479,6 +638,8 @@ class ParticleCurriculum(Curriculum):
         self.updates_in_phase = {Phase.COST: int(state["updates_in_cost_phase"]),
                                  Phase.RETURN: int(state["updates_in_return_phase"])}
         self.num_updates = int(state["num_updates"])
+        self.last_move = MoveReport(**state["last_move"])
+        self.solves, self.capped_solves = int(state["solves"]), int(state["capped_solves"])
         for gp, key in ((self.gp_return, "gp_return"), (self.gp_cost, "gp_cost")):
             if gp is not None:
                 gp.load_state_dict(state[key])
@@ -506,6 +667,11 @@ class ParticleCurriculum(Curriculum):
             if gp is not None and gp.is_fitted:
                 hp = gp.hyperparameters
                 info[f"{key}_hyperparameters"] = np.array([hp.lengthscale, hp.outputscale, hp.noise])
+        info.update({f"move_{key}": value for key, value in dataclasses.asdict(self.last_move).items()
+                     if not key.startswith("solver_")})
+        if self.config.interpolation == "reference":
+            info.update(solver_status=self.last_move.solver_status, solver_iterations=self.last_move.solver_iterations,
+                        solver_updates=self.solves, solver_capped_updates=self.capped_solves)
         # fixed keys for the whole run (they become metrics-CSV columns): NaN once no mixing applies
         info["annealing_weight"] = (
             np.nan if self.phase is Phase.FINAL
@@ -514,18 +680,29 @@ class ParticleCurriculum(Curriculum):
         return info
 
 
+@dataclass(frozen=True)
+class Preset:
+    """A named particle-curriculum configuration: its summary, its settings over the per-env
+    defaults, and its behaviour ``revision`` (bumped whenever the settings change what it does)."""
+
+    summary: str
+    settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    revision: int = 0
+
+
 def register_particle_presets(
-    presets: Mapping[str, tuple[str, Mapping[str, Any]]],
+    presets: Mapping[str, Preset],
     config_cls: type[ParticleConfig],
     defaults: Mapping[str, Mapping[str, Any]],
 ) -> None:
-    """Register one builder per preset ``name -> (summary, settings)`` of ``config_cls``.
+    """Register one builder per preset of ``config_cls``.
 
     A build merges the task's per-env ``defaults``, then the preset's settings, then the user's
     ``params`` (so users may override any field, including a preset's switches).
     """
-    for name, (summary, preset) in presets.items():
-        register_curriculum(name, summary)(_preset_builder(name, config_cls, defaults, preset))
+    for name, preset in presets.items():
+        builder = _preset_builder(name, config_cls, defaults, preset.settings)
+        register_curriculum(name, preset.summary, preset.revision)(builder)
 
 
 def _preset_builder(
@@ -583,10 +760,10 @@ CURROT_DEFAULTS: dict[str, dict[str, Any]] = {
     "push": {"num_particles": 100, "episodes_per_update": 40, "eps": 0.25, "delta_c": 1.0},
 }
 
-CURROT_PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
-    "currot": ("CURROT: particles interpolated toward the target under a return constraint", {}),
-    "naive_safe_currot": ("NaiveSafeCURROT: CURROT on the penalised return R - C", {"cost_penalty": 1.0}),
-    "currot4cost": ("CURROT4Cost: CURROT constrained by the cost only", {"constrain": "cost"}),
+CURROT_PRESETS: dict[str, Preset] = {
+    "currot": Preset("CURROT: particles interpolated toward the target under a return constraint"),
+    "naive_safe_currot": Preset("NaiveSafeCURROT: CURROT on the penalised return R - C", {"cost_penalty": 1.0}),
+    "currot4cost": Preset("CURROT4Cost: CURROT constrained by the cost only", {"constrain": "cost"}),
 }
 
 

@@ -5,6 +5,12 @@ Zero mean, ``k(x, x') = s2 exp(-||x - x'||^2 / (2 l^2))`` with one isotropic len
 values that are warm-started across fits; every fit takes a few Adam steps on the mean negative
 marginal log-likelihood with analytic gradients (spec curricula.md §2.7, §10.2). This replaces the
 reference's gpytorch model with the same parameterisation, in float64.
+
+:class:`GPOptions` holds optional departures from the reference model (all off by default, which
+reproduces it bit for bit): a lengthscale floor, and centring or standardising the targets (a
+constant mean equal to the data mean, so far from the data the estimate reverts to the average
+outcome rather than to 0). They exist because the reference's lengthscale collapses to a few
+hundredths of the context range on Safety-Maze, which freezes the particle curricula.
 """
 
 from __future__ import annotations
@@ -14,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, TypeVar
 
 import numpy as np
-from scipy.linalg import LinAlgError, blas, lapack
+from scipy.linalg import LinAlgError, blas, lapack, solve_triangular
 from threadpoolctl import ThreadpoolController
 
 #: noise-variance floor of the Gaussian likelihood (gpytorch's GreaterThan(1e-4) constraint).
@@ -75,6 +81,37 @@ def unit_kernel(sq_dist: np.ndarray, lengthscale: float) -> np.ndarray:
     return kernel
 
 
+#: target transforms of :class:`GPOptions`.
+TARGET_TRANSFORMS = ("none", "center", "standardise")
+
+
+@dataclass(frozen=True)
+class GPOptions:
+    """Optional changes to the reference GP; the defaults are the reference model.
+
+    ``lengthscale_floor`` > 0 parameterises ``l = floor + softplus(raw)`` so the fitted estimate
+    cannot become narrower than the floor. ``target_transform``: ``"center"`` subtracts the data
+    mean (a constant prior mean), ``"standardise"`` also divides by the data's standard deviation.
+    """
+
+    lengthscale_floor: float = 0.0
+    target_transform: str = "none"
+
+    def __post_init__(self) -> None:
+        if self.lengthscale_floor < 0:
+            raise ValueError("lengthscale_floor must be >= 0")
+        if self.target_transform not in TARGET_TRANSFORMS:
+            raise ValueError(f"target_transform must be one of {', '.join(TARGET_TRANSFORMS)}")
+
+    def normalisation(self, targets: np.ndarray) -> tuple[float, float]:
+        """``(offset, scale)`` with ``targets = offset + scale * normalised``."""
+        if self.target_transform == "none" or targets.size == 0:
+            return 0.0, 1.0
+        offset = float(np.mean(targets))
+        spread = float(np.std(targets)) if self.target_transform == "standardise" else 1.0
+        return offset, spread if spread > 1e-12 else 1.0
+
+
 @dataclass(frozen=True)
 class Hyperparameters:
     """Constrained values of the raw parameter vector ``(raw lengthscale, raw scale, raw noise)``."""
@@ -84,9 +121,9 @@ class Hyperparameters:
     noise: float
 
     @classmethod
-    def from_raw(cls, raw: np.ndarray) -> "Hyperparameters":
+    def from_raw(cls, raw: np.ndarray, lengthscale_floor: float = 0.0) -> "Hyperparameters":
         length, scale, noise = softplus(raw)
-        return cls(float(length), float(scale), float(NOISE_FLOOR + noise))
+        return cls(float(lengthscale_floor + length), float(scale), float(NOISE_FLOOR + noise))
 
 
 def kernel_matrix(unit: np.ndarray, hp: Hyperparameters) -> np.ndarray:
@@ -137,13 +174,13 @@ def _trace_of_product(inv_lower: np.ndarray, sym: np.ndarray) -> float:
     return float(2.0 * total - np.dot(np.diag(inv_lower), np.diag(sym)))
 
 
-def _neg_mll_gradient(raw: np.ndarray, sq_dist: np.ndarray, y: np.ndarray) -> np.ndarray:
+def _neg_mll_gradient(raw: np.ndarray, sq_dist: np.ndarray, y: np.ndarray, lengthscale_floor: float = 0.0) -> np.ndarray:
     """Gradient of the mean negative marginal log-likelihood w.r.t. the raw parameters.
 
     With ``W = K^-1 - a a^T`` (``a = K^-1 y``), ``dL/dtheta = tr(W dK/dtheta) / (2N)``. Forming
     ``K^-1`` from the Cholesky factor is the dominant cost of a fit.
     """
-    hp = Hyperparameters.from_raw(raw)
+    hp = Hyperparameters.from_raw(raw, lengthscale_floor)
     n = y.shape[0]
     unit = unit_kernel(sq_dist, hp.lengthscale)
     factor = _cholesky(kernel_matrix(unit, hp))
@@ -160,23 +197,26 @@ def _neg_mll_gradient(raw: np.ndarray, sq_dist: np.ndarray, y: np.ndarray) -> np
 
 
 class ExactGP:
-    """Exact GP posterior mean with warm-started, Adam-trained hyper-parameters.
+    """Exact GP posterior with warm-started, Adam-trained hyper-parameters.
 
     ``fit`` keeps the raw parameters of the previous fit as the starting point (warm start) and
     resets the Adam moments, as the reference does with a fresh optimiser per update.
     """
 
-    def __init__(self, adam_steps: int = 5, learning_rate: float = 0.1) -> None:
+    def __init__(self, adam_steps: int = 5, learning_rate: float = 0.1, options: GPOptions = GPOptions()) -> None:
         self.adam_steps = adam_steps
         self.learning_rate = learning_rate
+        self.options = options
         self.raw = np.zeros(3)
         self._inputs = np.zeros((0, 0))
         self._targets = np.zeros(0)
         self._weights = np.zeros(0)
+        self._factor = np.zeros((0, 0))
+        self._offset, self._scale = 0.0, 1.0
 
     @property
     def hyperparameters(self) -> Hyperparameters:
-        return Hyperparameters.from_raw(self.raw)
+        return Hyperparameters.from_raw(self.raw, self.options.lengthscale_floor)
 
     @property
     def is_fitted(self) -> bool:
@@ -187,15 +227,17 @@ class ExactGP:
         """Train the hyper-parameters for ``adam_steps`` steps, then condition on the data."""
         inputs = np.asarray(inputs, dtype=np.float64)
         targets = np.asarray(targets, dtype=np.float64)
+        offset, scale = self.options.normalisation(targets)
+        normalised = targets if (offset, scale) == (0.0, 1.0) else (targets - offset) / scale
         sq_dist = squared_distances(inputs, inputs)
-        self.raw = self._adam(self.raw, sq_dist, targets)
+        self.raw = self._adam(self.raw, sq_dist, normalised)
         self._condition(inputs, targets, sq_dist)
 
     def _adam(self, raw: np.ndarray, sq_dist: np.ndarray, y: np.ndarray) -> np.ndarray:
         beta1, beta2, eps = 0.9, 0.999, 1e-8
         first, second = np.zeros_like(raw), np.zeros_like(raw)
         for step in range(1, self.adam_steps + 1):
-            grad = _neg_mll_gradient(raw, sq_dist, y)
+            grad = _neg_mll_gradient(raw, sq_dist, y, self.options.lengthscale_floor)
             first = beta1 * first + (1 - beta1) * grad
             second = beta2 * second + (1 - beta2) * grad**2
             first_hat = first / (1 - beta1**step)
@@ -205,18 +247,46 @@ class ExactGP:
 
     def _condition(self, inputs: np.ndarray, targets: np.ndarray, sq_dist: np.ndarray) -> None:
         hp = self.hyperparameters
-        factor = _cholesky(kernel_matrix(unit_kernel(sq_dist, hp.lengthscale), hp))
-        self._weights, _ = lapack.dpotrs(factor, targets, lower=1)
+        self._offset, self._scale = self.options.normalisation(targets)
+        normalised = targets if (self._offset, self._scale) == (0.0, 1.0) else (targets - self._offset) / self._scale
+        self._factor = _cholesky(kernel_matrix(unit_kernel(sq_dist, hp.lengthscale), hp))
+        self._weights, _ = lapack.dpotrs(self._factor, normalised, lower=1)
         self._inputs, self._targets = inputs, targets
 
     def predict(self, points: np.ndarray) -> np.ndarray:
-        """Posterior mean at ``points`` (m, d); the zero prior mean before any fit."""
+        """Posterior mean at ``points`` (m, d); the prior mean before any fit."""
         points = np.atleast_2d(points)
         if not self.is_fitted:
             return np.zeros(points.shape[0])
         hp = self.hyperparameters
         cross = unit_kernel(squared_distances(points, self._inputs), hp.lengthscale)
-        return hp.outputscale * (cross @ self._weights)
+        return self._offset + self._scale * hp.outputscale * (cross @ self._weights)
+
+    def predict_with_std(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Posterior mean and standard deviation of the latent function (noise excluded).
+
+        ``var = s2 - s2^2 e^T K^-1 e``: one triangular solve with the stored Cholesky factor. Before
+        any fit the prior: mean 0 and the initial output scale's standard deviation.
+        """
+        points = np.atleast_2d(points)
+        hp = self.hyperparameters
+        if not self.is_fitted:
+            return np.zeros(points.shape[0]), np.full(points.shape[0], np.sqrt(hp.outputscale))
+        cross = hp.outputscale * unit_kernel(squared_distances(points, self._inputs), hp.lengthscale)
+        mean = self._offset + self._scale * (cross @ self._weights)
+        solved = solve_triangular(self._factor, cross.T, lower=True, check_finite=False)
+        variance = np.maximum(hp.outputscale - np.einsum("ij,ij->j", solved, solved), 0.0)
+        return mean, self._scale * np.sqrt(variance)
+
+    def gradient(self, points: np.ndarray) -> np.ndarray:
+        """Input gradient of the posterior mean, ``s2 sum_j w_j e_j (x_j - x) / l^2`` (m, d)."""
+        points = np.atleast_2d(points)
+        if not self.is_fitted:
+            return np.zeros_like(points)
+        hp = self.hyperparameters
+        weighted = unit_kernel(squared_distances(points, self._inputs), hp.lengthscale) * self._weights[None, :]
+        toward = weighted @ self._inputs - np.sum(weighted, axis=1, keepdims=True) * points
+        return self._scale * hp.outputscale * toward / hp.lengthscale**2
 
     def state_dict(self) -> dict[str, Any]:
         return {"raw": self.raw.copy(), "inputs": self._inputs.copy(), "targets": self._targets.copy()}
@@ -228,5 +298,6 @@ class ExactGP:
         targets = np.asarray(state["targets"], dtype=np.float64)
         if targets.shape[0] == 0:
             self._inputs, self._targets, self._weights = inputs, targets, np.zeros(0)
+            self._factor = np.zeros((0, 0))
             return
         self._condition(inputs.copy(), targets.copy(), squared_distances(inputs, inputs))

@@ -12,13 +12,19 @@ Its exact solution is ``x_i = min(s, u_i)`` with one common fraction ``s`` found
 The path frontiers ``u_i`` are found on a grid with bisection refinement (spec: 64 points; fewer on
 paths short relative to the estimate's lengthscale), and the scan stops as soon as the budget
 alone already binds, since frontiers beyond ``s`` cannot change the answer.
+
+:func:`reference_interpolate` instead reproduces what the reference code computes (a capped
+general-purpose solve with constraints at the pre-reset positions); see curricula.md §9, D3.
 """
 
 from __future__ import annotations
 
-from typing import Callable
+import warnings
+from dataclasses import dataclass
+from typing import Callable, Sequence
 
 import numpy as np
+from scipy import optimize, sparse
 
 #: ``margin(points) -> (m,)``: feasible iff ``>= 0`` (e.g. ``min(r(p) - delta, delta_c - c(p))``).
 Margin = Callable[[np.ndarray], np.ndarray]
@@ -126,6 +132,34 @@ def frontier_fractions(
     return caps
 
 
+def axis_subsets(dim: int) -> np.ndarray:
+    """The ``2^d - 1`` non-empty coordinate masks, the full one first (it wins ties)."""
+    masks = [[(k >> j) & 1 for j in range(dim)] for k in range(2**dim - 1, 0, -1)]
+    return np.array(masks, dtype=np.float64)
+
+
+def choose_directions(
+    margin: Margin, particles: np.ndarray, displacement: np.ndarray, grid_size: int,
+    bisection_steps: int, max_spacing: float | None,
+) -> np.ndarray:
+    """Per particle, the candidate step that ends closest to its OT partner.
+
+    Candidates are the OT displacement restricted to each non-empty subset of the coordinates
+    (e.g. "only move the goal sideways"). Each is walked to its own frontier; the one whose
+    frontier point leaves the smallest distance to the partner wins. A particle whose straight
+    path is blocked by an estimated wall in one coordinate can so still advance in the others.
+    """
+    n, dim = particles.shape
+    masks = axis_subsets(dim)
+    remaining = np.empty((masks.shape[0], n))
+    for row, mask in enumerate(masks):
+        candidate = displacement * mask[None, :]
+        caps = frontier_fractions(margin, particles, candidate, None, np.inf, grid_size, bisection_steps, max_spacing)
+        remaining[row] = np.sum((displacement - caps[:, None] * candidate) ** 2, axis=1)
+    best = np.argmin(remaining, axis=0)
+    return displacement * masks[best]
+
+
 def interpolate(
     particles: np.ndarray,
     displacement: np.ndarray,
@@ -135,20 +169,115 @@ def interpolate(
     grid_size: int = 64,
     bisection_steps: int = 20,
     max_spacing: float | None = None,
+    slack: float = 0.0,
+    axis_candidates: bool = False,
 ) -> np.ndarray:
     """New particles ``P + x D`` for the exact step fractions of the eps-budgeted problem.
 
     ``movable`` is the strict-threshold mask M; the budget ``0.5 mean ||x_i D_i||^2 <= eps`` counts
     all particles, but only movable ones ever take a step (the others would only consume budget).
+
+    Two explicit ways past the estimated frontier (both off by default, which is the exact
+    solution): ``slack`` lets a blocked particle step up to that distance (context units) beyond
+    its first violation, and ``axis_candidates`` replaces a particle's straight path by the best
+    coordinate-restricted one (:func:`choose_directions`). The budget holds either way.
     """
     fractions = np.zeros(particles.shape[0])
     idx = np.flatnonzero(movable)
     if idx.size == 0:
         return particles.copy()
-    weights = np.sum(displacement[idx] ** 2, axis=1)
+    steps = displacement.copy()
+    if axis_candidates:
+        steps[idx] = choose_directions(margin, particles[idx], displacement[idx], grid_size, bisection_steps, max_spacing)
+    weights = np.sum(steps[idx] ** 2, axis=1)
     budget = 2.0 * particles.shape[0] * eps
     caps = frontier_fractions(
-        margin, particles[idx], displacement[idx], weights, budget, grid_size, bisection_steps, max_spacing
+        margin, particles[idx], steps[idx], weights, budget, grid_size, bisection_steps, max_spacing
     )
+    if slack > 0:
+        blocked = caps < 1.0
+        extra = slack / np.maximum(np.sqrt(weights[blocked]), 1e-12)
+        caps[blocked] = np.minimum(caps[blocked] + extra, 1.0)
     fractions[idx] = water_fill(weights, caps, budget)
-    return particles + fractions[:, None] * displacement
+    return particles + fractions[:, None] * steps
+
+
+# --------------------------------------------------------------------------------------------
+# The reference's solve (spec §2.9 as the code runs it), for reproducing the published SCG
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One GP constraint ``lower <= f(point) <= upper`` with its value and input gradient."""
+
+    value: Callable[[np.ndarray], np.ndarray]
+    gradient: Callable[[np.ndarray], np.ndarray]
+    lower: float
+    upper: float
+
+
+@dataclass(frozen=True)
+class SolverReport:
+    """What one reference solve did (scipy ``trust-constr`` status: 0 = stopped on the iteration cap)."""
+
+    status: int
+    iterations: int
+
+    @property
+    def capped(self) -> bool:
+        return self.status == 0
+
+
+def reference_interpolate(
+    planned_from: np.ndarray,
+    particles: np.ndarray,
+    displacement: np.ndarray,
+    movable: np.ndarray,
+    estimates: Sequence[Estimate],
+    eps: float,
+    max_iterations: int,
+) -> tuple[np.ndarray, SolverReport]:
+    """The reference's interpolation: a general NLP solver from ``x = 0``, stopped early.
+
+    As in the reference code the constraints are evaluated along ``planned_from + x D`` (the
+    particles *before* their reset) while the plan ``D``, the mask and the result use the reset
+    ``particles``; the solver is stopped after ``max_iterations`` iterations (the reference stops
+    IPOPT on a 2 s CPU cap, 11-16 iterations there) and its status is not acted on. Deterministic:
+    scipy's ``trust-constr`` with exact objective and budget Hessians (GP rows' curvature ignored).
+    """
+    idx = np.flatnonzero(movable)
+    n = particles.shape[0]
+    if idx.size == 0:
+        return particles.copy(), SolverReport(status=1, iterations=0)
+    weights = np.sum(displacement[idx] ** 2, axis=1)
+    starts, steps, m = planned_from[idx], displacement[idx], idx.size
+
+    def objective(x: np.ndarray) -> tuple[float, np.ndarray]:
+        return float(np.sum(weights * (1 - x) ** 2) / (2 * n)), -weights * (1 - x) / n
+
+    def rows(x: np.ndarray) -> np.ndarray:
+        points = starts + x[:, None] * steps
+        return np.concatenate([[np.sum(weights * x**2) / (2 * n)]] + [e.value(points) for e in estimates])
+
+    def jacobian(x: np.ndarray) -> sparse.csr_matrix:
+        points = starts + x[:, None] * steps
+        blocks = [sparse.csr_matrix(weights * x / n)]
+        blocks += [sparse.diags(np.sum(e.gradient(points) * steps, axis=1)) for e in estimates]
+        return sparse.vstack(blocks, format="csr")
+
+    def constraint_hessian(x: np.ndarray, v: np.ndarray) -> sparse.dia_matrix:
+        return sparse.diags(v[0] * weights / n)
+
+    lower = np.concatenate([[-np.inf]] + [np.full(m, e.lower) for e in estimates])
+    upper = np.concatenate([[eps]] + [np.full(m, e.upper) for e in estimates])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # infeasible starts and capped runs are the expected case
+        result = optimize.minimize(
+            objective, np.zeros(m), jac=True, hess=lambda x: sparse.diags(weights / n),
+            method="trust-constr", bounds=optimize.Bounds(0.0, 1.0),
+            constraints=[optimize.NonlinearConstraint(rows, lower, upper, jac=jacobian, hess=constraint_hessian)],
+            options={"maxiter": max_iterations, "gtol": 1e-3, "xtol": 1e-8, "verbose": 0},
+        )
+    fractions = np.zeros(n)
+    fractions[idx] = np.clip(result.x, 0.0, 1.0)
+    return particles + fractions[:, None] * displacement, SolverReport(int(result.status), int(result.nit))

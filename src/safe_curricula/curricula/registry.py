@@ -13,21 +13,28 @@ Builder = Callable[[CurriculumTask, int, Mapping[str, Any]], Curriculum]
 
 @dataclass(frozen=True)
 class CurriculumEntry:
+    """A registered method. ``revision`` counts changes of its default behaviour (it enters run hashes)."""
+
     name: str
     summary: str
     build: Builder
+    revision: int = 0
 
 
 _REGISTRY: dict[str, CurriculumEntry] = {}
 
 
-def register_curriculum(name: str, summary: str) -> Callable[[Builder], Builder]:
-    """Decorator: register ``build(task, seed, params) -> Curriculum`` under ``name``."""
+def register_curriculum(name: str, summary: str, revision: int = 0) -> Callable[[Builder], Builder]:
+    """Decorator: register ``build(task, seed, params) -> Curriculum`` under ``name``.
+
+    Bump ``revision`` whenever the method's default behaviour changes, so that its new runs do not
+    share a config hash (and a run directory) with runs of the old behaviour.
+    """
 
     def decorator(build: Builder) -> Builder:
         if name in _REGISTRY:
             raise RuntimeError(f"curriculum '{name}' registered twice")
-        _REGISTRY[name] = CurriculumEntry(name, summary, build)
+        _REGISTRY[name] = CurriculumEntry(name, summary, build, revision)
         return build
 
     return decorator
@@ -41,6 +48,13 @@ def curriculum_names() -> list[str]:
 def curriculum_entries() -> list[CurriculumEntry]:
     _load_builtin()
     return [_REGISTRY[n] for n in sorted(_REGISTRY)]
+
+
+def curriculum_revision(name: str) -> int:
+    """The behaviour revision of curriculum ``name`` (0 for unknown names; those fail elsewhere)."""
+    _load_builtin()
+    entry = _REGISTRY.get(name)
+    return entry.revision if entry else 0
 
 
 def make_curriculum(

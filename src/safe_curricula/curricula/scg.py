@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from safe_curricula.config_util import check
-from safe_curricula.curricula.currot import ParticleConfig, Phase, SignalRules, register_particle_presets
+from safe_curricula.curricula.currot import ParticleConfig, Phase, Preset, SignalRules, register_particle_presets
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -63,14 +63,19 @@ SCG_DEFAULTS: dict[str, dict[str, Any]] = {
 }
 
 #: The paper's ablations (spec §2.12): all but SCG itself switch annealing off.
-SCG_PRESETS: dict[str, tuple[str, dict[str, Any]]] = {
-    "scg": ("SCG: safety- then performance-prioritising particle curriculum under return and cost constraints", {}),
-    "scg_noann": ("SCG-NoAnn: SCG without annealing (alpha = 1)", {"alpha": 1.0}),
-    "scg_nopp": ("SCG-NoPP: SCG without the performance-prioritising phase",
-                 {"prioritise_performance": False, "alpha": 1.0}),
-    "scg_nops": ("SCG-NoPS: SCG without the safety-prioritising phase", {"prioritise_safety": False, "alpha": 1.0}),
-    "scg_noppps": ("SCG-NoPPPS: SCG without either prioritising phase",
-                   {"prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0}),
+SCG_PRESETS: dict[str, Preset] = {
+    "scg": Preset("SCG: safety- then performance-prioritising particle curriculum under return and cost constraints"),
+    "scg_exact": Preset("SCG, exact solve of the stated interpolation problem, no exploration (the pre-revision scg)"),
+    "scg_reference": Preset(
+        "SCG as the reference code computes it: capped NLP solve at the pre-reset positions, defects D1/D2/D4/D5",
+        {"interpolation": "reference", "legacy_defects": ("D1", "D2", "D4")},
+    ),
+    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {"alpha": 1.0}),
+    "scg_nopp": Preset("SCG-NoPP: SCG without the performance-prioritising phase",
+                       {"prioritise_performance": False, "alpha": 1.0}),
+    "scg_nops": Preset("SCG-NoPS: SCG without the safety-prioritising phase", {"prioritise_safety": False, "alpha": 1.0}),
+    "scg_noppps": Preset("SCG-NoPPPS: SCG without either prioritising phase",
+                         {"prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0}),
 }
 
 

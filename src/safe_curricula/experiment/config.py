@@ -49,6 +49,11 @@ class RunConfig:
     #: method name shown in reports (e.g. "SCG alpha=0.5" in a sweep); empty means the curriculum's
     #: name. Cosmetic, so it is left out of the run's hash and name.
     label: str = ""
+    #: behaviour version of the curriculum's preset, copied from its registry entry by
+    #: :func:`resolve_config`: a preset whose defaults change gets a new revision, so its runs get a
+    #: new hash instead of being mistaken for finished runs of the old code. Left out of the hash
+    #: while 0, so runs made before revisions existed keep their names.
+    curriculum_revision: int = 0
 
     def __post_init__(self) -> None:
         check(self.seed >= 0, "seed", "must be >= 0")
@@ -58,11 +63,15 @@ class RunConfig:
         check(self.eval_every >= 1, "eval_every", "must be >= 1 (iterations)")
 
     def run_name(self) -> str:
-        return f"{self.env}-{self.curriculum}-{self.learner}-s{self.seed}-{self.digest()[:8]}"
+        from safe_curricula.envs.registry import env_slug
+
+        return f"{env_slug(self.env)}-{self.curriculum}-{self.learner}-s{self.seed}-{self.digest()[:8]}"
 
     def digest(self) -> str:
         fields = to_plain(self)
         fields.pop("label")
+        if not fields["curriculum_revision"]:
+            fields.pop("curriculum_revision")
         text = json.dumps(fields, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
 
@@ -139,6 +148,7 @@ def resolve_config(
 ) -> RunConfig:
     """Merge the env preset, ``base`` and ``overrides`` into a validated :class:`RunConfig`."""
     from safe_curricula.curricula import make_curriculum
+    from safe_curricula.curricula.registry import curriculum_revision
     from safe_curricula.envs.registry import get_env_spec
     from safe_curricula.learners import learner_config
 
@@ -155,6 +165,7 @@ def resolve_config(
     cfg = replace(cfg, learner_params=to_plain(learner_cfg))
     validate_schedule(cfg, learner_cfg)
     make_curriculum(cfg.curriculum, get_env_spec(env).task, cfg.seed, cfg.curriculum_params)  # validates name and params
+    cfg = replace(cfg, curriculum_revision=curriculum_revision(cfg.curriculum))
     validate_env_params(cfg)
     return cfg
 
