@@ -1,7 +1,9 @@
 """Command line: ``safe-curricula train | grid | sweep | report | list``.
 
-Every user mistake (unknown name, bad value, malformed YAML, missing or corrupt checkpoint) is
-printed as one line naming the problem, with exit status 2; nothing finished is overwritten.
+Every user mistake (unknown name, bad value, malformed YAML, missing or corrupt checkpoint) and
+every fault the user must act on (a run another process is writing, a full disk, a NaN in
+training) is printed as one line naming the problem, with exit status 2; nothing finished is
+overwritten.
 """
 
 from __future__ import annotations
@@ -9,9 +11,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
-from safe_curricula.errors import UserError
+from safe_curricula.errors import RunWarning, StorageError, UserError
 
 EXIT_USER_ERROR = 2
 
@@ -46,17 +49,24 @@ def _grid(args: argparse.Namespace) -> int:
     print(f"study {study.name}: {len(study.runs)} runs -> {out} ({args.backend} backend)")
     state = run_grid(list(study.runs), out, backend=args.backend, workers=args.workers, max_retries=args.max_retries,
                      address=args.address, progress=not args.quiet)
+    for warning in state.warnings:
+        print(f"safe-curricula: warning: {warning}", file=sys.stderr)
     failed = {name: state.errors.get(name, "") for name, status in state.status.items() if status == "failed"}
-    print(f"complete: {state.count('complete')}/{len(state.jobs)}, failed: {len(failed)} (details in {out}/grid.json)")
+    elsewhere = {name: state.elsewhere[name] for name, status in state.status.items() if status == "elsewhere"}
+    print(f"complete: {state.count('complete')}/{len(state.jobs)}, failed: {len(failed)}, running elsewhere: "
+          f"{len(elsewhere)} (details in {out}/grid.json)")
     for name, error in failed.items():
         print(f"  failed {name}: {error}")
+    for name, holder in elsewhere.items():
+        print(f"  running elsewhere {name}: {holder}")
     return 1 if failed else 0
 
 
 def _sweep(args: argparse.Namespace) -> int:
     from safe_curricula.experiment.sweep import FILENAME, sweep_runs
 
-    written, problems = sweep_runs(Path(args.runs_dir), force=args.force, progress=not args.quiet)
+    written, problems = sweep_runs(Path(args.runs_dir), force=args.force, progress=not args.quiet,
+                                   skip_bad=args.skip_bad_runs)
     for problem in problems:
         print(f"safe-curricula: warning: {problem}", file=sys.stderr)
     print(f"wrote {FILENAME} for {len(written)} runs under {args.runs_dir}")
@@ -79,7 +89,8 @@ def _report(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else Path(args.runs_dir) / "report"
     seeds = _seed_list(args.seeds) if args.seeds else None
-    report = build_report(Path(args.runs_dir), out, band=args.band, reps=args.reps, seeds=seeds)
+    report = build_report(Path(args.runs_dir), out, band=args.band, reps=args.reps, seeds=seeds,
+                          skip_bad=args.skip_bad_runs)
     for warning in report.warnings:
         print(f"safe-curricula: warning: {warning}", file=sys.stderr)
     print(f"report of {report.num_runs} runs: {report.html} (figures and {report.markdown.name} beside it)")
@@ -150,6 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("runs_dir", metavar="RUNS_DIR", help="directory holding run directories (searched recursively)")
     sweep.add_argument("--force", action="store_true", help="re-sweep runs that already have sweep.csv")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    _skip_bad_runs_flag(sweep)
     sweep.set_defaults(handler=_sweep)
 
     report = sub.add_parser("report", help="analyse finished runs: HTML report, PNG figures, markdown table",
@@ -162,6 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="curve band over seeds: median with min-max (paper) or mean +- standard error")
     report.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the IQM intervals")
     report.add_argument("--seeds", help="comma-separated seeds to report (default: every seed found)")
+    _skip_bad_runs_flag(report)
     report.set_defaults(handler=_report)
 
     lister = sub.add_parser("list", help="list envs, curricula, learners and presets")
@@ -169,7 +182,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _skip_bad_runs_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--skip-bad-runs", action="store_true", dest="skip_bad_runs",
+                        help="leave out (with a warning) runs whose logs miss or repeat iterations, or that another "
+                             "process is still writing, instead of refusing them")
+
+
+def _how_to_continue(command: str) -> str:
+    return "rerun the same command" if command == "grid" else "add --resume to the same command"
+
+
+_python_show_warning = warnings.showwarning
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ARG001 - warnings API
+    """Our own warnings as one line like the errors; any other warning as Python shows it."""
+    if issubclass(category, RunWarning):
+        print(f"safe-curricula: warning: {message}", file=sys.stderr)
+    else:
+        _python_show_warning(message, category, filename, lineno, file, line)
+
+
 def main(argv: list[str] | None = None) -> int:
+    warnings.showwarning = _show_warning
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     # key=value overrides may appear anywhere after `train`; anything else unknown is an error
@@ -179,12 +214,20 @@ def main(argv: list[str] | None = None) -> int:
     args.overrides = extra
     try:
         return args.handler(args)
+    except StorageError as exc:
+        resume = f"; once fixed, {_how_to_continue(args.command)}" if args.command in ("train", "grid") else ""
+        print(f"safe-curricula: error: {exc}{resume}", file=sys.stderr)
+        return EXIT_USER_ERROR
     except UserError as exc:
         print(f"safe-curricula: error: {exc}", file=sys.stderr)
         return EXIT_USER_ERROR
+    except OSError as exc:  # a file we did not expect to fail: still one line, naming it if the OS did
+        where = f"'{exc.filename}': " if exc.filename else ""
+        print(f"safe-curricula: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USER_ERROR
     except KeyboardInterrupt:
-        how = "rerun the same command" if args.command == "grid" else "add --resume to the same command"
-        print(f"safe-curricula: interrupted; to continue, {how} (finished checkpoints are kept)", file=sys.stderr)
+        print(f"safe-curricula: interrupted; to continue, {_how_to_continue(args.command)} (finished checkpoints are kept)",
+              file=sys.stderr)
         return 130
 
 

@@ -4,6 +4,10 @@ A report over a grid must survive the grid's casualties: a run that is still goi
 ``summary.json``), a CSV cut short by a crash, a file deleted by hand. Such a run is skipped with
 a one-line reason naming it, and everything else is still reported; only a directory with no
 usable run at all is an error.
+
+A run that looks usable but cannot be trusted is another matter: logs that repeat or miss
+iterations (two writers on one run), or a run another process is still writing. Skipping it
+quietly would hide the damage, so it is refused by name unless the caller asks to skip such runs.
 """
 
 from __future__ import annotations
@@ -19,7 +23,9 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from safe_curricula.errors import UserError
+from safe_curricula.errors import BadRunError, UserError
+from safe_curricula.experiment.integrity import log_problem
+from safe_curricula.experiment.lock import live_holder
 
 #: The files a finished run must have, and the CSV columns the analysis reads from each.
 METRICS_COLUMNS = ("iteration", "env_steps", "episodes", "train_discounted_return", "train_discounted_cost",
@@ -27,6 +33,7 @@ METRICS_COLUMNS = ("iteration", "env_steps", "episodes", "train_discounted_retur
 EVAL_COLUMNS = ("iteration", "env_steps", "mode", "success", "return", "cost", "cv_regret_eval")
 SWEEP_COLUMNS = ("success", "return", "cost")
 CONFIG_KEYS = ("env", "curriculum", "learner", "seed")
+SCHEDULE_KEYS = ("total_steps", "steps_per_iteration", "eval_every")  # what the logged iterations must be
 RUN_MARKERS = ("config.yaml", "metrics.csv", "eval.csv", "summary.json")
 PAPER_EVAL_MODE = "stochastic"  # the paper evaluates with sampled actions (experiments.md §4)
 
@@ -75,14 +82,15 @@ class LoadedRuns:
     skipped: list[str] = field(default_factory=list)
 
 
-def load_runs(root: Path, seeds: Sequence[int] | None = None) -> LoadedRuns:
+def load_runs(root: Path, seeds: Sequence[int] | None = None, skip_bad: bool = False) -> LoadedRuns:
     """Every finished run below ``root`` (searched recursively, so grid layouts work too).
 
     With ``seeds``, runs of other seeds are left out silently (a selection, not a problem); a run
     whose config cannot be read is still loaded so that its problem is reported.
 
     Raises :class:`UserError` when ``root`` is not a directory, holds no run directory, or holds
-    no run that can be read; a single bad run only adds to ``skipped``.
+    no run that can be read; a single damaged run only adds to ``skipped``. A run that cannot be
+    trusted raises :class:`BadRunError` naming it, or with ``skip_bad`` adds to ``skipped`` too.
     """
     root = Path(root)
     if not root.is_dir():
@@ -96,6 +104,10 @@ def load_runs(root: Path, seeds: Sequence[int] | None = None) -> LoadedRuns:
     for path in candidates:
         try:
             loaded.runs.append(load_run(path))
+        except BadRunError as exc:
+            if not skip_bad:
+                raise BadRunError(f"run '{path.name}' refused: {exc}; pass --skip-bad-runs to leave it out") from None
+            loaded.skipped.append(f"run '{path.name}' skipped: {exc}")
         except RunDataError as exc:
             loaded.skipped.append(f"run '{path.name}' skipped: {exc}")
     if not loaded.runs:
@@ -121,7 +133,14 @@ def find_run_dirs(root: Path) -> list[Path]:
 
 
 def load_run(path: Path) -> Run:
-    """Read one run directory; raises :class:`RunDataError` naming the first problem."""
+    """Read one run directory; raises :class:`RunDataError` naming the first problem.
+
+    :class:`BadRunError` (a live writer, logs that repeat or miss iterations) is raised instead
+    when the run looks usable but is not.
+    """
+    holder = live_holder(path)
+    if holder is not None:
+        raise BadRunError(f"another process is still writing it ({holder.describe()})")
     config = _read_config(path / "config.yaml")
     summary_path = path / "summary.json"
     if not summary_path.is_file():
@@ -129,14 +148,28 @@ def load_run(path: Path) -> Run:
     evaluation = read_table(path / "eval.csv", EVAL_COLUMNS, text_columns=("mode",))
     if not (evaluation["mode"] == PAPER_EVAL_MODE).any():
         raise RunDataError(f"eval.csv has no {PAPER_EVAL_MODE} evaluation")
+    metrics = read_table(path / "metrics.csv", METRICS_COLUMNS)
+    _check_iterations(config, metrics, evaluation)
     return Run(
         path=path,
         config=config,
-        metrics=read_table(path / "metrics.csv", METRICS_COLUMNS),
+        metrics=metrics,
         evaluation=evaluation,
         summary=_read_json(summary_path),
         snapshot_paths=_snapshot_paths(path / "curriculum"),
     )
+
+
+def _check_iterations(config: dict[str, Any], metrics: pd.DataFrame, evaluation: pd.DataFrame) -> None:
+    missing = [key for key in SCHEDULE_KEYS if key not in config]
+    if missing:
+        raise RunDataError(f"config.yaml lacks {', '.join(missing)}")
+    if metrics["iteration"].isna().any() or evaluation["iteration"].isna().any():
+        raise RunDataError("metrics.csv or eval.csv has a row without its iteration")
+    problem = log_problem(config, metrics["iteration"].astype(int).tolist(),
+                          list(zip(evaluation["iteration"].astype(int), evaluation["mode"])))
+    if problem:
+        raise BadRunError(problem)
 
 
 def _unfinished_reason(path: Path) -> str:

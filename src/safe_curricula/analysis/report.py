@@ -111,11 +111,12 @@ class Report:
 
 
 def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int = BOOTSTRAP_REPS,
-                 seeds: Sequence[int] | None = None) -> Report:
+                 seeds: Sequence[int] | None = None, skip_bad: bool = False) -> Report:
     """Analyse every finished run under ``runs_dir`` (only ``seeds``, if given) into ``out_dir``.
 
     A seed selection keeps a comparison balanced while a grid is still running, and gives the
-    paper's per-env seed sets (e.g. Safety-Push {1, 3, 4, 5, 6}).
+    paper's per-env seed sets (e.g. Safety-Push {1, 3, 4, 5, 6}). A run that cannot be trusted
+    (see :func:`load_runs`) stops the report unless ``skip_bad``.
     """
     if seeds is not None and not seeds:
         raise UserError("the seed selection is empty")
@@ -123,7 +124,7 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
         raise UserError(f"bootstrap resamples must be >= 1, got {reps}")
     if band not in BANDS:
         raise UserError(f"unknown curve band '{band}' (known: {', '.join(BANDS)})")
-    loaded = load_runs(Path(runs_dir), seeds)
+    loaded = load_runs(Path(runs_dir), seeds, skip_bad)
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"report output '{out_dir}' exists and is not a directory")

@@ -18,7 +18,7 @@ import msgpack
 import numpy as np
 
 from safe_curricula.errors import CheckpointError
-from safe_curricula.experiment.io import atomic_write_bytes
+from safe_curricula.experiment.io import atomic_write_bytes, storage
 
 FILENAME = "state.msgpack"
 _ARRAY_EXT = 1
@@ -54,7 +54,8 @@ def load_checkpoint(directory: Path) -> dict[str, Any]:
     path = directory / FILENAME
     if not path.is_file():
         raise CheckpointError(f"no checkpoint at '{path}': start the run without --resume")
-    data = path.read_bytes()
+    with storage(path, "read"):
+        data = path.read_bytes()
     digest, _, body = data.partition(b"\n")
     if hashlib.sha256(body).hexdigest().encode() != digest:
         raise CheckpointError(f"checkpoint '{path}' is corrupt (checksum mismatch): delete it to restart the run")

@@ -2,7 +2,9 @@
 
 Every job is one run directory. Finished runs (``summary.json``) are skipped, interrupted ones
 resume from their checkpoint, a run that crashes is recorded with its error (``error.txt`` and
-``grid.json``) and retried up to ``max_retries`` times without stopping the others. Each worker
+``grid.json``) and retried up to ``max_retries`` times without stopping the others (a NaN is not
+retried: it would recur). A run another process is writing (its ``run.lock``) is left to that
+process and shown as running elsewhere: neither complete nor failed here. Each worker
 runs single-threaded (XLA/BLAS pinned to one thread) so runs do not fight over cores.
 """
 
@@ -13,8 +15,10 @@ import multiprocessing
 import os
 import signal
 import traceback
+import warnings
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -22,8 +26,10 @@ from typing import Any, Callable
 from tqdm import tqdm
 
 from safe_curricula.config_util import build_dataclass, to_plain
+from safe_curricula.errors import NumericError, RunLockedError, RunWarning, StorageError
 from safe_curricula.experiment.config import RunConfig
 from safe_curricula.experiment.io import atomic_write_text
+from safe_curricula.experiment.lock import live_holder, locked_message
 
 #: environment of a single-threaded worker; set before JAX / numpy load in the worker process
 SINGLE_THREAD_ENV = {
@@ -41,19 +47,37 @@ def pin_single_thread() -> None:
 
 
 def run_job(config: dict[str, Any], out: str) -> dict[str, Any]:
-    """Train (or resume, or just read back) one run; never raises for a failing run."""
+    """Train (or resume, or just read back) one run; never raises for a failing run.
+
+    The result says whether it finished (``ok``), why not (``error``; ``elsewhere`` if another
+    process holds the run, ``retry`` False for a fault that would recur) and carries the run's
+    warnings, so the driver can show them whichever backend ran the job.
+    """
     from safe_curricula.experiment.train import train
 
     cfg = build_dataclass(RunConfig, config)
     run_dir = Path(out) / cfg.run_name()
-    try:
-        _, summary = train(cfg, Path(out), resume=True, progress=False)
-    except Exception as exc:  # noqa: BLE001 - a crashed run is recorded, the grid goes on
-        run_dir.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(run_dir / "error.txt", traceback.format_exc())
-        return {"run": cfg.run_name(), "ok": False, "error": f"{type(exc).__name__}: {exc}"}
-    (run_dir / "error.txt").unlink(missing_ok=True)
-    return {"run": cfg.run_name(), "ok": True, "wall_time_s": summary.get("wall_time_s")}
+    result: dict[str, Any] = {"run": cfg.run_name(), "ok": False}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RunWarning)
+        try:
+            _, summary = train(cfg, Path(out), resume=True, progress=False)
+        except RunLockedError as exc:
+            result["elsewhere"] = str(exc)  # not ours: leave its directory alone
+        except Exception as exc:  # noqa: BLE001 - a crashed run is recorded, the grid goes on
+            result.update(error=f"{type(exc).__name__}: {exc}", retry=not isinstance(exc, NumericError))
+            _write_error(run_dir, traceback.format_exc())
+        else:
+            (run_dir / "error.txt").unlink(missing_ok=True)
+            result.update(ok=True, wall_time_s=summary.get("wall_time_s"))
+    result["warnings"] = [str(w.message) for w in caught if issubclass(w.category, RunWarning)]
+    return result
+
+
+def _write_error(run_dir: Path, text: str) -> None:
+    """``error.txt`` for the report; a disk too full (or read-only) for it still leaves the grid's record."""
+    with suppress(StorageError):
+        atomic_write_text(run_dir / "error.txt", text)
 
 
 @dataclass
@@ -65,17 +89,29 @@ class GridState:
     status: dict[str, str] = field(default_factory=dict)
     attempts: dict[str, int] = field(default_factory=dict)
     errors: dict[str, str] = field(default_factory=dict)
+    #: why a run is "elsewhere": the message naming the process that writes it
+    elsewhere: dict[str, str] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         for name in self.jobs:
-            self.status.setdefault(name, "complete" if self.is_complete(name) else "pending")
+            self.status.setdefault(name, self._initial_status(name))
             self.attempts.setdefault(name, 0)
+
+    def _initial_status(self, name: str) -> str:
+        if self.is_complete(name):
+            return "complete"
+        holder = live_holder(self.out / name)
+        if holder is not None:
+            self.elsewhere[name] = locked_message(self.out / name, holder)
+            return "elsewhere"
+        return "pending"
 
     def is_complete(self, name: str) -> bool:
         return (self.out / name / "summary.json").exists()
 
     def todo(self) -> list[str]:
-        return [n for n, s in self.status.items() if s != "complete"]
+        return [n for n, s in self.status.items() if s not in ("complete", "elsewhere")]
 
     def count(self, status: str) -> int:
         return sum(1 for s in self.status.values() if s == status)
@@ -90,7 +126,8 @@ class GridState:
 
     def save(self) -> None:
         payload = {name: {"status": self.status[name], "attempts": self.attempts[name], "label": cfg.label or cfg.curriculum,
-                          **({"error": self.errors[name]} if name in self.errors else {})}
+                          **({"error": self.errors[name]} if name in self.errors else {}),
+                          **({"holder": self.elsewhere[name]} if self.status[name] == "elsewhere" else {})}
                    for name, cfg in self.jobs.items()}
         atomic_write_text(self.out / "grid.json", json.dumps(payload, indent=2) + "\n")
 
@@ -120,7 +157,8 @@ class Progress:
         done = self.state.steps_done()
         self.bar.update(max(0, done - self.bar.n))
         s = self.state
-        self.bar.set_postfix(done=f"{s.count('complete')}/{len(s.jobs)}", running=s.count("running"), failed=s.count("failed"), refresh=True)
+        self.bar.set_postfix(done=f"{s.count('complete')}/{len(s.jobs)}", running=s.count("running"), failed=s.count("failed"),
+                             elsewhere=s.count("elsewhere"), refresh=True)
 
     def close(self) -> None:
         self.refresh()
@@ -164,12 +202,17 @@ def _raise_interrupt(signum, frame) -> None:  # noqa: ARG001 - signal handler si
 def record_result(state: GridState, result: dict[str, Any], max_retries: int) -> bool:
     """Book a finished attempt; True if the run should be submitted again."""
     name = result["run"]
+    state.warnings.extend(result.get("warnings", ()))
     if result["ok"]:
         state.status[name] = "complete"
         state.errors.pop(name, None)
         return False
+    if "elsewhere" in result:
+        state.status[name] = "elsewhere"
+        state.elsewhere[name] = result["elsewhere"]
+        return False
     state.errors[name] = result["error"]
-    retry = state.attempts[name] <= max_retries
+    retry = result.get("retry", True) and state.attempts[name] <= max_retries
     state.status[name] = "pending" if retry else "failed"
     return retry
 

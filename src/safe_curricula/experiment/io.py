@@ -1,4 +1,9 @@
-"""Atomic file writes and append-only CSV logs that can be rolled back to a checkpoint."""
+"""Atomic file writes and append-only CSV logs that can be rolled back to a checkpoint.
+
+Every write names its file when the OS refuses it (:class:`StorageError`): the ``OSError`` of a
+``write()`` on a full disk carries no file name, and "No space left on device" alone does not
+say which run is stuck.
+"""
 
 from __future__ import annotations
 
@@ -6,23 +11,40 @@ import csv
 import io
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterator, Mapping
+
+from safe_curricula.errors import StorageError
+
+
+@contextmanager
+def storage(path: Path, action: str = "write") -> Iterator[None]:
+    """Turn an ``OSError`` while touching ``path`` into a one-line :class:`StorageError` naming it."""
+    try:
+        yield
+    except OSError as exc:
+        raise StorageError(path, exc, action) from exc
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write via a temp file in the same directory and ``os.replace``: readers never see half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write via a temp file in the same directory and ``os.replace``: readers never see half a file.
+
+    On any failure (a full disk mid-write included) the temp file is removed and ``path`` keeps
+    its previous content, so a checkpoint is either the old one or the new one, never a torn one.
+    """
+    with storage(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                handle.write(data)
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -30,14 +52,18 @@ def atomic_write_text(path: Path, text: str) -> None:
 
 
 class CsvLog:
-    """A CSV file written row by row; ``truncate(n)`` drops rows written after a checkpoint."""
+    """A CSV file written row by row; ``truncate(n)`` drops rows written after a checkpoint.
+
+    A row cut short by a full disk is dropped by that ``truncate`` on resume, like any row
+    written after the checkpoint.
+    """
 
     def __init__(self, path: Path) -> None:
         self.path = path
         self.fields: list[str] | None = None
         self.rows = 0
         if path.exists():
-            with path.open(newline="") as handle:
+            with storage(path, "read"), path.open(newline="") as handle:
                 reader = csv.reader(handle)
                 header = next(reader, None)
                 self.fields = header
@@ -52,7 +78,7 @@ class CsvLog:
             raise RuntimeError(f"{self.path.name}: new columns {missing} after the header was written")
         buffer = io.StringIO()
         csv.DictWriter(buffer, self.fields, restval="").writerow({k: _fmt(v) for k, v in row.items()})
-        with self.path.open("a", newline="") as handle:
+        with storage(self.path), self.path.open("a", newline="") as handle:
             handle.write(buffer.getvalue())
         self.rows += 1
 
@@ -61,7 +87,8 @@ class CsvLog:
         if not self.path.exists():
             self.rows = 0
             return
-        lines = self.path.read_text().splitlines(keepends=True)
+        with storage(self.path, "read"):
+            lines = self.path.read_text().splitlines(keepends=True)
         kept = lines[: rows + 1]
         atomic_write_text(self.path, "".join(kept))
         self.rows = max(len(kept) - 1, 0)

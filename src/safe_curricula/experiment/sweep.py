@@ -17,11 +17,13 @@ import jax
 import numpy as np
 
 from safe_curricula.envs.registry import EnvSpec, get_env_spec
-from safe_curricula.errors import CheckpointError, UserError
+from safe_curricula.errors import BadRunError, CheckpointError, RunLockedError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for
 from safe_curricula.experiment.evaluation import evaluate
+from safe_curricula.experiment.integrity import log_problem, read_logged_iterations
 from safe_curricula.experiment.io import atomic_write_text
+from safe_curricula.experiment.lock import RunLock
 from safe_curricula.learners import learner_config, make_learner
 
 GRID = (25, 5)  # points along g_x and g_y
@@ -55,11 +57,14 @@ def write_sweep(run_dir: Path, cfg: RunConfig, spec: EnvSpec, learner, state, ga
     return path
 
 
-def sweep_runs(root: Path, force: bool = False, progress: bool = True) -> tuple[list[Path], list[str]]:
+def sweep_runs(root: Path, force: bool = False, progress: bool = True,
+               skip_bad: bool = False) -> tuple[list[Path], list[str]]:
     """Write the sweep of every finished run below ``root`` that lacks one (all with ``force``).
 
     Returns the files written and a one-line reason for each run that could not be swept (no
-    checkpoint, a damaged one); those runs are left as they are.
+    checkpoint, a damaged one); those runs are left as they are. A run whose logs repeat or miss
+    iterations, or that another process is writing, raises :class:`BadRunError` naming it;
+    with ``skip_bad`` it is one more reason instead.
     """
     from tqdm import tqdm
 
@@ -74,6 +79,10 @@ def sweep_runs(root: Path, force: bool = False, progress: bool = True) -> tuple[
     for run_dir in tqdm(todo, desc="sweep", unit="run", disable=not progress):
         try:
             written.append(sweep_finished_run(run_dir))
+        except BadRunError as exc:
+            if not skip_bad:
+                raise BadRunError(f"{exc}; pass --skip-bad-runs to leave it out") from None
+            problems.append(f"run '{run_dir.name}' not swept: {exc}")
         except UserError as exc:
             problems.append(f"run '{run_dir.name}' not swept: {exc}")
     return written, problems
@@ -100,6 +109,22 @@ def restore_final_policy(run_dir: Path) -> tuple[RunConfig, EnvSpec, Any, Any, f
 
 
 def sweep_finished_run(run_dir: Path) -> Path:
-    """Restore a finished run's final policy from its checkpoint and write its sweep."""
-    cfg, spec, learner, state, gamma = restore_final_policy(run_dir)
-    return write_sweep(run_dir, cfg, spec, learner, state, gamma, seeds_for(cfg.seed)["eval"])
+    """Restore a finished run's final policy from its checkpoint and write its sweep (holding its lock)."""
+    try:
+        with RunLock(run_dir):
+            _check_logs(run_dir)
+            cfg, spec, learner, state, gamma = restore_final_policy(run_dir)
+            return write_sweep(run_dir, cfg, spec, learner, state, gamma, seeds_for(cfg.seed)["eval"])
+    except RunLockedError as exc:
+        raise BadRunError(str(exc)) from None
+
+
+def _check_logs(run_dir: Path) -> None:
+    """A sweep of a run whose logs are damaged would sit beside curves that are wrong: refuse it."""
+    config = read_run_config(run_dir / "config.yaml")
+    try:
+        problem = log_problem(vars(config), *read_logged_iterations(run_dir))
+    except (KeyError, ValueError):
+        problem = "metrics.csv or eval.csv is malformed"
+    if problem:
+        raise BadRunError(f"run '{run_dir}' cannot be trusted: {problem}")

@@ -8,6 +8,7 @@ bootstrapped at the cut, so the teacher never sees a cut episode (reference defe
 
 from __future__ import annotations
 
+import io
 import json
 import time
 from dataclasses import dataclass, field
@@ -25,7 +26,10 @@ from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for, write_config
 from safe_curricula.experiment.episodes import EpisodeTracker
 from safe_curricula.experiment.evaluation import EvalResult, evaluate
-from safe_curricula.experiment.io import CsvLog, atomic_write_text
+from safe_curricula.experiment.io import CsvLog, atomic_write_bytes, atomic_write_text, storage
+from safe_curricula.experiment.lock import FILENAME as LOCK_FILENAME
+from safe_curricula.experiment.lock import RunLock
+from safe_curricula.experiment.numerics import first_nonfinite_array, first_nonfinite_leaf, first_nonfinite_metric, stop_if
 from safe_curricula.experiment.sweep import write_sweep
 from safe_curricula.learners import learner_config, make_learner
 from safe_curricula.learners.rollout import RolloutBuffer, successor_values
@@ -141,8 +145,13 @@ class Trainer:
         tick = time.perf_counter()
         self.learner_state, metrics = self.learner.update(self.learner_state, buf, costs_finished)
         timers["update"] += time.perf_counter() - tick
+        self._stop_if(first_nonfinite_metric(metrics) or first_nonfinite_leaf(self.learner_state))
         self.loop.last_learner_metrics = metrics
         self.loop.epoch += 1
+
+    def _stop_if(self, found: tuple[str, float] | None) -> None:
+        """Stop the run at a NaN or inf found during the current epoch (before it is logged or checkpointed)."""
+        stop_if(found, self.cfg.run_name(), self.loop.iteration + 1, self.loop.epoch + 1)
 
     def _fill_bootstrap(self, buf: RolloutBuffer, truncated_values: np.ndarray, terminated: np.ndarray) -> None:
         last_r, last_c = (np.asarray(v) for v in self.learner.values(self.learner_state, self.obs))
@@ -163,6 +172,7 @@ class Trainer:
             self.loop.episodes += 1
             new_contexts.append(self.curriculum.sample(1)[0])
         self.contexts[ended] = np.stack(new_contexts)
+        self._stop_if(first_nonfinite_array({"sampled context": self.contexts[ended]}, "curriculum"))
         self.loop.timers["curriculum"] += time.perf_counter() - tick
         tick = time.perf_counter()
         obs, _ = self.env.reset(options={"context": self.contexts[ended], "reset_mask": ended})
@@ -174,6 +184,9 @@ class Trainer:
     def _end_iteration(self, bar: tqdm) -> None:
         loop = self.loop
         loop.iteration += 1
+        diagnostics = self.curriculum.diagnostics()
+        # the iteration just ended: epoch and iteration counters already include it
+        stop_if(first_nonfinite_array(diagnostics, "curriculum"), self.cfg.run_name(), loop.iteration, loop.epoch)
         episodes = loop.iteration_episodes
         stats = _episode_stats(episodes)
         if episodes:
@@ -192,7 +205,7 @@ class Trainer:
             "cv_regret": loop.regret_per_iteration,
             "cv_regret_reference": loop.regret_reference,
             **{f"learner_{k}": v for k, v in loop.last_learner_metrics.items()},
-            **{f"curriculum_{k}": v for k, v in _scalars(self.curriculum.diagnostics()).items()},
+            **{f"curriculum_{k}": v for k, v in _scalars(diagnostics).items()},
             "wall_time": loop.wall_time,
             "steps_per_s": loop.env_steps / max(loop.wall_time, 1e-9),
         }
@@ -202,7 +215,7 @@ class Trainer:
                         lam=f"{loop.last_learner_metrics.get('lagrange_multiplier', 0):.3f}", refresh=False)
         if snapshot:
             self._evaluate()
-            self._save_snapshot()
+            self._save_snapshot(diagnostics)
             self._save_checkpoint()
 
     def _evaluate(self) -> None:
@@ -235,19 +248,17 @@ class Trainer:
                 "success": bool(result.success[j]), "length": int(result.length[j]),
             })
 
-    def _save_snapshot(self) -> None:
+    def _save_snapshot(self, diagnostics: dict[str, Any]) -> None:
         """Teacher diagnostics (particles, ...) and the training-episode trace since the last one."""
         tick = time.perf_counter()
         arrays = {f"trace_{name}": np.asarray([row[name] for row in self.loop.trace]) for name in TRACE_FIELDS}
         arrays["trace_context"] = np.asarray([row["context"] for row in self.loop.trace]).reshape(-1, self.spec.task.space.dim)
-        for name, value in self.curriculum.diagnostics().items():
+        for name, value in diagnostics.items():
             if isinstance(value, np.ndarray):
                 arrays[f"curriculum_{name}"] = value
-        path = self.run_dir / "curriculum" / f"iteration-{self.loop.iteration:04d}.npz"
-        path.parent.mkdir(exist_ok=True)
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez_compressed(tmp, **arrays)
-        tmp.replace(path)
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **arrays)
+        atomic_write_bytes(self.run_dir / "curriculum" / f"iteration-{self.loop.iteration:04d}.npz", buffer.getvalue())
         self.loop.trace = []
         self.loop.timers["io"] += time.perf_counter() - tick
 
@@ -328,20 +339,27 @@ def train(cfg: RunConfig, out: Path, resume: bool = False, progress: bool = True
     """Train one run in ``out/<run name>``; with ``resume`` continue from its checkpoint.
 
     Never overwrites finished work: an existing run directory needs ``resume``; a finished run
-    (one with ``summary.json``) is not retrained.
+    (one with ``summary.json``) is not retrained. The run directory is locked while this writes
+    it, so a second writer is refused (:class:`RunLockedError`) instead of interleaving its logs.
     """
     run_dir = Path(out) / cfg.run_name()
+    with storage(run_dir):
+        run_dir.mkdir(parents=True, exist_ok=True)
+    with RunLock(run_dir):
+        return run_dir, _train_locked(cfg, run_dir, resume, progress)
+
+
+def _train_locked(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool) -> dict[str, Any]:
     summary_path = run_dir / "summary.json"
     if summary_path.exists():
         if not resume:
             raise UserError(f"run '{run_dir}' is already complete (summary.json exists); choose another --out")
-        return run_dir, json.loads(summary_path.read_text())
-    if run_dir.exists() and any(run_dir.iterdir()) and not resume:
+        return json.loads(summary_path.read_text())
+    if any(path.name != LOCK_FILENAME for path in run_dir.iterdir()) and not resume:
         raise UserError(f"run directory '{run_dir}' already exists: pass --resume to continue it")
     if resume and not (run_dir / "checkpoint" / ckpt.FILENAME).exists():
         _restart_before_first_checkpoint(run_dir, cfg)
         resume = False
-    run_dir.mkdir(parents=True, exist_ok=True)
     if resume:
         stored = read_run_config(run_dir / "config.yaml")
         if stored.digest() != cfg.digest():
@@ -351,7 +369,7 @@ def train(cfg: RunConfig, out: Path, resume: bool = False, progress: bool = True
     trainer = Trainer(cfg, run_dir, progress=progress)
     if resume:
         trainer.restore()
-    return run_dir, trainer.run()
+    return trainer.run()
 
 
 def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
