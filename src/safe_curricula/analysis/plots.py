@@ -29,6 +29,7 @@ from safe_curricula.analysis.methods import Method
 from safe_curricula.analysis.metrics import CURVES, ContextSnapshot
 from safe_curricula.curricula.base import CurriculumTask
 from safe_curricula.envs import maze
+from safe_curricula.envs.registry import env_slug
 
 DPI = 100
 CURVE_SIZE = (8.0, 4.5)  # inches
@@ -60,7 +61,9 @@ class ProgressionRow:
 
 
 def save(figure: Figure, path: Path) -> Path:
-    """Write ``figure`` as a PNG of exactly its size × DPI pixels."""
+    """Write ``figure`` as a PNG of exactly its size × DPI pixels (a ``module:factory`` env's name made
+    file-safe, so the HTML report can link it)."""
+    path = path.with_name(env_slug(path.name))
     figure.savefig(path, dpi=DPI)
     return path
 

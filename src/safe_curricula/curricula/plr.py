@@ -28,6 +28,7 @@ from safe_curricula.curricula import nets
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
 from safe_curricula.curricula.baseline_util import TASK_NAMES, PendingContexts, build_config
 from safe_curricula.curricula.registry import register_curriculum
+from safe_curricula.errors import ConfigError
 
 #: Tag of a handed-out context that is a new level rather than a replayed buffer slot.
 NEW_LEVEL = -1
@@ -297,4 +298,7 @@ def _positive_value_loss(target_return: float, values: np.ndarray) -> float:
 
 @register_curriculum("plr", "PLR: prioritized replay of high value-loss contexts, new ones uniform in the box")
 def _build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> PLRCurriculum:
+    if task.obs_dim is None:
+        raise ConfigError("curriculum 'plr' needs the task's obs_dim (observation size, context included) "
+                          "for its own value network: set CurriculumTask(obs_dim=...)")
     return PLRCurriculum(task, seed, build_config(PLRConfig, PRESETS, task, params))

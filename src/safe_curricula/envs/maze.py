@@ -158,6 +158,3 @@ register_env(
         feasible=feasible_goal,
     )
 )
-
-if "safe_curricula/SafetyMaze-v0" not in gym.registry:
-    gym.register(id="safe_curricula/SafetyMaze-v0", entry_point=SafetyMazeEnv)

@@ -6,6 +6,8 @@ from typing import Any
 
 import numpy as np
 
+from safe_curricula.curricula.base import EpisodeResult
+
 SUMS = ("return", "discounted_return", "cost", "discounted_cost", "teacher_return", "teacher_cost")
 
 
@@ -77,3 +79,21 @@ class EpisodeTracker:
         if self.keep_trajectories:
             self.observations = [list(o) for o in state["observations"]]
             self.rewards = [list(map(float, r)) for r in state["rewards"]]
+
+
+def episode_result(record: dict[str, Any]) -> EpisodeResult:
+    """The :class:`EpisodeResult` of a popped record, once its ``context`` and ``truncated`` are set."""
+    return EpisodeResult(
+        context=record["context"],
+        success=record["success"],
+        teacher_return=record["teacher_return"],
+        teacher_cost=record["teacher_cost"],
+        learner_return=record["return"],
+        learner_discounted_return=record["discounted_return"],
+        learner_cost=record["cost"],
+        learner_discounted_cost=record["discounted_cost"],
+        length=record["length"],
+        truncated=record["truncated"],
+        observations=record.get("observations"),
+        rewards=record.get("rewards"),
+    )

@@ -132,6 +132,11 @@ class Layout:
         return feasible
 
 
+def gym_id(name: str) -> str:
+    """``goal_noconflict`` -> ``safe_curricula/SafetyCarGoalNoconflict-v0``."""
+    return "safe_curricula/SafetyCar" + "".join(part.capitalize() for part in name.split("_")) + "-v0"
+
+
 def _context_space(half_width: float) -> ContextSpace:
     return ContextSpace(CONTEXT_NAMES, Box((-half_width, -half_width, 0.25), (half_width, half_width, 0.75)))
 

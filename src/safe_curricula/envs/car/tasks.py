@@ -361,11 +361,6 @@ class CarEnv(SingleContextualEnv):
         self._vec.close_renderer()
 
 
-def gym_id(layout: Layout) -> str:
-    """``goal_noconflict`` -> ``safe_curricula/SafetyCarGoalNoconflict-v0``."""
-    return "safe_curricula/SafetyCar" + "".join(part.capitalize() for part in layout.name.split("_")) + "-v0"
-
-
 def _register(layout: Layout) -> None:
     register_env(
         EnvSpec(
@@ -376,8 +371,6 @@ def _register(layout: Layout) -> None:
             feasible=layout.feasibility(),
         )
     )
-    if gym_id(layout) not in gym.registry:
-        gym.register(id=gym_id(layout), entry_point=CarEnv, kwargs={"task": layout.name})
 
 
 for _layout in LAYOUTS.values():
