@@ -396,12 +396,21 @@ def perturb(
 # The curriculum
 
 
-def _bound(gp: ExactGP, points: np.ndarray, stds: float) -> np.ndarray:
-    """``mean + stds * posterior std`` (just the mean, without computing the std, when ``stds = 0``)."""
+def _shifted_margin(gp: ExactGP, points: np.ndarray, stds: float, threshold: float, upper: bool) -> np.ndarray:
+    """Margin of ``mean + stds * std`` against ``threshold`` (``<=`` if ``upper``, else ``>=``).
+
+    The std (a triangular solve per point) is only computed where it can flip the sign: the shift
+    is at most ``stds * prior_std``, so points that clear the threshold by more keep the plain
+    mean's margin sign. Callers use only the sign; it is exact everywhere.
+    """
+    mean = gp.predict(points)
+    margin = threshold - mean if upper else mean - threshold
     if stds == 0.0:
-        return gp.predict(points)
-    mean, std = gp.predict_with_std(points)
-    return mean + stds * std
+        return margin
+    sign = -1.0 if upper else 1.0
+    undecided = np.flatnonzero(np.abs(margin) <= stds * gp.prior_std)
+    margin[undecided] += sign * stds * gp.std(points[undecided])
+    return margin
 
 
 @dataclass(frozen=True)
@@ -532,9 +541,11 @@ class ParticleCurriculum(Curriculum):
         """
         margin = np.full(points.shape[0], np.inf)
         if self.gp_return is not None:
-            margin = np.minimum(margin, _bound(self.gp_return, points, self.config.return_optimism) - self.rules.delta)
+            margin = np.minimum(margin, _shifted_margin(
+                self.gp_return, points, self.config.return_optimism, self.rules.delta, upper=False))
         if self.gp_cost is not None:
-            margin = np.minimum(margin, self.rules.delta_c - _bound(self.gp_cost, points, self.config.cost_pessimism))
+            margin = np.minimum(margin, _shifted_margin(
+                self.gp_cost, points, self.config.cost_pessimism, self.rules.delta_c, upper=True))
         return margin
 
     def _move_particles(self, sources: np.ndarray) -> np.ndarray:

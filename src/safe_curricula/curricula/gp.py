@@ -262,21 +262,25 @@ class ExactGP:
         cross = unit_kernel(squared_distances(points, self._inputs), hp.lengthscale)
         return self._offset + self._scale * hp.outputscale * (cross @ self._weights)
 
-    def predict_with_std(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Posterior mean and standard deviation of the latent function (noise excluded).
+    def std(self, points: np.ndarray) -> np.ndarray:
+        """Posterior standard deviation of the latent function (noise excluded) at ``points``.
 
-        ``var = s2 - s2^2 e^T K^-1 e``: one triangular solve with the stored Cholesky factor. Before
-        any fit the prior: mean 0 and the initial output scale's standard deviation.
+        ``var = s2 - s2^2 e^T K^-1 e``: one triangular solve with the stored Cholesky factor per
+        point, so callers ask only where the answer matters. Before any fit: the prior's.
         """
         points = np.atleast_2d(points)
         hp = self.hyperparameters
         if not self.is_fitted:
-            return np.zeros(points.shape[0]), np.full(points.shape[0], np.sqrt(hp.outputscale))
+            return np.full(points.shape[0], np.sqrt(hp.outputscale))
         cross = hp.outputscale * unit_kernel(squared_distances(points, self._inputs), hp.lengthscale)
-        mean = self._offset + self._scale * (cross @ self._weights)
         solved = solve_triangular(self._factor, cross.T, lower=True, check_finite=False)
         variance = np.maximum(hp.outputscale - np.einsum("ij,ij->j", solved, solved), 0.0)
-        return mean, self._scale * np.sqrt(variance)
+        return self._scale * np.sqrt(variance)
+
+    @property
+    def prior_std(self) -> float:
+        """Upper bound of :meth:`std` anywhere (the prior's standard deviation)."""
+        return self._scale * float(np.sqrt(self.hyperparameters.outputscale))
 
     def gradient(self, points: np.ndarray) -> np.ndarray:
         """Input gradient of the posterior mean, ``s2 sum_j w_j e_j (x_j - x) / l^2`` (m, d)."""
