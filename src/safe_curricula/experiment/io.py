@@ -78,9 +78,12 @@ class CsvLog:
             raise RuntimeError(f"{self.path.name}: new columns {missing} after the header was written")
         buffer = io.StringIO()
         csv.DictWriter(buffer, self.fields, restval="").writerow({k: _fmt(v) for k, v in row.items()})
-        with storage(self.path), self.path.open("a", newline="") as handle:
-            handle.write(buffer.getvalue())
+        self._append(buffer.getvalue())
         self.rows += 1
+
+    def _append(self, line: str) -> None:
+        with storage(self.path), self.path.open("a", newline="") as handle:
+            handle.write(line)
 
     def truncate(self, rows: int) -> None:
         """Keep the header and the first ``rows`` rows (used when resuming from a checkpoint)."""

@@ -1,0 +1,78 @@
+"""Real faults for the fault tests: a small tmpfs that can be filled up or remounted read-only, and
+the check that a run resumed after a fault equals the uninterrupted run."""
+
+from __future__ import annotations
+
+import errno
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_resume import comparable_summary, read_rows
+
+#: A Safety-Maze run of 4 iterations of 2 epochs, checkpointed after iterations 2 and 4, through the CLI.
+SMALL_RUN = ["train", "--env", "maze", "--curriculum", "default", "--seed", "5", "--total-steps", "3200",
+             "--num-envs", "4", "steps_per_iteration=800", "eval_every=2", "learner.steps_per_epoch=400",
+             "learner.update_iters=1", "learner.hidden_sizes=[8]", "--quiet"]
+LOGS = ("metrics.csv", "eval.csv", "eval_contexts.csv", "sweep.csv")
+
+
+class Disk:
+    """A tmpfs mounted at ``path``: ``fill()`` takes every free block, ``read_only()`` remounts it."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.filler = path / "filler"
+
+    def fill(self) -> None:
+        with self.filler.open("ab", buffering=0) as handle:
+            try:
+                while handle.write(b"\0" * 4096):
+                    pass
+            except OSError as exc:
+                assert exc.errno == errno.ENOSPC, exc
+
+    def free(self) -> None:
+        self.filler.unlink(missing_ok=True)
+
+    def read_only(self, on: bool = True) -> None:
+        _mount("-o", f"remount,{'ro' if on else 'rw'}", str(self.path))
+
+
+def _mount(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["mount", *args], capture_output=True, text=True)
+
+
+@pytest.fixture
+def disk(tmp_path):
+    """A 4 MB tmpfs of the test's own; skipped where tests cannot mount (not root, no mount)."""
+    if os.geteuid() != 0:
+        pytest.skip("mounting a small tmpfs needs root")
+    path = tmp_path / "disk"
+    path.mkdir()
+    mounted = _mount("-t", "tmpfs", "-o", "size=4m", "tmpfs", str(path))
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.strip()}")
+    yield Disk(path)
+    subprocess.run(["umount", "-l", str(path)], check=True)
+
+
+def assert_same_run(run_dir: Path, reference: Path) -> None:
+    """Logs, summary and curriculum snapshots equal, apart from wall-clock timings."""
+    for name in LOGS:
+        assert read_rows(run_dir / name) == read_rows(reference / name), name
+    assert comparable_summary(run_dir) == comparable_summary(reference)
+    snapshots = sorted(path.name for path in (reference / "curriculum").glob("*.npz"))
+    assert sorted(path.name for path in (run_dir / "curriculum").glob("*.npz")) == snapshots
+    for name in snapshots:
+        with np.load(run_dir / "curriculum" / name) as a, np.load(reference / "curriculum" / name) as b:
+            assert sorted(a.files) == sorted(b.files)
+            for key in a.files:
+                np.testing.assert_array_equal(a[key], b[key], err_msg=f"{name}:{key}")
+
+
+def leftovers(run_dir: Path) -> list[str]:
+    """Temporary files of an atomic write that did not complete (there must never be any)."""
+    return sorted(str(path.relative_to(run_dir)) for path in run_dir.rglob("*.tmp"))
