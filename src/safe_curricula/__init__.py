@@ -7,8 +7,10 @@ loaded when first used.
 Curricula: :func:`make_curriculum`, :func:`curriculum_names`, :func:`register_curriculum`,
 :class:`Curriculum` (the protocol), :class:`EpisodeResult`, :class:`CurriculumTask`, :class:`Box`,
 :class:`ContextSpace`. Envs: :class:`CurriculumWrapper` / :class:`VectorCurriculumWrapper` (a
-curriculum around any contextual Gymnasium env), :class:`EnvSpec` and :func:`register_env` (an env
-for the experiment loop), :func:`train` (one run of the experiment loop). See ``docs/guide.md``.
+curriculum around any contextual Gymnasium env), :class:`EnvSpec`, :func:`register_env` and
+:func:`get_env_spec` (envs of the experiment loop, built-in or yours; ``get_env_spec("maze").task``
+is Safety-Maze's task), :func:`train` (one run of the experiment loop), :class:`EnvContractError`.
+See ``docs/guide.md``.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ _PUBLIC = {
     "VectorCurriculumWrapper": "safe_curricula.wrappers",
     "EnvSpec": "safe_curricula.envs.registry",
     "register_env": "safe_curricula.envs.registry",
+    "get_env_spec": "safe_curricula.envs.registry",
     "EnvContractError": "safe_curricula.errors",
     "train": "safe_curricula.api",
 }

@@ -97,13 +97,13 @@ class CurriculumTask:
 
     def __post_init__(self) -> None:
         bounds = self.space.bounds
+        width = bounds.high_array - bounds.low_array
+        if not np.all(width > 0):
+            raise ValueError(f"CurriculumTask.space {bounds} must have a positive width in every dimension")
         for name in ("target", "initial_particles_box"):
             box = getattr(self, name)
             if box is not None and (box.dim != bounds.dim or not _inside(box, bounds)):
                 raise ValueError(f"CurriculumTask.{name} {box} must be a box inside the context space {bounds}")
-        width = bounds.high_array - bounds.low_array
-        if not np.all(width > 0):
-            raise ValueError(f"CurriculumTask.space {bounds} must have a positive width in every dimension")
         initial = self.initial_particles_box or bounds
         mean = (initial.low_array + initial.high_array) / 2 if self.initial_gaussian_mean is None else self.initial_gaussian_mean
         std = width / 4 if self.initial_gaussian_std is None else self.initial_gaussian_std

@@ -1,0 +1,70 @@
+"""Every example in examples/ runs, at a tiny budget, the way its docstring or README says."""
+
+import os
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = ROOT / "examples"
+CLI = [sys.executable, "-m", "safe_curricula.cli"]
+TINY = ["total_steps=2000", "steps_per_iteration=1000", "learner.steps_per_epoch=1000", "learner.update_iters=1",
+        "learner.hidden_sizes=[8]", "eval_every=1", "eval_deterministic=false"]
+
+
+def run(args, cwd, env=None):
+    result = subprocess.run(args, cwd=cwd, env={**os.environ, **(env or {})}, capture_output=True, text=True,
+                            timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    return result.stdout
+
+
+def test_own_env_trains_with_scg_and_reads_the_finished_run_back(tmp_path):
+    args = [sys.executable, str(EXAMPLES / "own_env_scg.py"), "--total-steps", "2000", "--out", str(tmp_path)]
+    first = run(args, tmp_path)
+    assert "run directory:" in first and '"final_success"' in first
+    [run_dir] = tmp_path.iterdir()
+    assert run_dir.name.startswith("hazard_reach-scg-ppo_lag-s1-")
+    assert {"summary.json", "sweep.csv", "eval.csv"} <= {p.name for p in run_dir.iterdir()}
+    assert run(args, tmp_path) == first  # the second call finds the finished run
+
+
+def test_own_loop_learns_with_the_curriculum_only(tmp_path):
+    out = run([sys.executable, str(EXAMPLES / "own_loop.py"), "--episodes", "200"], tmp_path)
+    assert "episodes   100: success" in out and "scg: target success" in out
+
+
+def install(package: Path, target: Path) -> None:
+    """What ``pip install`` leaves behind, without network or build: the sources plus a dist-info whose
+    ``entry_points.txt`` comes from the package's ``pyproject.toml``."""
+    project = tomllib.loads((package / "pyproject.toml").read_text())["project"]
+    for source in (package / "src").iterdir():
+        shutil.copytree(source, target / source.name)
+    info = target / f"{project['name'].replace('-', '_')}-{project['version']}.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {project['name']}\nVersion: {project['version']}\n")
+    lines = [f"[{group}]\n" + "".join(f"{name} = {value}\n" for name, value in points.items())
+             for group, points in project["entry-points"].items()]
+    (info / "entry_points.txt").write_text("\n".join(lines))
+
+
+@pytest.mark.timeout(600)
+def test_third_party_package_env_runs_a_grid_and_a_report(tmp_path):
+    site = tmp_path / "site"
+    site.mkdir()
+    install(EXAMPLES / "third_party_env", site)
+    env = {"PYTHONPATH": str(site)}
+    assert "lava_corridor" in run([*CLI, "list"], tmp_path, env)
+    study = EXAMPLES / "third_party_env" / "lava_study.yaml"
+    grid = [*CLI, "grid", str(study), "--seeds", "1", "--out", "runs", "--quiet", *TINY]
+    assert "complete: 2/2, failed: 0" in run(grid, tmp_path, env)
+    assert sorted(p.name.split("-s1-")[0] for p in (tmp_path / "runs").glob("lava_corridor-*")) == [
+        "lava_corridor-default-ppo_lag", "lava_corridor-scg-ppo_lag"]
+    assert "complete: 2/2" in run(grid, tmp_path, env)  # finished runs are skipped
+    report = run([*CLI, "report", "runs", "--out", "report", "--reps", "20"], tmp_path, env)
+    assert "report of 2 runs" in report
+    assert (tmp_path / "report" / "lava_corridor-generalisation.png").is_file()
