@@ -59,6 +59,17 @@ def disk(tmp_path):
     subprocess.run(["umount", "-l", str(path)], check=True)
 
 
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The ``SMALL_RUN``, never interrupted."""
+    from safe_curricula.cli import main
+
+    out = tmp_path_factory.mktemp("reference")
+    assert main([*SMALL_RUN, "--out", str(out)]) == 0
+    [run_dir] = out.iterdir()
+    return run_dir
+
+
 def assert_same_run(run_dir: Path, reference: Path) -> None:
     """Logs, summary and curriculum snapshots equal, apart from wall-clock timings."""
     for name in LOGS:

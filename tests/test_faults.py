@@ -12,7 +12,7 @@ import re
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from fault_support import SMALL_RUN, assert_same_run, disk, leftovers  # noqa: F401 - disk is a fixture
+from fault_support import SMALL_RUN, assert_same_run, disk, leftovers, reference  # noqa: F401 - fixtures
 
 from safe_curricula.cli import main
 from safe_curricula.curricula.gp import ExactGP
@@ -23,15 +23,6 @@ from safe_curricula.learners.base import ActorCriticLearner
 
 PAGE = os.sysconf("SC_PAGE_SIZE")
 RESUME_HINT = "; once fixed, add --resume to the same command"
-
-
-@pytest.fixture(scope="module")
-def reference(tmp_path_factory):
-    """The same run, never interrupted."""
-    out = tmp_path_factory.mktemp("reference")
-    assert main([*SMALL_RUN, "--out", str(out)]) == 0
-    [run_dir] = out.iterdir()
-    return run_dir
 
 
 def error_line(capsys) -> str:

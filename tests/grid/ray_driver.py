@@ -1,9 +1,11 @@
 """Run inside a private network namespace (only loopback up): a tiny grid on a real Ray cluster.
 
-Usage: ray_driver.py STUDY_YAML OUT [--kill-one-worker]. Prints one JSON line with the outcome.
-With --kill-one-worker a thread SIGKILLs one Ray worker process executing a run as soon as any run
-has written its first checkpoint. The killed run may be mid-checkpoint or before its first one (even
-during that first snapshot's evaluation); the grid must still finish every run exactly once.
+Usage: ray_driver.py STUDY_YAML OUT [--kill-one-worker] [--after-lock]. Prints one JSON line with
+the outcome. With --kill-one-worker a thread SIGKILLs one Ray worker process executing a run as
+soon as any run has written its first checkpoint. The killed run may be mid-checkpoint or before its
+first one (even during that first snapshot's evaluation); the grid must still finish every run
+exactly once. With --after-lock the grid starts only once another driver holds a run's lock (a
+second driver on the same output directory).
 """
 
 import json
@@ -47,6 +49,12 @@ def kill_one_worker_after_checkpoint(out: Path, killed: list) -> None:
         time.sleep(0.2)
 
 
+def wait_for_a_lock(out: Path) -> None:
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and not list(out.glob("*/run.lock")):
+        time.sleep(0.1)
+
+
 def main() -> None:
     study_file, out = sys.argv[1], Path(sys.argv[2])
     ray = connect(None, num_cpus=2)
@@ -56,9 +64,11 @@ def main() -> None:
     if "--kill-one-worker" in sys.argv:
         threading.Thread(target=kill_one_worker_after_checkpoint, args=(out, killed), daemon=True).start()
     study = load_study(study_file)
+    if "--after-lock" in sys.argv:
+        wait_for_a_lock(out)
     state = run_grid(list(study.runs), out, backend="ray", max_retries=2, progress=False)
     print(json.dumps({"node_ip": node_ip, "gcs_address": gcs_address, "killed": killed, "status": state.status,
-                      "attempts": state.attempts, "errors": state.errors}))
+                      "attempts": state.attempts, "errors": state.errors, "elsewhere": state.elsewhere}))
     ray.shutdown()
 
 

@@ -1,6 +1,7 @@
 """The local grid: runs in a process pool, survives an interrupt, and a rerun completes it."""
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -71,3 +72,22 @@ def test_interrupted_grid_resumes_partial_runs_and_reuses_finished_ones(tiny_stu
             assert iterations == [str(i) for i in range(1, 5)]  # no iteration lost or duplicated
     status = json.loads((out / "grid.json").read_text())
     assert all(entry["status"] == "complete" for entry in status.values())
+
+
+def test_two_drivers_on_one_output_directory_train_each_run_once(tiny_study, tmp_path):
+    study_file = tiny_study("two", ["default", "uniform", "currot"], total_steps=3200)
+    out = tmp_path / "runs"
+    cmd = [sys.executable, "-m", "safe_curricula.cli", "grid", str(study_file), "--out", str(out), "--workers", "1", "--quiet"]
+    first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert wait_for(lambda: list(out.glob("*/run.lock")), timeout=240), "the first driver never locked a run"
+    second = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    first_output = first.communicate(timeout=600)[0]
+    assert first.returncode == 0 and second.returncode == 0, first_output + second.stdout + second.stderr
+    # the second driver started while the first was writing a run: it left that run alone
+    assert re.search(r"running elsewhere: [1-9]", second.stdout), second.stdout
+    assert re.search(r"running elsewhere maze-\S+: run '.*' is being written by pid \d+ on \S+ since ", second.stdout)
+    runs = sorted(p.parent for p in out.glob("*/summary.json"))
+    assert len(runs) == 3
+    for run_dir in runs:
+        iterations = [line.split(",")[0] for line in (run_dir / "metrics.csv").read_text().splitlines()[1:]]
+        assert iterations == ["1", "2", "3", "4"], run_dir.name  # one writer per run: no iteration twice

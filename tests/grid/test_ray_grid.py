@@ -10,6 +10,7 @@ import os
 import shutil
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -58,3 +59,24 @@ def test_ray_grid_survives_a_killed_worker_without_losing_or_duplicating_runs(ti
         summary = json.loads((run_dir / "summary.json").read_text())
         assert summary["env_steps"] == 3200
     assert json.loads((out / "grid.json").read_text()).keys() == outcome["status"].keys()
+
+
+def test_two_ray_drivers_on_one_output_directory_train_each_run_once(tiny_study, tmp_path):
+    # two drivers, each with its own Ray cluster, on one shared directory; the second starts its
+    # grid while the first holds a run's lock
+    study = tiny_study("two", ["default", "uniform", "currot"], total_steps=3200)
+    out = tmp_path / "runs"
+    with ThreadPoolExecutor(2) as pool:
+        first = pool.submit(run_driver, study, out)
+        second = pool.submit(run_driver, study, out, "--after-lock")
+        outcomes = first.result(), second.result()
+    for outcome in outcomes:
+        assert "failed" not in outcome["status"].values(), outcome["errors"]
+    elsewhere = outcomes[1]["elsewhere"]
+    assert elsewhere, "the second driver found no run being written: the scenario was not exercised"
+    for name, message in elsewhere.items():
+        assert outcomes[1]["status"][name] == "elsewhere" and f"run '{out / name}' is being written by pid" in message
+    runs = sorted(p.parent for p in out.glob("*/summary.json"))
+    assert len(runs) == 3
+    for run_dir in runs:
+        assert iterations(run_dir) == [1, 2, 3, 4]  # trained by one driver only: no iteration twice

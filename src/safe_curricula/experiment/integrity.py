@@ -36,7 +36,8 @@ def sequence_problem(filename: str, found: Sequence[int], expected: Sequence[int
     missing = sorted(set(expected) - set(counts))
     extra = sorted(set(counts) - set(expected))
     if repeated:
-        return f"{filename} logs {len(repeated)} iterations more than once (first: {repeated[0]})"
+        many = f"{len(repeated)} iterations" if len(repeated) > 1 else "an iteration"
+        return f"{filename} logs {many} more than once (first: {repeated[0]})"
     if missing:
         return f"{filename} lacks {len(missing)} of the run's {len(expected)} iterations (first: {missing[0]})"
     if extra:
