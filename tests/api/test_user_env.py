@@ -115,6 +115,16 @@ def test_an_env_spec_from_an_env_with_the_wrong_spaces_is_refused():
         observation_space = gym.spaces.Box(0, 255, shape=(8, 8, 3))
         action_space = gym.spaces.Discrete(4)
 
-    task = CurriculumTask(space=ContextSpace(("a",), Box((0.0,), (1.0,))), target=Box((0.5,), (1.0,)))
+    task = CurriculumTask(space=ContextSpace(("a", "b"), Box((0.0, 0.0), (1.0, 1.0))), target=Box((0.5, 0.5), (1.0, 1.0)))
     with pytest.raises(EnvContractError, match="the learner needs a flat Box observation space"):
         EnvSpec.from_env("pixels", Pixels, task)
+
+
+def test_the_experiment_loop_refuses_a_one_dimensional_context_up_front(user_module):
+    from safe_curricula import Box, ContextSpace, CurriculumTask
+
+    sys.path.insert(0, ".")  # sys.path is restored by the fixture
+    module = __import__(user_module)
+    line = CurriculumTask(space=ContextSpace(("goal",), Box((-1.5,), (1.5,))), target=Box((1.2,), (1.5,)))
+    with pytest.raises(Exception, match="needs contexts of at least 2 dimensions"):
+        EnvSpec.from_env("line", module.Slide, line)

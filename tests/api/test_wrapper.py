@@ -6,7 +6,7 @@ import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from safe_curricula import (Box, ContextSpace, Curriculum, CurriculumTask, CurriculumWrapper, EnvContractError,
-                            VectorCurriculumWrapper)
+                            VectorCurriculumWrapper, get_env_spec, make_curriculum)
 
 TASK = CurriculumTask(space=ContextSpace(("length", "cost"), Box((1.0, 0.0), (9.0, 1.0))), target=Box((8.0, 0.0), (9.0, 0.1)))
 
@@ -131,3 +131,29 @@ def test_vector_wrapper_names_the_sub_env_without_info_keys_and_refuses_a_given_
         env.step(env.action_space.sample())
     with pytest.raises(EnvContractError, match="the curriculum chooses the context"):
         env.reset(options={"context": (2, 0.5)})
+
+
+def test_scg_drives_the_registered_maze_through_gymnasium_make():
+    curriculum = make_curriculum("scg", get_env_spec("maze").task, seed=0, params={"episodes_per_update": 5})
+    env = CurriculumWrapper(gym.make("safe_curricula/SafetyMaze-v0"), curriculum)
+    obs, _ = env.reset(seed=0)
+    assert get_env_spec("maze").task.initial_particles_box.contains(env.context)[0]  # SCG starts there
+    for _ in range(1200):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            obs, _ = env.reset()
+            assert obs[2:].tolist() == pytest.approx(env.context.tolist(), abs=1e-6)
+    assert curriculum.num_updates >= 1  # six episodes of 200 steps: the teacher updated on them
+
+
+def test_vector_wrapper_over_subprocess_envs():
+    curriculum = Recorder([(2, 0.5), (3, 0.0)])
+    env = VectorCurriculumWrapper(gym.vector.AsyncVectorEnv([Countdown, Countdown]), curriculum)
+    try:
+        obs, _ = env.reset(seed=0)
+        for _ in range(8):
+            obs, *_ = env.step(env.action_space.sample())
+            assert np.allclose(obs[:, 1:], env.contexts)
+    finally:
+        env.close()
+    assert len(curriculum.episodes) >= 4
