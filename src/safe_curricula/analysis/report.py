@@ -41,6 +41,7 @@ from safe_curricula.analysis.plots import (
 )
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import UserError
+from safe_curricula.experiment.io import storage
 
 PAPER_ENVS = ("maze", "goal", "push")
 MAP_ENV = "maze"  # the env whose progression is drawn on its map
@@ -128,17 +129,18 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"report output '{out_dir}' exists and is not a directory")
-    out_dir.mkdir(parents=True, exist_ok=True)
     warnings = list(loaded.skipped)
-    groups = _group_by_env(loaded.runs, warnings)
-    sections = [_env_section(env, methods, out_dir, band, reps, warnings) for env, methods in groups.items()]
-    figures = [path for section in sections for _, path in section.figures]
-    markdown = out_dir / "report.md"
-    scope = _scope_text(loaded.runs, seeds)
-    markdown.write_text(_markdown(sections, warnings, scope))
-    page = out_dir / "report.html"
-    page.write_text(_html(sections, warnings, Path(runs_dir), scope, band))
-    table = _write_final_csv(out_dir / "final_metrics.csv", groups)
+    with storage(out_dir):  # a full or read-only report directory: one line naming it
+        out_dir.mkdir(parents=True, exist_ok=True)
+        groups = _group_by_env(loaded.runs, warnings)
+        sections = [_env_section(env, methods, out_dir, band, reps, warnings) for env, methods in groups.items()]
+        figures = [path for section in sections for _, path in section.figures]
+        markdown = out_dir / "report.md"
+        scope = _scope_text(loaded.runs, seeds)
+        markdown.write_text(_markdown(sections, warnings, scope))
+        page = out_dir / "report.html"
+        page.write_text(_html(sections, warnings, Path(runs_dir), scope, band))
+        table = _write_final_csv(out_dir / "final_metrics.csv", groups)
     return Report(out_dir, page, markdown, table, figures, warnings, len(loaded.runs))
 
 
