@@ -6,9 +6,12 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
+
+from fault_support import disk  # noqa: F401 - a fixture
 
 from safe_curricula.experiment.config import write_config
-from safe_curricula.experiment.grid import run_grid
+from safe_curricula.experiment.grid import GridState, record_result, run_grid
 from safe_curricula.experiment.studies import load_study
 
 
@@ -91,3 +94,31 @@ def test_two_drivers_on_one_output_directory_train_each_run_once(tiny_study, tmp
     for run_dir in runs:
         iterations = [line.split(",")[0] for line in (run_dir / "metrics.csv").read_text().splitlines()[1:]]
         assert iterations == ["1", "2", "3", "4"], run_dir.name  # one writer per run: no iteration twice
+
+
+def test_a_run_on_a_read_only_disk_fails_alone_and_the_grid_goes_on(disk, tiny_study, tmp_path):
+    study = load_study(str(tiny_study("ro", ["default", "uniform"], total_steps=1600)))
+    out = tmp_path / "runs"
+    out.mkdir()
+    stuck, free = (cfg.run_name() for cfg in study.runs)
+    (out / stuck).symlink_to(disk.path, target_is_directory=True)
+    disk.read_only()
+    try:
+        state = run_grid(list(study.runs), out, workers=1, max_retries=0, progress=False)
+    finally:
+        disk.read_only(False)
+    assert state.status == {stuck: "failed", free: "complete"}
+    assert state.errors[stuck] == f"StorageError: cannot write '{out / stuck}/run.lock': Read-only file system"
+    assert json.loads((out / "grid.json").read_text())[stuck]["status"] == "failed"
+    again = run_grid(list(study.runs), out, workers=1, progress=False)  # the cause gone, a rerun finishes it
+    assert again.status == {stuck: "complete", free: "complete"} and again.attempts[free] == 0
+
+
+def test_a_nan_is_not_retried_and_a_run_written_elsewhere_is_neither_complete_nor_failed(tiny_study):
+    study = load_study(str(tiny_study("book", ["default", "uniform"])))
+    names = [cfg.run_name() for cfg in study.runs]
+    state = GridState(Path("/nonexistent"), {cfg.run_name(): cfg for cfg in study.runs})
+    state.attempts = dict.fromkeys(names, 1)
+    assert not record_result(state, {"run": names[0], "ok": False, "error": "NumericError: nan", "retry": False}, 2)
+    assert not record_result(state, {"run": names[1], "ok": False, "elsewhere": "run 'x' is being written by pid 1"}, 2)
+    assert state.status == {names[0]: "failed", names[1]: "elsewhere"} and state.todo() == [names[0]]
