@@ -126,7 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
                            usage="safe-curricula train [options] [key=value ...]",
                            description="Train one run. Any config field can be overridden as key=value, "
                                        "e.g. learner.update_iters=10 curriculum.alpha=0.5 eval_every=10.")
-    train.add_argument("--env", help="environment name (see `safe-curricula list`)")
+    train.add_argument("--env", help="environment: a name from `safe-curricula list` (built-in or an installed "
+                                      "package's safe_curricula.envs entry point) or module:factory")
     train.add_argument("--curriculum", help="curriculum name")
     train.add_argument("--learner", help="learner name (default ppo_lag)")
     train.add_argument("--seed", type=int)
