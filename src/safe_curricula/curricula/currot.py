@@ -691,14 +691,25 @@ class ParticleCurriculum(Curriculum):
         return info
 
 
+#: the step budget at which a preset's ``scaled_slack`` is given (Safety-Maze's eps).
+SLACK_REFERENCE_EPS = 1.25
+
+
 @dataclass(frozen=True)
 class Preset:
     """A named particle-curriculum configuration: its summary, its settings over the per-env
-    defaults, and its behaviour ``revision`` (bumped whenever the settings change what it does)."""
+    defaults, and its behaviour ``revision`` (bumped whenever the settings change what it does).
+
+    ``scaled_slack`` sets ``frontier_slack`` relative to the task's step budget: the value is the
+    slack in context units at eps = 1.25 (Safety-Maze) and scales with the RMS step bound
+    ``sqrt(2 eps)``, so one preset suits context spaces of any size (0.5 on the maze is 0.32 on
+    Safety-Goal, 0.22 on Safety-Push). An explicit ``frontier_slack`` of the user wins.
+    """
 
     summary: str
     settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     revision: int = 0
+    scaled_slack: float = 0.0
 
 
 def register_particle_presets(
@@ -712,18 +723,17 @@ def register_particle_presets(
     ``params`` (so users may override any field, including a preset's switches).
     """
     for name, preset in presets.items():
-        builder = _preset_builder(name, config_cls, defaults, preset.settings)
-        register_curriculum(name, preset.summary, preset.revision)(builder)
+        register_curriculum(name, preset.summary, preset.revision)(_preset_builder(config_cls, defaults, preset))
 
 
 def _preset_builder(
-    name: str,
-    config_cls: type[ParticleConfig],
-    defaults: Mapping[str, Mapping[str, Any]],
-    preset: Mapping[str, Any],
+    config_cls: type[ParticleConfig], defaults: Mapping[str, Mapping[str, Any]], preset: Preset
 ) -> Callable[[CurriculumTask, int, Mapping[str, Any]], ParticleCurriculum]:
     def build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> ParticleCurriculum:
-        config = build_config(config_cls, defaults, task, {**preset, **params})
+        config = build_config(config_cls, defaults, task, {**preset.settings, **params})
+        if preset.scaled_slack and "frontier_slack" not in params:
+            slack = preset.scaled_slack * float(np.sqrt(config.eps / SLACK_REFERENCE_EPS))
+            config = dataclasses.replace(config, frontier_slack=slack)
         return ParticleCurriculum(task, seed, config)
 
     return build
@@ -771,10 +781,18 @@ CURROT_DEFAULTS: dict[str, dict[str, Any]] = {
     "push": {"num_particles": 100, "episodes_per_update": 40, "eps": 0.25, "delta_c": 1.0},
 }
 
+#: CURROT and CURROT4Cost never froze on Safety-Maze, so they stay exact (revision 0) and get the
+#: revised SCG's frontier slack as opt-in presets; NaiveSafeCURROT froze like SCG and gets it by
+#: default (revision 1; ``naive_safe_currot_exact`` is the form before).
 CURROT_PRESETS: dict[str, Preset] = {
     "currot": Preset("CURROT: particles interpolated toward the target under a return constraint"),
-    "naive_safe_currot": Preset("NaiveSafeCURROT: CURROT on the penalised return R - C", {"cost_penalty": 1.0}),
+    "currot_slack": Preset("CURROT with SCG's frontier slack", scaled_slack=0.5),
+    "naive_safe_currot": Preset("NaiveSafeCURROT: CURROT on the penalised return R - C, with SCG's frontier slack",
+                                {"cost_penalty": 1.0}, revision=1, scaled_slack=0.5),
+    "naive_safe_currot_exact": Preset("NaiveSafeCURROT without frontier slack (naive_safe_currot before revision 1)",
+                                      {"cost_penalty": 1.0}),
     "currot4cost": Preset("CURROT4Cost: CURROT constrained by the cost only", {"constrain": "cost"}),
+    "currot4cost_slack": Preset("CURROT4Cost with SCG's frontier slack", {"constrain": "cost"}, scaled_slack=0.5),
 }
 
 

@@ -62,23 +62,33 @@ SCG_DEFAULTS: dict[str, dict[str, Any]] = {
     "push": {"num_particles": 100, "episodes_per_update": 40, "eps": 0.25, "delta_c": 1.0, "alpha": 0.75},
 }
 
-#: The paper's ablations (spec §2.12): all but SCG itself switch annealing off.
+#: Frontier slack of the revised default (revision 1): 0.5 context units at the maze's budget,
+#: scaled with sqrt(2 eps) elsewhere. Without exploration past the GP frontier the exact solve
+#: freezes (docs/results/maze, "The SCG freeze"); the slack was chosen over the optimistic return
+#: constraint and the other candidates by the scripted-learner harness and the maze freeze seeds.
+SLACK = 0.5
+
+#: SCG, its exact and reference-code forms, the exploration candidates, and the paper's ablations
+#: (spec §2.12; all but SCG itself switch annealing off). The ablations are ablations of the
+#: revised SCG, so they keep its slack.
 SCG_PRESETS: dict[str, Preset] = {
-    "scg": Preset("SCG: safety- then performance-prioritising particle curriculum under return and cost constraints"),
-    "scg_exact": Preset("SCG, exact solve of the stated interpolation problem, no exploration (the pre-revision scg)"),
+    "scg": Preset("SCG: safety- then performance-prioritising particle curriculum under return and cost "
+                  "constraints, with a frontier slack", revision=1, scaled_slack=SLACK),
+    "scg_exact": Preset("SCG, exact solve of the stated interpolation problem, no exploration (scg before revision 1)"),
     "scg_reference": Preset(
         "SCG as the reference code computes it: capped NLP solve at the pre-reset positions, defects D1/D2/D4/D5",
         {"interpolation": "reference", "legacy_defects": ("D1", "D2", "D4")},
     ),
-    "scg_slack": Preset("SCG with a frontier slack: blocked particles step 0.5 past their estimated frontier",
+    "scg_slack": Preset("SCG candidate: blocked particles step 0.5 context units past their frontier",
                         {"frontier_slack": 0.5}),
-    "scg_ucb": Preset("SCG with an optimistic return constraint: GP mean + 1 std >= delta", {"return_optimism": 1.0}),
-    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {"alpha": 1.0}),
+    "scg_ucb": Preset("SCG candidate: optimistic return constraint, GP mean + 1 std >= delta", {"return_optimism": 1.0}),
+    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {"alpha": 1.0}, 1, SLACK),
     "scg_nopp": Preset("SCG-NoPP: SCG without the performance-prioritising phase",
-                       {"prioritise_performance": False, "alpha": 1.0}),
-    "scg_nops": Preset("SCG-NoPS: SCG without the safety-prioritising phase", {"prioritise_safety": False, "alpha": 1.0}),
+                       {"prioritise_performance": False, "alpha": 1.0}, 1, SLACK),
+    "scg_nops": Preset("SCG-NoPS: SCG without the safety-prioritising phase",
+                       {"prioritise_safety": False, "alpha": 1.0}, 1, SLACK),
     "scg_noppps": Preset("SCG-NoPPPS: SCG without either prioritising phase",
-                         {"prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0}),
+                         {"prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0}, 1, SLACK),
 }
 
 

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from safe_curricula.analysis.progress import froze, squared_w2, target_samples
 from safe_curricula.curricula.base import Curriculum, EpisodeResult
 from safe_curricula.envs.maze import LAVA_COST, MAX_STEP, TASK
 
@@ -122,28 +123,16 @@ class ScriptedMazeLearner:
 
 @dataclass(frozen=True)
 class HarnessTrace:
-    """Per curriculum update: squared W2 of the particles to target samples, share in the target, costs."""
+    """Per curriculum update: squared W2 of the particles to the target, share in the box, outcomes."""
 
     w2: np.ndarray
     in_target: np.ndarray
     success: np.ndarray
     cost: np.ndarray
 
-    def froze(self, window: int = 40, min_progress: float = 0.1, in_target: float = 0.5) -> bool:
-        """Stalled short of the target: W2 fell by less than ``min_progress`` (relative) over the last
-        ``window`` updates while fewer than ``in_target`` of the particles are in the target box."""
-        recent = self.w2[-window:]
-        progress = (recent[0] - recent[-1]) / max(recent[0], 1e-12)
-        return bool(progress < min_progress and self.in_target[-1] < in_target)
-
-
-def squared_w2(particles: np.ndarray, targets: np.ndarray) -> float:
-    """Exact squared 2-Wasserstein distance between two equal-size uniform point clouds."""
-    from scipy.optimize import linear_sum_assignment
-
-    cost = np.sum((particles[:, None, :] - targets[None, :, :]) ** 2, axis=-1)
-    rows, cols = linear_sum_assignment(cost)
-    return float(np.mean(cost[rows, cols]))
+    def froze(self, window: int = 40) -> bool:
+        """The freeze test of :mod:`safe_curricula.analysis.progress` over the last ``window`` updates."""
+        return froze(self.w2, self.in_target, window)
 
 
 def _episode(context: np.ndarray, teacher_return: float, teacher_cost: float) -> EpisodeResult:
@@ -159,7 +148,6 @@ def run_harness(curriculum: Curriculum, learner: ScriptedMazeLearner, updates: i
     Works for any curriculum; ``w2`` / ``in_target`` need a ``particles`` attribute (particle
     teachers) and are NaN otherwise.
     """
-    target_rng = np.random.default_rng(learner.seed + 7919)
     rows = []
     for _ in range(updates):
         contexts = curriculum.sample(batch)
@@ -170,7 +158,7 @@ def run_harness(curriculum: Curriculum, learner: ScriptedMazeLearner, updates: i
         if particles is None:
             rows.append((np.nan, np.nan, success.mean(), cost.mean()))
             continue
-        targets = TASK.target.sample(target_rng, particles.shape[0])
+        targets = target_samples(TASK.target, particles.shape[0])
         rows.append((squared_w2(particles, targets), float(np.mean(TASK.target.contains(particles))),
                      success.mean(), cost.mean()))
     w2, in_target, success_rate, mean_cost = (np.array(col) for col in zip(*rows))

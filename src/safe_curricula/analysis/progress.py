@@ -1,0 +1,77 @@
+"""Does a particle curriculum keep moving? Its particles' distance to the target, and a freeze test.
+
+A particle teacher has *frozen* when its particles stop approaching the target distribution while
+most of them are still outside the target box. The same test serves the scripted-learner harness
+(per curriculum update) and finished runs (per curriculum snapshot), so a freeze means one thing.
+
+Distance: the exact squared 2-Wasserstein distance between the particles and as many fixed target
+samples (uniform weights, Euclidean ground cost on raw contexts). Numpy/scipy only, so the harness
+and tests need no analysis extra.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from safe_curricula.contexts import Box
+
+#: freeze test: relative W2 decrease below MIN_PROGRESS over the last WINDOW share of the record,
+#: while fewer than IN_TARGET of the particles sit in the target box.
+MIN_PROGRESS = 0.1
+IN_TARGET = 0.5
+#: fixed seed of the target samples the distance is measured to (the same for every run).
+TARGET_SAMPLE_SEED = 20250102
+
+
+def squared_w2(particles: np.ndarray, targets: np.ndarray) -> float:
+    """Exact squared 2-Wasserstein distance between two equal-size uniform point clouds."""
+    cost = np.sum((particles[:, None, :] - targets[None, :, :]) ** 2, axis=-1)
+    rows, cols = linear_sum_assignment(cost)
+    return float(np.mean(cost[rows, cols]))
+
+
+def target_samples(target: Box, n: int) -> np.ndarray:
+    return target.sample(np.random.default_rng(TARGET_SAMPLE_SEED), n)
+
+
+def froze(w2: np.ndarray, in_target: np.ndarray, window: int) -> bool:
+    """Stalled short of the target: over the last ``window`` records the squared W2 fell by less
+    than ``MIN_PROGRESS`` (relative) and fewer than ``IN_TARGET`` of the particles end in the box."""
+    recent = np.asarray(w2)[-window:]
+    progress = (recent[0] - recent[-1]) / max(recent[0], 1e-12)
+    return bool(progress < MIN_PROGRESS and in_target[-1] < IN_TARGET)
+
+
+@dataclass(frozen=True)
+class ParticleProgress:
+    """Per curriculum snapshot of a run: iteration, squared W2 to the target, share in the box."""
+
+    iterations: np.ndarray
+    w2: np.ndarray
+    in_target: np.ndarray
+
+    def froze(self, share: float = 0.4) -> bool:
+        """The freeze test over the last ``share`` of the run's snapshots (default: iterations 300-500)."""
+        return froze(self.w2, self.in_target, max(2, int(round(share * len(self.w2)))))
+
+
+def run_progress(run_dir: Path, target: Box) -> ParticleProgress | None:
+    """Particle progress of a finished run from its ``curriculum/iteration-*.npz`` snapshots
+    (None for curricula without particles)."""
+    rows = []
+    for path in sorted(Path(run_dir, "curriculum").glob("iteration-*.npz")):
+        with np.load(path) as snapshot:
+            if "curriculum_particles" not in snapshot:
+                return None
+            particles = snapshot["curriculum_particles"]
+        targets = target_samples(target, particles.shape[0])
+        iteration = int(path.stem.split("-")[1])
+        rows.append((iteration, squared_w2(particles, targets), float(np.mean(target.contains(particles)))))
+    if not rows:
+        return None
+    iterations, w2, in_target = (np.array(col) for col in zip(*rows))
+    return ParticleProgress(iterations.astype(int), w2, in_target)

@@ -1,0 +1,67 @@
+"""The scripted Safety-Maze learner: particle-teacher dynamics in seconds (no RL, no env steps).
+
+The freeze of the Safety-Maze study (particles stalled below the inner block) shows up here with
+the pre-revision SCG (``scg_exact``) in seed 2, and the revised default ``scg`` does not freeze.
+"""
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from safe_curricula.curricula import make_curriculum
+from safe_curricula.envs.registry import curriculum_task
+from safe_curricula.experiment.scripted import (
+    LAVA_ROUTE,
+    SAFE_ROUTE,
+    ScriptedMazeLearner,
+    lava_arc_travelled,
+    required_arc,
+    route_points,
+    run_harness,
+)
+
+MAZE = curriculum_task("maze")
+#: sha256 prefix of scg's particles after 25 harness updates (seed 2), recorded with the code before
+#: the exploration fields existed (commit 885d8632): scg_exact must reproduce it bit for bit.
+PRE_REVISION_FINGERPRINT = "207465f6f32c211a"
+
+
+def test_route_geometry():
+    points, arcs = route_points(SAFE_ROUTE)
+    assert arcs[-1] == pytest.approx(36.0) and np.allclose(points[-1], (-6, 6))
+    goals = np.array([[-6.0, -6.0, 0.5], [6.0, -6.0, 0.5], [-6.0, 6.0, 0.5], [0.0, 0.0, 0.5]])
+    safe = required_arc(goals, points, arcs)
+    lava = required_arc(goals, *route_points(LAVA_ROUTE))
+    assert safe[0] == 0.0 and safe[1] == pytest.approx(10.5, abs=0.06)  # within 0.5 + corridor half-width 1
+    assert safe[2] == pytest.approx(34.5, abs=0.06) and lava[2] == pytest.approx(10.5, abs=0.06)
+    assert np.isinf(safe[3]) and np.isinf(lava[3])  # the centre of the solid block is out of reach
+    assert lava_arc_travelled(np.array([0.5, 6.0, 20.0])) == pytest.approx([0.0, 5.0, 10.0])
+
+
+def test_competence_grows_only_where_trained_and_lava_costs():
+    learner = ScriptedMazeLearner(seed=0)
+    far = np.tile([6.0, 6.0, 0.5], (200, 1))  # top-right corner: far beyond the initial reach
+    success, cost = learner.play(far)
+    assert success.sum() == 0 and learner.reach == {"safe": 1.0, "lava": 1.0}
+    near = np.tile([-2.0, -6.0, 0.5], (200, 1))  # needs arc 2.55 along the bottom: the frontier
+    learner.play(near)
+    assert learner.reach["safe"] > 2.0 and learner.reach["lava"] == 1.0
+    skilled = ScriptedMazeLearner(seed=0, initial_reach=12.0)
+    left = np.tile([-6.0, -1.0, 0.5], (50, 1))  # inside the lava strip: only the lava route gets there
+    success, cost = skilled.play(left)
+    assert success.all() and np.allclose(cost, 0.5 * (3.5 - 1.0), atol=0.03)  # 0.25 per 0.5-unit step
+    assert skilled.multiplier > 0
+
+
+def test_scg_exact_reproduces_the_pre_revision_scg_bit_for_bit():
+    cur = make_curriculum("scg_exact", MAZE, 2)
+    run_harness(cur, ScriptedMazeLearner(2), 25)
+    assert hashlib.sha256(cur.particles.tobytes()).hexdigest()[:16] == PRE_REVISION_FINGERPRINT
+
+
+def test_the_freeze_of_scg_exact_and_the_new_default_keeps_moving():
+    exact = run_harness(make_curriculum("scg_exact", MAZE, 2), ScriptedMazeLearner(2), 60)
+    revised = run_harness(make_curriculum("scg", MAZE, 2), ScriptedMazeLearner(2), 60)
+    assert exact.froze() and exact.w2[-1] > 55  # stalled far from the target, no particle in it
+    assert not revised.froze() and revised.w2[-1] < 0.5 * exact.w2[-1]
