@@ -29,8 +29,12 @@ PAPER_STYLES = {
 }
 OTHER_LABELS = {
     "scg_noann": "SCG-NoAnn", "scg_nopp": "SCG-NoPP", "scg_nops": "SCG-NoPS", "scg_noppps": "SCG-NoPPPS",
+    "scg_exact": "SCG-Exact", "scg_reference": "SCG-Reference", "scg_slack": "SCG-Slack", "scg_ucb": "SCG-UCB",
+    "naive_safe_currot_exact": "NSCRT-Exact", "currot_slack": "CRT-Slack", "currot4cost_slack": "CRT4C-Slack",
     "uniform": "Uniform", "fixed": "Fixed",
 }
+#: a preset's behaviour revision: runs of different revisions are different methods, labelled "rN".
+REVISION_KEY = "curriculum_revision"
 LABELS = {**{name: label for name, (label, _) in PAPER_STYLES.items()}, **OTHER_LABELS}
 #: Colours for methods the paper does not colour, handed out in order of first appearance.
 SPARE_COLOURS = ("tab:orange", "tab:green", "tab:brown", "tab:pink", "tab:gray", "tab:olive", "navy", "teal", "black")
@@ -128,7 +132,11 @@ def _label(curriculum: str, learner: str, setting: tuple) -> str:
     base = LABELS.get(curriculum, curriculum)
     if learner != PAPER_LEARNER:
         base = f"{base}+{learner.upper()}"
-    details = ", ".join(f"{key.split('.')[-1]}={_short(value)}" for key, value in setting if value != DEFAULT)
+    revision = dict(setting).get(REVISION_KEY)
+    if revision is not None:  # runs before revisions existed have none: revision 0
+        base = f"{base} r{0 if revision == DEFAULT else revision}"
+    details = ", ".join(f"{key.split('.')[-1]}={_short(value)}" for key, value in setting
+                        if value != DEFAULT and key != REVISION_KEY)
     return f"{base} ({details})" if details else base
 
 
