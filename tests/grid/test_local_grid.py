@@ -3,6 +3,7 @@
 import json
 import re
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -10,8 +11,9 @@ from pathlib import Path
 
 from fault_support import disk  # noqa: F401 - a fixture
 
+from safe_curricula.config_util import to_plain
 from safe_curricula.experiment.config import write_config
-from safe_curricula.experiment.grid import GridState, record_result, run_grid
+from safe_curricula.experiment.grid import GridState, record_result, run_grid, run_job
 from safe_curricula.experiment.studies import load_study
 
 
@@ -122,3 +124,16 @@ def test_a_nan_is_not_retried_and_a_run_written_elsewhere_is_neither_complete_no
     assert not record_result(state, {"run": names[0], "ok": False, "error": "NumericError: nan", "retry": False}, 2)
     assert not record_result(state, {"run": names[1], "ok": False, "elsewhere": "run 'x' is being written by pid 1"}, 2)
     assert state.status == {names[0]: "failed", names[1]: "elsewhere"} and state.todo() == [names[0]]
+
+
+def test_a_worker_taking_over_a_dead_writers_lock_tells_the_driver(tiny_study, tmp_path):
+    [cfg] = load_study(str(tiny_study("stale", ["default"], total_steps=1600))).runs
+    run_dir = tmp_path / cfg.run_name()
+    run_dir.mkdir()
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    (run_dir / "run.lock").write_text(json.dumps({"pid": dead.pid, "host": socket.gethostname(), "since": "then"}))
+    result = run_job(to_plain(cfg), str(tmp_path))
+    assert result["ok"], result
+    assert result["warnings"] == [f"run '{run_dir}': taking over the lock left by pid {dead.pid} on "
+                                  f"{socket.gethostname()} since then, which no longer runs"]
