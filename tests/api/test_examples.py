@@ -8,6 +8,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from api_support import write_dist_info
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
@@ -39,17 +40,11 @@ def test_own_loop_learns_with_the_curriculum_only(tmp_path):
 
 
 def install(package: Path, target: Path) -> None:
-    """What ``pip install`` leaves behind, without network or build: the sources plus a dist-info whose
-    ``entry_points.txt`` comes from the package's ``pyproject.toml``."""
+    """The package's sources and a dist-info with the entry points of its ``pyproject.toml``."""
     project = tomllib.loads((package / "pyproject.toml").read_text())["project"]
     for source in (package / "src").iterdir():
         shutil.copytree(source, target / source.name)
-    info = target / f"{project['name'].replace('-', '_')}-{project['version']}.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {project['name']}\nVersion: {project['version']}\n")
-    lines = [f"[{group}]\n" + "".join(f"{name} = {value}\n" for name, value in points.items())
-             for group, points in project["entry-points"].items()]
-    (info / "entry_points.txt").write_text("\n".join(lines))
+    write_dist_info(target, project["name"], project["version"], project["entry-points"])
 
 
 @pytest.mark.timeout(600)

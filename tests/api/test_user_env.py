@@ -2,11 +2,13 @@
 every way of getting it wrong is one line from the CLI."""
 
 import csv
+import os
 import subprocess
 import sys
 import textwrap
 
 import pytest
+from api_support import write_dist_info
 
 from safe_curricula import EnvSpec, train
 from safe_curricula.cli import main
@@ -128,3 +130,29 @@ def test_the_experiment_loop_refuses_a_one_dimensional_context_up_front(user_mod
     line = CurriculumTask(space=ContextSpace(("goal",), Box((-1.5,), (1.5,))), target=Box((1.2,), (1.5,)))
     with pytest.raises(Exception, match="needs contexts of at least 2 dimensions"):
         EnvSpec.from_env("line", module.Slide, line)
+
+
+PLUGIN = textwrap.dedent('''
+    import numpy as np
+    from safe_curricula import Curriculum, register_curriculum
+
+    class TargetCorner(Curriculum):
+        def sample(self, n):
+            return np.tile(self.task.target.low_array, (n, 1))
+
+    @register_curriculum("target_corner", "the target box's low corner (a plugin)")
+    def build(task, seed, params):
+        return TargetCorner(task, seed)
+''')
+
+
+def test_an_installed_package_s_curriculum_is_known_by_entry_point(tmp_path):
+    (tmp_path / "corner_curricula.py").write_text(PLUGIN)
+    write_dist_info(tmp_path, "corner-curricula", "1.0", {"safe_curricula.curricula": {"target_corner": "corner_curricula"}})
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    listed = subprocess.run([sys.executable, "-m", "safe_curricula.cli", "list"], env=env, capture_output=True, text=True)
+    assert "target_corner" in listed.stdout and "a plugin" in listed.stdout, listed.stderr
+    probe = ("from safe_curricula import *; task = CurriculumTask(space=ContextSpace(('a', 'b'), Box((0, 0), (2, 2))), "
+             "target=Box((1, 1), (2, 2))); print(make_curriculum('target_corner', task, 0).sample(1).tolist())")
+    made = subprocess.run([sys.executable, "-c", probe], env=env, cwd=tmp_path.parent, capture_output=True, text=True)
+    assert made.stdout.strip() == "[[1.0, 1.0]]", made.stderr

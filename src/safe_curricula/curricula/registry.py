@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from importlib.metadata import entry_points
 from typing import Any, Callable, Mapping
 
 from safe_curricula.curricula.base import Curriculum, CurriculumTask
@@ -22,6 +23,9 @@ class CurriculumEntry:
 
 
 _REGISTRY: dict[str, CurriculumEntry] = {}
+#: installed packages name modules here whose import registers their curricula (``register_curriculum``)
+ENTRY_POINT_GROUP = "safe_curricula.curricula"
+_plugins_loaded = False
 
 
 def register_curriculum(name: str, summary: str, revision: int = 0) -> Callable[[Builder], Builder]:
@@ -67,7 +71,19 @@ def make_curriculum(
 
 
 def _load_builtin() -> None:
-    """Import the built-in method modules so their ``register_curriculum`` calls run."""
+    """Import the built-in method modules, then once the modules that installed packages name in the
+    ``safe_curricula.curricula`` entry-point group, so their ``register_curriculum`` calls run."""
     from safe_curricula.curricula import builtin  # noqa: F401
+
+    global _plugins_loaded
+    if _plugins_loaded:
+        return
+    _plugins_loaded = True
+    for point in entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            point.load()
+        except Exception as exc:  # noqa: BLE001 - the user's module failed: say which, in one line
+            raise ConfigError(f"curriculum entry point '{point.name} = {point.value}' failed to load: "
+                              f"{type(exc).__name__}: {exc}") from None
 
 
