@@ -87,7 +87,7 @@ class CurriculumWrapper(gym.Wrapper):
 
     def step(self, action: Any):
         if not self._running:
-            raise EnvContractError("step() after the episode ended: reset the CurriculumWrapper first")
+            raise EnvContractError("step() before reset() or after the episode ended: reset the CurriculumWrapper first")
         obs, reward, terminated, truncated, info = self.env.step(action)
         signals = step_signals(info, self._label)
         self._reporter.tracker.step(_row(obs), np.array([float(reward)]), {k: np.array([v]) for k, v in signals.items()})
@@ -150,8 +150,8 @@ class VectorCurriculumWrapper(VectorWrapper):
 
     def step(self, actions: Any):
         if not np.all(self._running | self._pending):
-            raise EnvContractError("step() of a finished sub-env in DISABLED autoreset mode: reset it first "
-                                   "with reset(options={'reset_mask': mask})")
+            raise EnvContractError("step() before reset() or with a finished sub-env (autoreset DISABLED): "
+                                   "reset it first with reset(options={'reset_mask': mask})")
         obs, reward, terminated, truncated, info = self.env.step(actions)
         stepped = ~self._pending
         signals = batched_signals(info, stepped, self._label)

@@ -148,7 +148,7 @@ def test_scg_drives_the_registered_maze_through_gymnasium_make():
 
 def test_vector_wrapper_over_subprocess_envs():
     curriculum = Recorder([(2, 0.5), (3, 0.0)])
-    env = VectorCurriculumWrapper(gym.vector.AsyncVectorEnv([Countdown, Countdown]), curriculum)
+    env = VectorCurriculumWrapper(gym.vector.AsyncVectorEnv([Countdown, Countdown], context="spawn"), curriculum)
     try:
         obs, _ = env.reset(seed=0)
         for _ in range(8):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from importlib.metadata import entry_points
 from typing import Any, Callable, Mapping
 
 from safe_curricula.curricula.base import Curriculum, CurriculumTask
@@ -73,6 +72,8 @@ def make_curriculum(
 def _load_builtin() -> None:
     """Import the built-in method modules, then once the modules that installed packages name in the
     ``safe_curricula.curricula`` entry-point group, so their ``register_curriculum`` calls run."""
+    from importlib.metadata import entry_points
+
     from safe_curricula.curricula import builtin  # noqa: F401
 
     global _plugins_loaded

@@ -24,7 +24,6 @@ import re
 import sys
 from dataclasses import dataclass, replace
 from functools import partial
-from importlib.metadata import entry_points
 from typing import Any, Callable
 
 import numpy as np
@@ -116,7 +115,7 @@ def register_env(spec: EnvSpec) -> None:
 def env_names() -> list[str]:
     """Built-in and registered envs, and the envs installed packages declare by entry point."""
     _load_builtin()
-    return sorted(set(_ENVS) | {point.name for point in entry_points(group=ENTRY_POINT_GROUP)})
+    return sorted(set(_ENVS) | {point.name for point in _entry_points()})
 
 
 def get_env_spec(name: str) -> EnvSpec:
@@ -162,7 +161,7 @@ def _load_user_env(name: str) -> EnvSpec:
     if ":" in name:
         target, where = _import_attribute(name), f"'{name}'"
     else:
-        points = entry_points(group=ENTRY_POINT_GROUP, name=name)
+        points = [point for point in _entry_points() if point.name == name]
         if not points:
             known = ", ".join(env_names())
             raise ConfigError(f"unknown env '{name}' (known: {known}; or a '{ENTRY_POINT_GROUP}' entry point, "
@@ -178,6 +177,14 @@ def _load_user_env(name: str) -> EnvSpec:
     if ":" not in name and spec.name != name:
         raise ConfigError(f"env {where} returned the env '{spec.name}'; name the entry point '{spec.name}'")
     return spec
+
+
+def _entry_points() -> list[Any]:
+    """The ``safe_curricula.envs`` entry points of the installed packages (imported here: the metadata
+    machinery costs a third of the package's import time)."""
+    from importlib.metadata import entry_points
+
+    return list(entry_points(group=ENTRY_POINT_GROUP))
 
 
 def _import_attribute(name: str) -> Any:
