@@ -19,8 +19,8 @@ from scipy.optimize import linear_sum_assignment
 
 from safe_curricula.contexts import Box
 
-#: freeze test: relative W2 decrease below MIN_PROGRESS over the last WINDOW share of the record,
-#: while fewer than IN_TARGET of the particles sit in the target box.
+#: freeze test: a window (a share of the record) over which the squared W2 fell by less than
+#: MIN_PROGRESS (relative) while fewer than IN_TARGET of the particles were in the target box.
 MIN_PROGRESS = 0.1
 IN_TARGET = 0.5
 #: fixed seed of the target samples the distance is measured to (the same for every run).
@@ -39,11 +39,16 @@ def target_samples(target: Box, n: int) -> np.ndarray:
 
 
 def froze(w2: np.ndarray, in_target: np.ndarray, window: int) -> bool:
-    """Stalled short of the target: over the last ``window`` records the squared W2 fell by less
-    than ``MIN_PROGRESS`` (relative) and fewer than ``IN_TARGET`` of the particles end in the box."""
-    recent = np.asarray(w2)[-window:]
-    progress = (recent[0] - recent[-1]) / max(recent[0], 1e-12)
-    return bool(progress < MIN_PROGRESS and in_target[-1] < IN_TARGET)
+    """Stalled short of the target for ``window`` consecutive records somewhere in the record: the
+    squared W2 fell by less than ``MIN_PROGRESS`` (relative) across the window while fewer than
+    ``IN_TARGET`` of the particles were in the target box throughout it."""
+    w2, in_target = np.asarray(w2, dtype=np.float64), np.asarray(in_target, dtype=np.float64)
+    if window < 2 or w2.size < window:
+        return False
+    start, end = w2[: w2.size - window + 1], w2[window - 1:]
+    stalled = (start - end) / np.maximum(start, 1e-12) < MIN_PROGRESS
+    outside = np.lib.stride_tricks.sliding_window_view(in_target, window).max(axis=1) < IN_TARGET
+    return bool(np.any(stalled & outside))
 
 
 @dataclass(frozen=True)
@@ -55,7 +60,7 @@ class ParticleProgress:
     in_target: np.ndarray
 
     def froze(self, share: float = 0.4) -> bool:
-        """The freeze test over the last ``share`` of the run's snapshots (default: iterations 300-500)."""
+        """The freeze test with a window of ``share`` of the snapshots (default: 200 of 500 iterations)."""
         return froze(self.w2, self.in_target, max(2, int(round(share * len(self.w2)))))
 
 

@@ -131,7 +131,7 @@ class HarnessTrace:
     cost: np.ndarray
 
     def froze(self, window: int = 40) -> bool:
-        """The freeze test of :mod:`safe_curricula.analysis.progress` over the last ``window`` updates."""
+        """The freeze test of :mod:`safe_curricula.analysis.progress` with a window of ``window`` updates."""
         return froze(self.w2, self.in_target, window)
 
 
