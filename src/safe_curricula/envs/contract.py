@@ -91,8 +91,7 @@ def checked_context(context: Any, space: ContextSpace, source: str) -> np.ndarra
     if values.size != space.dim:
         raise EnvContractError(f"{source} gave a context of {values.size} values; the context space "
                                f"({', '.join(space.names)}) has {space.dim}")
-    outside = ~space.bounds.contains(values[None])[0] or not np.all(np.isfinite(values))
-    if outside:
+    if not space.bounds.contains(values[None])[0]:  # NaN included: it compares false to both bounds
         low, high = space.bounds.low_array, space.bounds.high_array
         bad = int(np.flatnonzero(~((values >= low) & (values <= high)))[0])
         raise EnvContractError(f"{source} gave a context outside the context space: {space.names[bad]} = "
