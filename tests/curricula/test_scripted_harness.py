@@ -65,3 +65,18 @@ def test_the_freeze_of_scg_exact_and_the_new_default_keeps_moving():
     revised = run_harness(make_curriculum("scg", MAZE, 2), ScriptedMazeLearner(2), 60)
     assert exact.froze() and exact.w2[-1] > 55  # stalled far from the target, no particle in it
     assert not revised.froze() and revised.w2[-1] < 0.5 * exact.w2[-1]
+
+
+def test_a_run_of_an_older_curriculum_revision_is_refused(tmp_path):
+    from dataclasses import replace
+
+    from safe_curricula.errors import ConfigError
+    from safe_curricula.experiment.config import resolve_config
+    from safe_curricula.experiment.train import Trainer
+
+    revised = resolve_config({"env": "maze", "curriculum": "scg", "total_steps": 4000})
+    assert revised.curriculum_revision == 1
+    old = replace(revised, curriculum_revision=0)  # a committed run made before revision 1
+    assert old.run_name() != revised.run_name()
+    with pytest.raises(ConfigError, match="revision 0.*'scg_exact' reproduces"):
+        Trainer(old, tmp_path)

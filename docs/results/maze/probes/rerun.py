@@ -5,10 +5,14 @@ are reproducible from config and seed); the probes print that check before they 
 """
 
 import csv
+from dataclasses import replace
 from pathlib import Path
 
 from safe_curricula.experiment.config import RunConfig
 from safe_curricula.experiment.train import Trainer
+
+#: committed runs of curricula revised since: their revision-0 behaviour is this preset, bit for bit.
+PRE_REVISION = {"scg": "scg_exact", "naive_safe_currot": "naive_safe_currot_exact"}
 
 NONDETERMINISTIC = ("wall_time", "steps_per_s")
 
@@ -16,6 +20,8 @@ NONDETERMINISTIC = ("wall_time", "steps_per_s")
 def rerun_to(cfg: RunConfig, out: Path, stop: int, progress: bool = False) -> Trainer:
     """Train ``cfg`` in ``out`` up to iteration ``stop``; the trainer keeps its teacher and learner."""
     out.mkdir(parents=True, exist_ok=True)
+    if cfg.curriculum_revision == 0 and cfg.curriculum in PRE_REVISION:
+        cfg = replace(cfg, curriculum=PRE_REVISION[cfg.curriculum])
     trainer = Trainer(cfg, out, progress=progress)
     trainer.run(stop_after_iteration=stop)
     return trainer
