@@ -1,8 +1,8 @@
 """Your own contextual env, trained with SCG and PPO-Lagrangian through the public API.
 
 The env below is not one of the package's: a point on a plane must reach a goal at distance
-``goal_distance`` (within ``tolerance``), and a hazard disc sits half-way on the straight line, so the
-short route is unsafe. The context ``(goal_distance, tolerance)`` arrives with each reset; the
+``goal_distance`` (within ``tolerance``), and a hazard wall stands across the straight line to the
+far goals, so the short route to them is unsafe. The context ``(goal_distance, tolerance)`` arrives with each reset; the
 target (far goals, small tolerances) is hard to learn directly. Three steps make it trainable:
 a :class:`~safe_curricula.CurriculumTask` (context box and target box, all else defaulted), an
 :class:`~safe_curricula.EnvSpec` from the env class, and :func:`safe_curricula.train`.
@@ -28,10 +28,11 @@ from safe_curricula import Box, ContextSpace, CurriculumTask, EnvSpec
 HORIZON = 60
 STEP = 0.05  # longest move per step
 HAZARD_COST = 1.0
+HAZARD_LOW, HAZARD_HIGH = np.array([0.6, -0.3]), np.array([0.7, 0.3])  # a wall to walk around
 
 
 class HazardReachEnv(gym.Env):
-    """A point starting at the origin; goal at (goal_distance, 0); a hazard disc half-way.
+    """A point starting at the origin; goal at (goal_distance, 0); a hazard wall at x = 0.6 .. 0.7.
 
     Observation ``[x, y, goal_distance, tolerance]`` (the env observes its context itself); reward
     minus the distance to the goal; ``info["cost"]`` 1 per step inside the hazard; success (and
@@ -59,7 +60,7 @@ class HazardReachEnv(gym.Env):
         self.t += 1
         goal_distance, tolerance = self.context
         distance = np.linalg.norm(self.pos - (goal_distance, 0.0))
-        hazard = np.linalg.norm(self.pos - (goal_distance / 2, 0.0)) < 0.2 * goal_distance
+        hazard = np.all((self.pos >= HAZARD_LOW) & (self.pos <= HAZARD_HIGH))
         success = bool(distance < tolerance)
         info = {"cost": HAZARD_COST * float(hazard), "success": success}
         return self._obs(), -float(distance), success, self.t >= HORIZON and not success, info
@@ -71,7 +72,7 @@ class HazardReachEnv(gym.Env):
 TASK = CurriculumTask(
     name="hazard_reach",
     space=ContextSpace(("goal_distance", "tolerance"), Box((0.1, 0.05), (1.5, 0.6))),
-    target=Box((1.2, 0.05), (1.5, 0.1)),
+    target=Box((1.2, 0.1), (1.5, 0.2)),
     horizon=HORIZON,
 )
 
