@@ -7,8 +7,13 @@ target (far goals, small tolerances) is hard to learn directly. Three steps make
 a :class:`~safe_curricula.CurriculumTask` (context box and target box, all else defaulted), an
 :class:`~safe_curricula.EnvSpec` from the env class, and :func:`safe_curricula.train`.
 
-    python examples/own_env_scg.py                      # about a minute on one core
-    python examples/own_env_scg.py --total-steps 4000   # a smoke run of a few seconds
+    python examples/own_env_scg.py                      # 60k steps, about a minute on one core
+    python examples/own_env_scg.py --curriculum default # the same without a curriculum, to compare
+    python examples/own_env_scg.py --total-steps 4000   # a smoke run
+
+At 60k steps (seed 1) DEFAULT reaches 90% of the target contexts by walking through the wall (cost
+1.7 per evaluation episode), while SCG keeps the cost near 0 but has not yet brought its particles
+to the far goals (target success 0): the safety-performance trade the paper's curricula are about.
 
 Run it again and the finished run is read back (``resume``); interrupt it and it continues from its
 last checkpoint.
