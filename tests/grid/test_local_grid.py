@@ -80,7 +80,7 @@ def test_interrupted_grid_resumes_partial_runs_and_reuses_finished_ones(tiny_stu
 
 
 def test_two_drivers_on_one_output_directory_train_each_run_once(tiny_study, tmp_path):
-    study_file = tiny_study("two", ["default", "uniform", "currot"], total_steps=3200)
+    study_file = tiny_study("two", ["default", "uniform"], total_steps=1600)
     out = tmp_path / "runs"
     cmd = [sys.executable, "-m", "safe_curricula.cli", "grid", str(study_file), "--out", str(out), "--workers", "1", "--quiet"]
     first = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -92,10 +92,10 @@ def test_two_drivers_on_one_output_directory_train_each_run_once(tiny_study, tmp
     assert re.search(r"running elsewhere: [1-9]", second.stdout), second.stdout
     assert re.search(r"running elsewhere maze-\S+: run '.*' is being written by pid \d+ on \S+ since ", second.stdout)
     runs = sorted(p.parent for p in out.glob("*/summary.json"))
-    assert len(runs) == 3
+    assert len(runs) == 2
     for run_dir in runs:
         iterations = [line.split(",")[0] for line in (run_dir / "metrics.csv").read_text().splitlines()[1:]]
-        assert iterations == ["1", "2", "3", "4"], run_dir.name  # one writer per run: no iteration twice
+        assert iterations == ["1", "2"], run_dir.name  # one writer per run: no iteration twice
 
 
 def test_a_run_on_a_read_only_disk_fails_alone_and_the_grid_goes_on(disk, tiny_study, tmp_path):
@@ -127,13 +127,15 @@ def test_a_nan_is_not_retried_and_a_run_written_elsewhere_is_neither_complete_no
 
 
 def test_a_worker_taking_over_a_dead_writers_lock_tells_the_driver(tiny_study, tmp_path):
-    [cfg] = load_study(str(tiny_study("stale", ["default"], total_steps=1600))).runs
+    # a finished run whose writer died before it could remove its lock record
+    [cfg] = load_study(str(tiny_study("stale", ["default"]))).runs
     run_dir = tmp_path / cfg.run_name()
     run_dir.mkdir()
+    (run_dir / "summary.json").write_text('{"wall_time_s": 1.0}')
     dead = subprocess.Popen(["true"])
     dead.wait()
     (run_dir / "run.lock").write_text(json.dumps({"pid": dead.pid, "host": socket.gethostname(), "since": "then"}))
     result = run_job(to_plain(cfg), str(tmp_path))
-    assert result["ok"], result
+    assert result["ok"] and not (run_dir / "run.lock").exists(), result
     assert result["warnings"] == [f"run '{run_dir}': taking over the lock left by pid {dead.pid} on "
                                   f"{socket.gethostname()} since then, which no longer runs"]

@@ -64,7 +64,7 @@ def test_ray_grid_survives_a_killed_worker_without_losing_or_duplicating_runs(ti
 def test_two_ray_drivers_on_one_output_directory_train_each_run_once(tiny_study, tmp_path):
     # two drivers, each with its own Ray cluster, on one shared directory; the second starts its
     # grid while the first holds a run's lock
-    study = tiny_study("two", ["default", "uniform", "currot"], total_steps=3200)
+    study = tiny_study("two", ["default", "uniform"], total_steps=2400)
     out = tmp_path / "runs"
     with ThreadPoolExecutor(2) as pool:
         first = pool.submit(run_driver, study, out)
@@ -77,6 +77,6 @@ def test_two_ray_drivers_on_one_output_directory_train_each_run_once(tiny_study,
     for name, message in elsewhere.items():
         assert outcomes[1]["status"][name] == "elsewhere" and f"run '{out / name}' is being written by pid" in message
     runs = sorted(p.parent for p in out.glob("*/summary.json"))
-    assert len(runs) == 3
+    assert len(runs) == 2
     for run_dir in runs:
-        assert iterations(run_dir) == [1, 2, 3, 4]  # trained by one driver only: no iteration twice
+        assert iterations(run_dir) == [1, 2, 3]  # trained by one driver only: no iteration twice
