@@ -54,3 +54,13 @@ def test_unknown_study_name():
 def test_runs_are_seed_major_so_a_partial_grid_is_balanced(tiny_study):
     study = load_study(str(tiny_study("s", ["default", "uniform"], seeds=(1, 2))))
     assert [(r.seed, r.curriculum) for r in study.runs] == [(1, "default"), (1, "uniform"), (2, "default"), (2, "uniform")]
+
+
+def test_a_run_entry_may_name_its_own_seeds(tmp_path):
+    path = tmp_path / "own.yaml"
+    path.write_text("env: maze\nseeds: [3, 1, 2]\nruns:\n  - {curriculum: default, seeds: [1]}\n  - {curriculum: uniform}\n")
+    study = load_study(str(path), {"total_steps": 4000})
+    assert [(r.curriculum, r.seed) for r in study.runs] == [("uniform", 3), ("default", 1), ("uniform", 1), ("uniform", 2)]
+    path.write_text("env: maze\nseeds: [1]\nruns:\n  - {curriculum: default, seeds: one}\n")
+    with pytest.raises(ConfigError, match="a run's 'seeds'"):
+        load_study(str(path))

@@ -2,6 +2,8 @@
 
 A study YAML names an env, seeds, optional ``overrides`` for every run, and its runs either as
 ``curricula: [a, b]`` or as ``runs: [{curriculum: .., learner: .., label: .., curriculum_params: ..}]``.
+A ``runs`` entry may carry its own ``seeds`` (a subset of the study's, e.g. only the seeds where a
+method needs checking); ``--seeds`` on the command line still selects among them.
 It resolves to one validated :class:`RunConfig` per (run entry, seed). Built-in studies live in
 ``experiment/studies/``; a path to a YAML file works the same way.
 """
@@ -46,14 +48,24 @@ def load_study(name_or_path: str, overrides: Mapping[str, Any] | None = None, se
     if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) for s in seeds):
         raise ConfigError(f"study '{name}': 'seeds' must be a non-empty list of integers")
     shared = _merge({"env": spec.get("env", "maze")}, spec.get("overrides") or {})
+    entry_seeds = [_entry_seeds(name, entry.pop("seeds", None), seeds) for entry in entries]
     # seed-major order: a grid stopped part-way leaves every method with the same finished seeds
     runs = [resolve_config(_merge(shared, entry), _merge(dict(overrides or {}), {"seed": seed}))
-            for seed in seeds for entry in entries]
+            for seed in seeds for entry, own in zip(entries, entry_seeds) if seed in own]
     names = [run.run_name() for run in runs]
     duplicates = {n for n in names if names.count(n) > 1}
     if duplicates:
         raise ConfigError(f"study '{name}' lists the same run twice: {sorted(duplicates)[0]}")
     return Study(name, str(spec.get("description", "")), tuple(runs))
+
+
+def _entry_seeds(name: str, own: Any, seeds: list[int]) -> list[int]:
+    """A run entry's own seeds (default: all of the study's)."""
+    if own is None:
+        return seeds
+    if not isinstance(own, list) or not all(isinstance(s, int) for s in own):
+        raise ConfigError(f"study '{name}': a run's 'seeds' must be a list of integers")
+    return own
 
 
 def _read_study(name_or_path: str) -> tuple[str, dict[str, Any]]:
