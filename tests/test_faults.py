@@ -147,7 +147,7 @@ def test_a_nan_in_the_learner_stops_the_run_at_once(poison, quantity, tmp_path, 
     run_dir = tmp_path / reference.name
     # epoch 5 is the first of iteration 3 (two epochs per iteration); the checkpoint is iteration 2's
     assert error_line(capsys) == (f"safe-curricula: error: run '{reference.name}': {quantity} at iteration 3, epoch 5; "
-                                  f"stopped, its last good checkpoint is kept")
+                                  f"stopped, its checkpoint of iteration 2 is kept")
     assert len(epochs) == 5, "the run went on after the NaN"
     assert_stopped_cleanly(run_dir, checkpoint_iteration=2)
     monkeypatch.undo()
@@ -166,6 +166,7 @@ def test_a_nan_in_the_curriculum_gp_stops_the_run(tmp_path, monkeypatch, capsys)
     assert main([*argv, "--out", str(tmp_path)]) == 2
     message = error_line(capsys)
     assert re.fullmatch(r"safe-curricula: error: run '.*': curriculum gp_\w+_hyperparameters is nan at iteration \d+, "
-                        r"epoch \d+; stopped, its last good checkpoint is kept", message), message
+                        r"epoch \d+; stopped, (its checkpoint of iteration \d+ is kept|before its first checkpoint)",
+                        message), message
     [run_dir] = tmp_path.iterdir()
     assert not (run_dir / "summary.json").exists() and leftovers(run_dir) == []

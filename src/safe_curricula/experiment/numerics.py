@@ -56,9 +56,12 @@ def first_nonfinite_array(arrays: Mapping[str, Any], prefix: str) -> tuple[str, 
     return None
 
 
-def stop_if(found: tuple[str, float] | None, run: str, iteration: int, epoch: int) -> None:
-    """Raise the run's one-line :class:`NumericError` if a check ``found`` something."""
+def stop_if(found: tuple[str, float] | None, run: str, iteration: int, epoch: int, checkpoint: int) -> None:
+    """Raise the run's one-line :class:`NumericError` if a check ``found`` something.
+
+    ``checkpoint`` is the iteration of the run's last (good) checkpoint, 0 if it has none yet.
+    """
     if found is not None:
         quantity, value = found
-        raise NumericError(f"run '{run}': {quantity} is {value} at iteration {iteration}, epoch {epoch}; "
-                           f"stopped, its last good checkpoint is kept")
+        kept = f"its checkpoint of iteration {checkpoint} is kept" if checkpoint else "before its first checkpoint"
+        raise NumericError(f"run '{run}': {quantity} is {value} at iteration {iteration}, epoch {epoch}; stopped, {kept}")

@@ -147,13 +147,15 @@ class Trainer:
         tick = time.perf_counter()
         self.learner_state, metrics = self.learner.update(self.learner_state, buf, costs_finished)
         timers["update"] += time.perf_counter() - tick
-        self._stop_if(first_nonfinite_metric(metrics) or first_nonfinite_leaf(self.learner_state))
+        self._stop_if(first_nonfinite_metric(metrics) or first_nonfinite_leaf(self.learner_state),
+                      self.loop.iteration + 1, self.loop.epoch + 1)
         self.loop.last_learner_metrics = metrics
         self.loop.epoch += 1
 
-    def _stop_if(self, found: tuple[str, float] | None) -> None:
-        """Stop the run at a NaN or inf found during the current epoch (before it is logged or checkpointed)."""
-        stop_if(found, self.cfg.run_name(), self.loop.iteration + 1, self.loop.epoch + 1)
+    def _stop_if(self, found: tuple[str, float] | None, iteration: int, epoch: int) -> None:
+        """Stop the run at a NaN or inf found in ``iteration`` (before it is logged or checkpointed)."""
+        checkpoint = (iteration - 1) // self.cfg.eval_every * self.cfg.eval_every
+        stop_if(found, self.cfg.run_name(), iteration, epoch, checkpoint)
 
     def _fill_bootstrap(self, buf: RolloutBuffer, truncated_values: np.ndarray, terminated: np.ndarray) -> None:
         last_r, last_c = (np.asarray(v) for v in self.learner.values(self.learner_state, self.obs))
@@ -174,7 +176,8 @@ class Trainer:
             self.loop.episodes += 1
             new_contexts.append(self.curriculum.sample(1)[0])
         self.contexts[ended] = np.stack(new_contexts)
-        self._stop_if(first_nonfinite_array({"sampled context": self.contexts[ended]}, "curriculum"))
+        self._stop_if(first_nonfinite_array({"sampled context": self.contexts[ended]}, "curriculum"),
+                      self.loop.iteration + 1, self.loop.epoch + 1)
         self.loop.timers["curriculum"] += time.perf_counter() - tick
         tick = time.perf_counter()
         obs, _ = self.env.reset(options={"context": self.contexts[ended], "reset_mask": ended})
@@ -187,8 +190,7 @@ class Trainer:
         loop = self.loop
         loop.iteration += 1
         diagnostics = self.curriculum.diagnostics()
-        # the iteration just ended: epoch and iteration counters already include it
-        stop_if(first_nonfinite_array(diagnostics, "curriculum"), self.cfg.run_name(), loop.iteration, loop.epoch)
+        self._stop_if(first_nonfinite_array(diagnostics, "curriculum"), loop.iteration, loop.epoch)
         episodes = loop.iteration_episodes
         stats = _episode_stats(episodes)
         if episodes:
