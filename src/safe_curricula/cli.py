@@ -168,7 +168,8 @@ def build_parser() -> argparse.ArgumentParser:
     report = sub.add_parser("report", help="analyse finished runs: HTML report, PNG figures, markdown table",
                             description="Curves, box plots, curriculum progression and final-metric tables over "
                                         "every finished run below RUNS_DIR (unfinished or damaged runs are skipped "
-                                        "with a warning).")
+                                        "with a warning; a run another process still writes, or whose logs repeat "
+                                        "or miss iterations, is refused unless --skip-bad-runs).")
     report.add_argument("runs_dir", metavar="RUNS_DIR", help="directory holding run directories (searched recursively)")
     report.add_argument("--out", help="report directory (default: RUNS_DIR/report)")
     report.add_argument("--band", choices=("minmax", "se"), default="minmax",

@@ -3,7 +3,8 @@
 ``address=None`` starts a local Ray instance; ``"auto"`` or ``"HOST:PORT"`` joins a running cluster.
 A task whose worker dies is retried by Ray (``max_retries``); a run that fails inside the task is
 resubmitted by the grid up to ``max_retries`` times. Runs write to the same run directories as the
-local backend (a shared filesystem on a multi-node cluster), so a grid can move between them.
+local backend (a shared filesystem on a multi-node cluster), so a grid can move between them; each
+task holds its run's lock, so two drivers on one directory never train the same run twice.
 """
 
 from __future__ import annotations
