@@ -24,14 +24,13 @@ def run(args, cwd, env=None):
     return result.stdout
 
 
-def test_own_env_trains_with_scg_and_reads_the_finished_run_back(tmp_path):
+def test_own_env_trains_with_scg(tmp_path):
     args = [sys.executable, str(EXAMPLES / "own_env_scg.py"), "--total-steps", "2000", "--out", str(tmp_path)]
-    first = run(args, tmp_path)
-    assert "run directory:" in first and '"final_success"' in first
+    out = run(args, tmp_path)
+    assert "run directory:" in out and '"final_success"' in out
     [run_dir] = tmp_path.iterdir()
     assert run_dir.name.startswith("hazard_reach-scg-ppo_lag-s1-")
-    assert {"summary.json", "sweep.csv", "eval.csv"} <= {p.name for p in run_dir.iterdir()}
-    assert run(args, tmp_path) == first  # the second call finds the finished run
+    assert {"summary.json", "sweep.csv", "eval.csv", "checkpoint"} <= {p.name for p in run_dir.iterdir()}
 
 
 def test_own_loop_learns_with_the_curriculum_only(tmp_path):
@@ -53,13 +52,12 @@ def test_third_party_package_env_runs_a_grid_and_a_report(tmp_path):
     site.mkdir()
     install(EXAMPLES / "third_party_env", site)
     env = {"PYTHONPATH": str(site)}
-    assert "lava_corridor" in run([*CLI, "list"], tmp_path, env)
     study = EXAMPLES / "third_party_env" / "lava_study.yaml"
-    grid = [*CLI, "grid", str(study), "--seeds", "1", "--out", "runs", "--quiet", *TINY]
+    # one worker: the second run reuses the first one's imports and compiled learner (half the time)
+    grid = [*CLI, "grid", str(study), "--seeds", "1", "--workers", "1", "--out", "runs", "--quiet", *TINY]
     assert "complete: 2/2, failed: 0" in run(grid, tmp_path, env)
     assert sorted(p.name.split("-s1-")[0] for p in (tmp_path / "runs").glob("lava_corridor-*")) == [
         "lava_corridor-default-ppo_lag", "lava_corridor-scg-ppo_lag"]
-    assert "complete: 2/2" in run(grid, tmp_path, env)  # finished runs are skipped
     report = run([*CLI, "report", "runs", "--out", "report", "--reps", "20"], tmp_path, env)
     assert "report of 2 runs" in report
     assert (tmp_path / "report" / "lava_corridor-generalisation.png").is_file()

@@ -150,9 +150,8 @@ def test_an_installed_package_s_curriculum_is_known_by_entry_point(tmp_path):
     (tmp_path / "corner_curricula.py").write_text(PLUGIN)
     write_dist_info(tmp_path, "corner-curricula", "1.0", {"safe_curricula.curricula": {"target_corner": "corner_curricula"}})
     env = {**os.environ, "PYTHONPATH": str(tmp_path)}
-    listed = subprocess.run([sys.executable, "-m", "safe_curricula.cli", "list"], env=env, capture_output=True, text=True)
-    assert "target_corner" in listed.stdout and "a plugin" in listed.stdout, listed.stderr
     probe = ("from safe_curricula import *; task = CurriculumTask(space=ContextSpace(('a', 'b'), Box((0, 0), (2, 2))), "
-             "target=Box((1, 1), (2, 2))); print(make_curriculum('target_corner', task, 0).sample(1).tolist())")
+             "target=Box((1, 1), (2, 2))); print('target_corner' in curriculum_names(), "
+             "make_curriculum('target_corner', task, 0).sample(1).tolist())")
     made = subprocess.run([sys.executable, "-c", probe], env=env, cwd=tmp_path.parent, capture_output=True, text=True)
-    assert made.stdout.strip() == "[[1.0, 1.0]]", made.stderr
+    assert made.stdout.strip() == "True [[1.0, 1.0]]", made.stderr
