@@ -119,6 +119,7 @@ def env_names() -> list[str]:
 
 
 def get_env_spec(name: str) -> EnvSpec:
+    """The spec of env ``name``: built-in, registered in this process, an entry point or ``module:factory``."""
     _load_builtin()
     if name in _ENVS:
         return _ENVS[name]
