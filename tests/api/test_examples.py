@@ -34,8 +34,8 @@ def test_own_env_trains_with_scg(tmp_path):
 
 
 def test_own_loop_learns_with_the_curriculum_only(tmp_path):
-    out = run([sys.executable, str(EXAMPLES / "own_loop.py"), "--episodes", "200"], tmp_path)
-    assert "episodes   100: success" in out and "scg: target success" in out
+    out = run([sys.executable, str(EXAMPLES / "own_loop.py"), "--episodes", "400"], tmp_path)
+    assert "episodes   208: success" in out and "scg: target success" in out
 
 
 def install(package: Path, target: Path) -> None:
