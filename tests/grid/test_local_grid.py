@@ -112,8 +112,7 @@ def test_a_run_on_a_read_only_disk_fails_alone_and_the_grid_goes_on(disk, tiny_s
     assert state.status == {stuck: "failed", free: "complete"}
     assert state.errors[stuck] == f"StorageError: cannot write '{out / stuck}/run.lock': Read-only file system"
     assert json.loads((out / "grid.json").read_text())[stuck]["status"] == "failed"
-    again = run_grid(list(study.runs), out, workers=1, progress=False)  # the cause gone, a rerun finishes it
-    assert again.status == {stuck: "complete", free: "complete"} and again.attempts[free] == 0
+    # (that the run resumes once the disk is writable again: tests/test_faults.py)
 
 
 def test_a_nan_is_not_retried_and_a_run_written_elsewhere_is_neither_complete_nor_failed(tiny_study):
