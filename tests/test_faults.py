@@ -170,3 +170,19 @@ def test_a_nan_in_the_curriculum_gp_stops_the_run(tmp_path, monkeypatch, capsys)
                         message), message
     [run_dir] = tmp_path.iterdir()
     assert not (run_dir / "summary.json").exists() and leftovers(run_dir) == []
+
+
+def test_an_output_path_that_is_a_file_is_one_line(tmp_path, capsys):
+    (tmp_path / "taken").write_text("")
+    assert main([*SMALL_RUN, "--out", str(tmp_path / "taken")]) == 2
+    assert re.fullmatch(rf"safe-curricula: error: cannot write '{tmp_path}/taken/maze-\S+': Not a directory"
+                        f"{re.escape(RESUME_HINT)}", error_line(capsys))
+
+
+def test_an_os_error_nobody_expected_is_still_one_line(monkeypatch, capsys):
+    def broken(args):
+        raise OSError(5, "Input/output error", "/some/file")
+
+    monkeypatch.setattr("safe_curricula.cli._list", broken)
+    assert main(["list"]) == 2
+    assert error_line(capsys) == "safe-curricula: error: '/some/file': Input/output error"
