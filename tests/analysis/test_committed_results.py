@@ -10,10 +10,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from safe_curricula.analysis.methods import LABELS
 
-STUDY = Path(__file__).resolve().parents[2] / "docs" / "results" / "maze"
+ROOT = Path(__file__).resolve().parents[2]
+STUDY = ROOT / "docs" / "results" / "maze"
+MAIN_STUDY = ROOT / "src" / "safe_curricula" / "experiment" / "studies" / "maze_main.yaml"
 SUMMARY_KEYS = {  # report column -> summary.json entry
     "success": ("final_eval", "stochastic", "success"),
     "return": ("final_eval", "stochastic", "return"),
@@ -32,12 +35,18 @@ def _report_seeds() -> list[int]:
 
 
 def _summaries() -> dict[str, list[dict]]:
-    """The committed summaries of the report's seeds, per curriculum."""
+    """The committed summaries of the report's seeds, per curriculum of ``maze_main``.
+
+    Runs of the other studies committed beside them (the SCG-freeze candidates, revised presets:
+    configs with a ``curriculum_revision``) are not part of the report.
+    """
     seeds = _report_seeds()
+    main = set(yaml.safe_load(MAIN_STUDY.read_text())["curricula"])
     by_curriculum: dict[str, list[dict]] = {}
     for path in sorted((STUDY / "runs").glob("*/summary.json")):
         summary = json.loads(path.read_text())
-        if summary["seed"] in seeds:
+        config = yaml.safe_load((path.parent / "config.yaml").read_text())
+        if summary["seed"] in seeds and summary["curriculum"] in main and not config.get("curriculum_revision"):
             by_curriculum.setdefault(summary["curriculum"], []).append(summary)
     return by_curriculum
 

@@ -81,6 +81,8 @@ SCG_PRESETS: dict[str, Preset] = {
     ),
     "scg_slack": Preset("SCG candidate: blocked particles step 0.5 context units past their frontier",
                         {"frontier_slack": 0.5}),
+    "scg_detour": Preset("SCG candidate: coordinate-restricted paths around estimated walls, plus the frontier slack",
+                         {"path_candidates": "axes", "frontier_slack": 0.5}),
     "scg_ucb": Preset("SCG candidate: optimistic return constraint, GP mean + 1 std >= delta", {"return_optimism": 1.0}),
     "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {"alpha": 1.0}, 1, SLACK),
     "scg_nopp": Preset("SCG-NoPP: SCG without the performance-prioritising phase",
