@@ -19,13 +19,13 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
-from safe_curricula.curricula import EpisodeResult, make_curriculum
+from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.registry import curriculum_revision
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import CheckpointError, ConfigError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for, write_config
-from safe_curricula.experiment.episodes import EpisodeTracker
+from safe_curricula.experiment.episodes import EpisodeTracker, episode_result
 from safe_curricula.experiment.evaluation import EvalResult, evaluate
 from safe_curricula.experiment.io import CsvLog, atomic_write_bytes, atomic_write_text, storage
 from safe_curricula.experiment.lock import FILENAME as LOCK_FILENAME
@@ -170,7 +170,7 @@ class Trainer:
             record = self.tracker.pop(i)
             record["context"] = self.contexts[i].copy()
             record["truncated"] = bool(truncated[i])
-            self.curriculum.observe(_episode_result(record))
+            self.curriculum.observe(episode_result(record))
             costs_finished.append(record["cost"])
             self.loop.iteration_episodes.append(_trace_row(record))
             self.loop.episodes += 1
@@ -392,23 +392,6 @@ def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
         (run_dir / name).unlink(missing_ok=True)
     for snapshot in (run_dir / "curriculum").glob("*.npz"):
         snapshot.unlink()
-
-
-def _episode_result(record: dict[str, Any]) -> EpisodeResult:
-    return EpisodeResult(
-        context=record["context"],
-        success=record["success"],
-        teacher_return=record["teacher_return"],
-        teacher_cost=record["teacher_cost"],
-        learner_return=record["return"],
-        learner_discounted_return=record["discounted_return"],
-        learner_cost=record["cost"],
-        learner_discounted_cost=record["discounted_cost"],
-        length=record["length"],
-        truncated=record["truncated"],
-        observations=record.get("observations"),
-        rewards=record.get("rewards"),
-    )
 
 
 def _trace_row(record: dict[str, Any]) -> dict[str, Any]:
