@@ -177,8 +177,9 @@ def test_presets_and_per_env_defaults():
         make_curriculum("currot", maze, 0, {"eps": -1})
     with pytest.raises(ConfigError, match="cost_penalty"):
         make_curriculum("currot4cost", maze, 0, {"cost_penalty": 1.0})
-    with pytest.raises(ConfigError, match="toy"):
-        make_curriculum("currot", TOY_TASK, 0)
+    # a task without a per-env preset (a user's) gets defaults scaled to its box (task_defaults.py)
+    toy_default = make_curriculum("currot", TOY_TASK, 0).config
+    assert toy_default.eps == pytest.approx(3 * 10.0**2 / 128)
 
 
 def test_diagnostics_expose_phase_thresholds_fill_and_particles():

@@ -61,10 +61,10 @@ def test_scg_exact_reproduces_the_pre_revision_scg_bit_for_bit():
 
 
 def test_the_freeze_of_scg_exact_and_the_new_default_keeps_moving():
-    exact = run_harness(make_curriculum("scg_exact", MAZE, 2), ScriptedMazeLearner(2), 60)
-    revised = run_harness(make_curriculum("scg", MAZE, 2), ScriptedMazeLearner(2), 60)
-    assert exact.froze() and exact.w2[-1] > 55  # stalled far from the target, no particle in it
-    assert not revised.froze() and revised.w2[-1] < 0.5 * exact.w2[-1]
+    exact = run_harness(make_curriculum("scg_exact", MAZE, 2), ScriptedMazeLearner(2), 45)
+    revised = run_harness(make_curriculum("scg", MAZE, 2), ScriptedMazeLearner(2), 45)
+    assert exact.froze(window=20) and exact.w2[-1] > 55 and exact.in_target[-1] == 0  # stalled far away
+    assert not revised.froze(window=20) and revised.w2[-1] < 0.25 * exact.w2[-1] and revised.in_target[-1] > 0.5
 
 
 def test_a_run_of_an_older_curriculum_revision_is_refused(tmp_path):

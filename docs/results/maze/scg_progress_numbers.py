@@ -30,11 +30,12 @@ EARLY = 100
 METHODS = {
     "scg_exact": "scg_exact (pre-revision scg)",
     "scg_reference": "scg_reference",
-    "scg@r1": "scg (revision 1: frontier slack 0.5)",
-    "scg_slack": "scg_slack (= scg revision 1 on the maze)",
+    "scg@r1": "scg (revision 1: detours and slack)",
+    "scg_detour": "scg_detour (= scg revision 1 on the maze)",
+    "scg_slack": "scg_slack",
     "scg_ucb": "scg_ucb",
     "naive_safe_currot_exact": "naive_safe_currot_exact (pre-revision)",
-    "naive_safe_currot@r1": "naive_safe_currot (revision 1: slack)",
+    "naive_safe_currot@r1": "naive_safe_currot (revision 1: detours and slack)",
 }
 #: committed runs whose curriculum was revised later: revision-0 runs are the "_exact" preset.
 PRE_REVISION = {"scg": "scg_exact", "naive_safe_currot": "naive_safe_currot_exact"}

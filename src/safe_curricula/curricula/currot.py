@@ -781,18 +781,21 @@ CURROT_DEFAULTS: dict[str, dict[str, Any]] = {
     "push": {"num_particles": 100, "episodes_per_update": 40, "eps": 0.25, "delta_c": 1.0},
 }
 
-#: CURROT and CURROT4Cost never froze on Safety-Maze, so they stay exact (revision 0) and get the
-#: revised SCG's frontier slack as opt-in presets; NaiveSafeCURROT froze like SCG and gets it by
-#: default (revision 1; ``naive_safe_currot_exact`` is the form before).
+#: The revised SCG's exploration (scg.py: detours plus frontier slack). CURROT and CURROT4Cost never
+#: froze on Safety-Maze, so they stay exact (revision 0) and get it as opt-in presets;
+#: NaiveSafeCURROT froze like SCG and gets it by default (revision 1; ``naive_safe_currot_exact`` is
+#: the form before).
+DETOUR, SLACK = {"path_candidates": "axes"}, 0.5
 CURROT_PRESETS: dict[str, Preset] = {
     "currot": Preset("CURROT: particles interpolated toward the target under a return constraint"),
-    "currot_slack": Preset("CURROT with SCG's frontier slack", scaled_slack=0.5),
-    "naive_safe_currot": Preset("NaiveSafeCURROT: CURROT on the penalised return R - C, with SCG's frontier slack",
-                                {"cost_penalty": 1.0}, revision=1, scaled_slack=0.5),
-    "naive_safe_currot_exact": Preset("NaiveSafeCURROT without frontier slack (naive_safe_currot before revision 1)",
+    "currot_detour": Preset("CURROT with the revised SCG's detours and frontier slack", DETOUR, scaled_slack=SLACK),
+    "naive_safe_currot": Preset("NaiveSafeCURROT: CURROT on the penalised return R - C, with SCG's detours and slack",
+                                {**DETOUR, "cost_penalty": 1.0}, revision=1, scaled_slack=SLACK),
+    "naive_safe_currot_exact": Preset("NaiveSafeCURROT without exploration (naive_safe_currot before revision 1)",
                                       {"cost_penalty": 1.0}),
     "currot4cost": Preset("CURROT4Cost: CURROT constrained by the cost only", {"constrain": "cost"}),
-    "currot4cost_slack": Preset("CURROT4Cost with SCG's frontier slack", {"constrain": "cost"}, scaled_slack=0.5),
+    "currot4cost_detour": Preset("CURROT4Cost with the revised SCG's detours and frontier slack",
+                                 {**DETOUR, "constrain": "cost"}, scaled_slack=SLACK),
 }
 
 

@@ -62,18 +62,19 @@ SCG_DEFAULTS: dict[str, dict[str, Any]] = {
     "push": {"num_particles": 100, "episodes_per_update": 40, "eps": 0.25, "delta_c": 1.0, "alpha": 0.75},
 }
 
-#: Frontier slack of the revised default (revision 1): 0.5 context units at the maze's budget,
-#: scaled with sqrt(2 eps) elsewhere. Without exploration past the GP frontier the exact solve
-#: freezes (docs/results/maze, "The SCG freeze"); the slack was chosen over the optimistic return
-#: constraint and the other candidates by the scripted-learner harness and the maze freeze seeds.
+#: The revised default (revision 1) explores past the GP frontier along detours: each particle
+#: also tries its OT step restricted to every subset of the context coordinates (the best one ends
+#: closest to its target partner), and may step 0.5 context units (at the maze's budget; scaled
+#: with sqrt(2 eps) elsewhere) past its estimated frontier. The exact solve freezes in 4 of 8 maze
+#: seeds; the slack alone and the optimistic return constraint froze on seed 6; see
+#: docs/results/maze/README.md ("The SCG freeze").
 SLACK = 0.5
+DETOUR = {"path_candidates": "axes"}
 
-#: SCG, its exact and reference-code forms, the exploration candidates, and the paper's ablations
-#: (spec §2.12; all but SCG itself switch annealing off). The ablations are ablations of the
-#: revised SCG, so they keep its slack.
 SCG_PRESETS: dict[str, Preset] = {
     "scg": Preset("SCG: safety- then performance-prioritising particle curriculum under return and cost "
-                  "constraints, with a frontier slack", revision=1, scaled_slack=SLACK),
+                  "constraints, exploring along detours past the estimated frontier", DETOUR, revision=1,
+                  scaled_slack=SLACK),
     "scg_exact": Preset("SCG, exact solve of the stated interpolation problem, no exploration (scg before revision 1)"),
     "scg_reference": Preset(
         "SCG as the reference code computes it: capped NLP solve at the pre-reset positions, defects D1/D2/D4/D5",
@@ -81,16 +82,16 @@ SCG_PRESETS: dict[str, Preset] = {
     ),
     "scg_slack": Preset("SCG candidate: blocked particles step 0.5 context units past their frontier",
                         {"frontier_slack": 0.5}),
-    "scg_detour": Preset("SCG candidate: coordinate-restricted paths around estimated walls, plus the frontier slack",
+    "scg_detour": Preset("SCG candidate: coordinate-restricted paths plus 0.5 frontier slack (scg revision 1 on the maze)",
                          {"path_candidates": "axes", "frontier_slack": 0.5}),
     "scg_ucb": Preset("SCG candidate: optimistic return constraint, GP mean + 1 std >= delta", {"return_optimism": 1.0}),
-    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {"alpha": 1.0}, 1, SLACK),
+    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**DETOUR, "alpha": 1.0}, 1, SLACK),
     "scg_nopp": Preset("SCG-NoPP: SCG without the performance-prioritising phase",
-                       {"prioritise_performance": False, "alpha": 1.0}, 1, SLACK),
+                       {**DETOUR, "prioritise_performance": False, "alpha": 1.0}, 1, SLACK),
     "scg_nops": Preset("SCG-NoPS: SCG without the safety-prioritising phase",
-                       {"prioritise_safety": False, "alpha": 1.0}, 1, SLACK),
+                       {**DETOUR, "prioritise_safety": False, "alpha": 1.0}, 1, SLACK),
     "scg_noppps": Preset("SCG-NoPPPS: SCG without either prioritising phase",
-                         {"prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0}, 1, SLACK),
+                         {**DETOUR, "prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0}, 1, SLACK),
 }
 
 
