@@ -1,6 +1,4 @@
-description: "Safety-Maze, the revised particle defaults (revision 1: detours and frontier slack): SCG on the seeds maze_scg_progress leaves out (on seeds 3, 6, 7 scg_detour is scg revision 1), NaiveSafeCURROT on all ten, its freeze seeds first"
+description: "Safety-Maze, NaiveSafeCURROT revision 1 (detours and frontier slack), its freeze seeds first (SCG revision 1 on the maze is scg_detour in maze_scg_progress)"
 env: maze
-seeds: [8, 4, 5, 1, 2, 3, 6, 9, 10, 7]
-runs:
-  - {curriculum: scg, seeds: [8, 4, 5, 1, 2, 9, 10]}
-  - {curriculum: naive_safe_currot}
+seeds: [3, 4, 5, 6, 8, 1, 2, 7, 9, 10]
+curricula: [naive_safe_currot]
