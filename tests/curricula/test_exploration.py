@@ -33,6 +33,8 @@ def test_axis_candidates_go_around_a_wall_in_one_coordinate():
     assert straight[0, 1] == pytest.approx(0.15, abs=1e-4)  # stopped at x = 0.2, 5 % of the way
     np.testing.assert_allclose(around[0], [0.0, 3.0, 0.0], atol=1e-6)  # only y: reaches y fully
     assert axis_subsets(3)[0].tolist() == [1, 1, 1] and len(axis_subsets(3)) == 7
+    wide = axis_subsets(10)  # 2d + 1 candidates, not 2^d - 1
+    assert wide.shape == (21, 10) and wide[0].sum() == 10 and len({tuple(m) for m in wide}) == 21
 
 
 def test_gp_std_matches_the_textbook_posterior_and_is_the_prior_far_away():

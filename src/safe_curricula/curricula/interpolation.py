@@ -132,10 +132,21 @@ def frontier_fractions(
     return caps
 
 
+#: context dimensions up to which every coordinate subset is a candidate (2^d - 1 of them).
+ALL_SUBSETS_UP_TO = 4
+
+
 def axis_subsets(dim: int) -> np.ndarray:
-    """The ``2^d - 1`` non-empty coordinate masks, the full one first (it wins ties)."""
-    masks = [[(k >> j) & 1 for j in range(dim)] for k in range(2**dim - 1, 0, -1)]
-    return np.array(masks, dtype=np.float64)
+    """Coordinate masks of the candidate steps, the full one first (it wins ties).
+
+    Every non-empty subset for ``dim <= 4`` (7 in the paper's 3-D contexts); beyond that the count
+    would grow as 2^d, so only each single coordinate and each "all but one" (2d + 1 masks).
+    """
+    if dim <= ALL_SUBSETS_UP_TO:
+        masks = [[(k >> j) & 1 for j in range(dim)] for k in range(2**dim - 1, 0, -1)]
+        return np.array(masks, dtype=np.float64)
+    eye = np.eye(dim)
+    return np.concatenate([np.ones((1, dim)), 1.0 - eye, eye])
 
 
 def choose_directions(
