@@ -781,7 +781,8 @@ CURROT_DEFAULTS: dict[str, dict[str, Any]] = {
     "push": {"num_particles": 100, "episodes_per_update": 40, "eps": 0.25, "delta_c": 1.0},
 }
 
-#: The revised SCG's exploration (scg.py: detours plus frontier slack). CURROT and CURROT4Cost never
+#: The revised SCG's exploration (detours plus a frontier slack of 0.5 at the maze's budget; see
+#: scg.py), shared by the SCG presets and NaiveSafeCURROT. CURROT and CURROT4Cost never
 #: froze on Safety-Maze, so they stay exact (revision 0) and get it as opt-in presets;
 #: NaiveSafeCURROT froze like SCG and gets it by default (revision 1; ``naive_safe_currot_exact`` is
 #: the form before).

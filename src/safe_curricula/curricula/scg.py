@@ -13,7 +13,15 @@ from dataclasses import dataclass
 from typing import Any
 
 from safe_curricula.config_util import check
-from safe_curricula.curricula.currot import ParticleConfig, Phase, Preset, SignalRules, register_particle_presets
+from safe_curricula.curricula.currot import (
+    DETOUR,
+    SLACK,
+    ParticleConfig,
+    Phase,
+    Preset,
+    SignalRules,
+    register_particle_presets,
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -67,9 +75,8 @@ SCG_DEFAULTS: dict[str, dict[str, Any]] = {
 #: closest to its target partner), and may step 0.5 context units (at the maze's budget; scaled
 #: with sqrt(2 eps) elsewhere) past its estimated frontier. The exact solve freezes in 4 of 8 maze
 #: seeds; the slack alone and the optimistic return constraint froze on seed 6; see
-#: docs/results/maze/README.md ("The SCG freeze").
-SLACK = 0.5
-DETOUR = {"path_candidates": "axes"}
+#: docs/results/maze/README.md ("The SCG freeze"). ``DETOUR`` and ``SLACK`` live in currot.py,
+#: which gives NaiveSafeCURROT the same exploration.
 
 SCG_PRESETS: dict[str, Preset] = {
     "scg": Preset("SCG: safety- then performance-prioritising particle curriculum under return and cost "
