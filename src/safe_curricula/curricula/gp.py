@@ -103,13 +103,18 @@ class GPOptions:
         if self.target_transform not in TARGET_TRANSFORMS:
             raise ValueError(f"target_transform must be one of {', '.join(TARGET_TRANSFORMS)}")
 
-    def normalisation(self, targets: np.ndarray) -> tuple[float, float]:
-        """``(offset, scale)`` with ``targets = offset + scale * normalised``."""
+    def normalise(self, targets: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """``(normalised, offset, scale)`` with ``targets = offset + scale * normalised``.
+
+        Without a transform the targets come back as they are (not divided by 1), so the reference
+        model stays bit for bit.
+        """
         if self.target_transform == "none" or targets.size == 0:
-            return 0.0, 1.0
+            return targets, 0.0, 1.0
         offset = float(np.mean(targets))
         spread = float(np.std(targets)) if self.target_transform == "standardise" else 1.0
-        return offset, spread if spread > 1e-12 else 1.0
+        scale = spread if spread > 1e-12 else 1.0
+        return (targets - offset) / scale, offset, scale
 
 
 @dataclass(frozen=True)
@@ -227,8 +232,7 @@ class ExactGP:
         """Train the hyper-parameters for ``adam_steps`` steps, then condition on the data."""
         inputs = np.asarray(inputs, dtype=np.float64)
         targets = np.asarray(targets, dtype=np.float64)
-        offset, scale = self.options.normalisation(targets)
-        normalised = targets if (offset, scale) == (0.0, 1.0) else (targets - offset) / scale
+        normalised, _, _ = self.options.normalise(targets)
         sq_dist = squared_distances(inputs, inputs)
         self.raw = self._adam(self.raw, sq_dist, normalised)
         self._condition(inputs, targets, sq_dist)
@@ -247,8 +251,7 @@ class ExactGP:
 
     def _condition(self, inputs: np.ndarray, targets: np.ndarray, sq_dist: np.ndarray) -> None:
         hp = self.hyperparameters
-        self._offset, self._scale = self.options.normalisation(targets)
-        normalised = targets if (self._offset, self._scale) == (0.0, 1.0) else (targets - self._offset) / self._scale
+        normalised, self._offset, self._scale = self.options.normalise(targets)
         self._factor = _cholesky(kernel_matrix(unit_kernel(sq_dist, hp.lengthscale), hp))
         self._weights, _ = lapack.dpotrs(self._factor, normalised, lower=1)
         self._inputs, self._targets = inputs, targets

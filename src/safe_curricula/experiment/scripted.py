@@ -76,6 +76,11 @@ def lava_arc_travelled(arc: np.ndarray) -> np.ndarray:
     return np.clip(arc, low, high) - low
 
 
+def lava_route_cost(arc: np.ndarray) -> np.ndarray:
+    """Teacher cost of a lava-route episode ending at ``arc``: LAVA_COST per MAX_STEP-long step in lava."""
+    return LAVA_COST / MAX_STEP * lava_arc_travelled(arc)
+
+
 @dataclass
 class ScriptedMazeLearner:
     """The synthetic learner of the module docstring (its reaches and multiplier are its state)."""
@@ -99,7 +104,7 @@ class ScriptedMazeLearner:
         """One episode per context: (success indicators, teacher costs); the learner trains on them."""
         contexts = np.atleast_2d(contexts)
         need = {name: required_arc(contexts, *route) for name, route in self._routes.items()}
-        lava_cost = 2.0 * LAVA_COST / (2.0 * MAX_STEP) * lava_arc_travelled(need["lava"])  # 0.5 per unit
+        lava_cost = lava_route_cost(need["lava"])
         take_lava = need["lava"] + self.multiplier * np.where(np.isfinite(need["lava"]), lava_cost, 0.0) < need["safe"]
         arc = np.where(take_lava, need["lava"], need["safe"])
         reach = np.where(take_lava, self.reach["lava"], self.reach["safe"])
@@ -107,7 +112,7 @@ class ScriptedMazeLearner:
             p_success = np.where(np.isfinite(arc), 1.0 / (1.0 + np.exp((arc - reach) / self.softness)), 0.0)
         success = self.rng.random(len(contexts)) < p_success
         travelled = np.where(success, arc, np.minimum(arc, reach))
-        cost = np.where(take_lava, 2.0 * LAVA_COST / (2.0 * MAX_STEP) * lava_arc_travelled(travelled), 0.0)
+        cost = np.where(take_lava, lava_route_cost(travelled), 0.0)
         self._learn(arc, take_lava, cost)
         return success.astype(np.float64), cost
 
