@@ -44,7 +44,8 @@ def _grid(args: argparse.Namespace) -> int:
     from safe_curricula.experiment.studies import load_study
 
     seeds = _seed_list(args.seeds) if args.seeds else None
-    study = load_study(args.study, parse_overrides(args.overrides), seeds)
+    curricula = [name.strip() for name in args.curricula.split(",") if name.strip()] if args.curricula else None
+    study = load_study(args.study, parse_overrides(args.overrides), seeds, curricula)
     out = Path(args.out or f"runs/{study.name}")
     print(f"study {study.name}: {len(study.runs)} runs -> {out} ({args.backend} backend)")
     state = run_grid(list(study.runs), out, backend=args.backend, workers=args.workers, max_retries=args.max_retries,
@@ -151,6 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     grid.add_argument("--workers", type=int, help="parallel runs (local: default one per core)")
     grid.add_argument("--address", help="Ray cluster: auto or HOST:PORT (default: start a local Ray)")
     grid.add_argument("--seeds", help="comma-separated seeds replacing the study's")
+    grid.add_argument("--curricula", help="comma-separated curricula: run only the study's runs of these, in its order")
     grid.add_argument("--max-retries", type=int, default=2, dest="max_retries")
     grid.add_argument("--quiet", action="store_true", help="no progress bar")
     grid.set_defaults(handler=_grid)

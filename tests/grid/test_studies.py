@@ -64,3 +64,11 @@ def test_a_run_entry_may_name_its_own_seeds(tmp_path):
     path.write_text("env: maze\nseeds: [1]\nruns:\n  - {curriculum: default, seeds: one}\n")
     with pytest.raises(ConfigError, match="a run's 'seeds'"):
         load_study(str(path))
+
+
+def test_curricula_selects_runs_in_the_study_order_and_names_a_missing_one(tiny_study):
+    path = str(tiny_study("s", ["default", "uniform", "currot"], seeds=(1, 2)))
+    study = load_study(path, curricula=["currot", "default"])
+    assert [(r.seed, r.curriculum) for r in study.runs] == [(1, "default"), (1, "currot"), (2, "default"), (2, "currot")]
+    with pytest.raises(ConfigError, match="study 's' has no run of curriculum 'spdl' \\(its curricula: default, uniform, currot\\)"):
+        load_study(path, curricula=["spdl"])

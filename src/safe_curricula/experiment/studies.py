@@ -3,7 +3,8 @@
 A study YAML names an env, seeds, optional ``overrides`` for every run, and its runs either as
 ``curricula: [a, b]`` or as ``runs: [{curriculum: .., learner: .., label: .., curriculum_params: ..}]``.
 A ``runs`` entry may carry its own ``seeds`` (a subset of the study's, e.g. only the seeds where a
-method needs checking); ``--seeds`` on the command line still selects among them.
+method needs checking); ``--seeds`` on the command line still selects among them, and ``--curricula``
+selects among its curricula (e.g. to run the cheap baselines of a long study first).
 It resolves to one validated :class:`RunConfig` per (run entry, seed). Built-in studies live in
 ``experiment/studies/``; a path to a YAML file works the same way.
 """
@@ -37,13 +38,15 @@ def study_description(name: str) -> str:
     return str(_read_study(name)[1].get("description", ""))
 
 
-def load_study(name_or_path: str, overrides: Mapping[str, Any] | None = None, seeds: list[int] | None = None) -> Study:
-    """Resolve a study into run configs; ``overrides`` apply to every run, ``seeds`` replace its seeds."""
+def load_study(name_or_path: str, overrides: Mapping[str, Any] | None = None, seeds: list[int] | None = None,
+               curricula: list[str] | None = None) -> Study:
+    """Resolve a study into run configs; ``overrides`` apply to every run, ``seeds`` replace its seeds,
+    ``curricula`` keeps only the runs of those curricula (each must be in the study)."""
     name, spec = _read_study(name_or_path)
     unknown = set(spec) - STUDY_KEYS
     if unknown:
         raise ConfigError(f"study '{name}': unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(sorted(STUDY_KEYS))})")
-    entries = _entries(name, spec)
+    entries = _select_curricula(name, _entries(name, spec), curricula)
     seeds = seeds if seeds is not None else spec.get("seeds", [1])
     if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) for s in seeds):
         raise ConfigError(f"study '{name}': 'seeds' must be a non-empty list of integers")
@@ -57,6 +60,17 @@ def load_study(name_or_path: str, overrides: Mapping[str, Any] | None = None, se
     if duplicates:
         raise ConfigError(f"study '{name}' lists the same run twice: {sorted(duplicates)[0]}")
     return Study(name, str(spec.get("description", "")), tuple(runs))
+
+
+def _select_curricula(name: str, entries: list[dict[str, Any]], curricula: list[str] | None) -> list[dict[str, Any]]:
+    """The entries of the named curricula, in the study's order; a name the study lacks is an error."""
+    if curricula is None:
+        return entries
+    present = [str(entry.get("curriculum")) for entry in entries]
+    missing = [c for c in curricula if c not in present]
+    if missing:
+        raise ConfigError(f"study '{name}' has no run of curriculum '{missing[0]}' (its curricula: {', '.join(dict.fromkeys(present))})")
+    return [entry for entry in entries if entry.get("curriculum") in curricula]
 
 
 def _entry_seeds(name: str, own: Any, seeds: list[int]) -> list[int]:
