@@ -91,6 +91,8 @@ def test_reference_preset_runs_and_logs_its_solver():
 @pytest.mark.parametrize("params, field", [
     ({"return_optimism": -1.0}, "return_optimism"),
     ({"frontier_slack": -0.1}, "frontier_slack"),
+    ({"slack_stall_window": -1}, "slack_stall_window"),
+    ({"slack_stall_progress": 1.5}, "slack_stall_progress"),
     ({"path_candidates": "curved"}, "path_candidates"),
     ({"legacy_defects": ["D3"]}, "legacy_defects"),
     ({"interpolation": "reference", "frontier_slack": 0.5}, "interpolation"),
@@ -109,3 +111,21 @@ def test_scaled_slack_follows_the_step_budget():
     explicit = make_curriculum("scg", TOY_TASK, 0, {"num_particles": 20, "episodes_per_update": 5, "eps": 1.25,
                                                     "frontier_slack": 0.1})
     assert explicit.config.frontier_slack == 0.1
+
+
+def test_stall_gated_slack_applies_only_once_the_particles_stop_progressing():
+    params = {"num_particles": 20, "episodes_per_update": 5, "eps": 1.0, "frontier_slack": 0.5,
+              "slack_stall_window": 3, "slack_stall_progress": 0.05}
+    cur = make_curriculum("scg_exact", TOY_TASK, 0, params)
+    for history, slack in [([10.0, 9.0], 0.0),                  # too short to judge: exact
+                           ([10.0, 9.0, 8.0, 7.0], 0.0),        # 30 % closer in 3 updates: exact
+                           ([10.0, 10.0, 9.9, 9.8], 0.5),       # 2 %: stalled, the slack applies
+                           ([1.0, 0.0, 0.0, 0.0], 0.0)]:        # all in the target: nothing to explore
+        cur.target_distances = history
+        assert cur._slack() == slack
+    run_updates(cur, always(1.0, 0.0), 6)
+    assert len(cur.target_distances) == 4 and "stalled" in cur.diagnostics()
+    restored = make_curriculum("scg_exact", TOY_TASK, 1, params)
+    restored.load_state_dict(cur.state_dict())
+    assert restored.target_distances == cur.target_distances
+    assert "stalled" not in make_curriculum("scg_exact", TOY_TASK, 0, {**params, "slack_stall_window": 0}).diagnostics()

@@ -86,6 +86,11 @@ class ParticleConfig(abc.ABC):
       constraints alike.
     * ``frontier_slack``: a blocked particle may step up to this distance (context units) past the
       first violation on its path, within the eps budget.
+    * ``slack_stall_window`` K > 0 applies that slack only while the particles are stalled: when
+      their mean squared distance to the target box fell by less than ``slack_stall_progress`` (a
+      fraction) over the last K updates. A slack taken every update keeps the particles a step
+      ahead of the learner even while the exact step still makes progress; gated, the curriculum
+      is the exact one until it stops moving.
     * ``path_candidates``: ``"axes"`` also tries the OT step restricted to each subset of the
       context coordinates and takes the one that ends closest to the partner.
     * ``gp_lengthscale_floor`` / ``gp_target_transform``: GP options (:class:`~.gp.GPOptions`).
@@ -108,6 +113,8 @@ class ParticleConfig(abc.ABC):
     return_optimism: float = 0.0
     cost_pessimism: float = 0.0
     frontier_slack: float = 0.0
+    slack_stall_window: int = 0
+    slack_stall_progress: float = 0.05
     path_candidates: str = "straight"
     gp_lengthscale_floor: float = 0.0
     gp_target_transform: str = "none"
@@ -128,6 +135,8 @@ class ParticleConfig(abc.ABC):
         check(self.return_optimism >= 0, "return_optimism", "must be >= 0 (0 = the GP mean)")
         check(self.cost_pessimism >= 0, "cost_pessimism", "must be >= 0 (0 = the GP mean)")
         check(self.frontier_slack >= 0, "frontier_slack", "must be >= 0 (context units)")
+        check(self.slack_stall_window >= 0, "slack_stall_window", "must be >= 0 updates (0 = slack every update)")
+        check(0 < self.slack_stall_progress < 1, "slack_stall_progress", "must be a fraction in (0, 1)")
         check(self.path_candidates in PATH_CANDIDATES, "path_candidates", f"must be one of {', '.join(PATH_CANDIDATES)}")
         check(self.gp_lengthscale_floor >= 0, "gp_lengthscale_floor", "must be >= 0")
         check(self.gp_target_transform in TARGET_TRANSFORMS, "gp_target_transform",
@@ -459,6 +468,7 @@ class ParticleCurriculum(Curriculum):
         self.gp_cost = ExactGP(options=options) if self.rules.delta_c is not None else None
         self.last_move = MoveReport()
         self.solves = self.capped_solves = 0
+        self.target_distances: list[float] = []  # after each move, the last slack_stall_window + 1
 
     # ---- protocol ----------------------------------------------------------------------------
 
@@ -495,6 +505,28 @@ class ParticleCurriculum(Curriculum):
             return
         sources = self._noisy_sources()
         self.particles = self._move_particles(sources)
+        self._record_target_distance()
+
+    def _record_target_distance(self) -> None:
+        """Keep the particles' mean squared distance to the target box for the stall test."""
+        window = self.config.slack_stall_window
+        if window == 0:
+            return
+        target = self.task.target
+        nearest = np.clip(self.particles, target.low_array, target.high_array)
+        self.target_distances = [*self.target_distances, float(np.mean(np.sum((self.particles - nearest) ** 2, axis=1)))]
+        self.target_distances = self.target_distances[-(window + 1):]
+
+    def _slack(self) -> float:
+        """``frontier_slack``, or 0 while a stall-gated slack finds the particles still progressing."""
+        cfg = self.config
+        if cfg.slack_stall_window == 0:
+            return cfg.frontier_slack
+        history = self.target_distances
+        if len(history) <= cfg.slack_stall_window or history[-1] == 0.0:
+            return 0.0
+        stalled = history[0] - history[-1] < cfg.slack_stall_progress * history[0]
+        return cfg.frontier_slack if stalled else 0.0
 
     def _update_buffer(self, batch: Entries, targets: np.ndarray) -> BufferUpdate:
         n = self.config.num_particles
@@ -572,7 +604,7 @@ class ParticleCurriculum(Curriculum):
         else:
             moved, report = interpolate(
                 particles, displacement, movable, self._margin, cfg.eps, cfg.frontier_grid,
-                cfg.frontier_bisections, self._frontier_spacing(), cfg.frontier_slack,
+                cfg.frontier_bisections, self._frontier_spacing(), self._slack(),
                 cfg.path_candidates == "axes",
             ), None
         self.last_move = self._move_report(particles, moved, movable, report)
@@ -633,6 +665,7 @@ class ParticleCurriculum(Curriculum):
             last_move=dataclasses.asdict(self.last_move),
             solves=self.solves,
             capped_solves=self.capped_solves,
+            target_distances=np.array(self.target_distances),
             gp_return=None if self.gp_return is None else self.gp_return.state_dict(),
             gp_cost=None if self.gp_cost is None else self.gp_cost.state_dict(),
         )
@@ -651,6 +684,7 @@ class ParticleCurriculum(Curriculum):
         self.num_updates = int(state["num_updates"])
         self.last_move = MoveReport(**state["last_move"])
         self.solves, self.capped_solves = int(state["solves"]), int(state["capped_solves"])
+        self.target_distances = [float(d) for d in np.asarray(state.get("target_distances", ()))]
         for gp, key in ((self.gp_return, "gp_return"), (self.gp_cost, "gp_cost")):
             if gp is not None:
                 gp.load_state_dict(state[key])
@@ -680,6 +714,8 @@ class ParticleCurriculum(Curriculum):
                 info[f"{key}_hyperparameters"] = np.array([hp.lengthscale, hp.outputscale, hp.noise])
         info.update({f"move_{key}": value for key, value in dataclasses.asdict(self.last_move).items()
                      if not key.startswith("solver_")})
+        if self.config.slack_stall_window:  # 1 when the next update takes the slack
+            info["stalled"] = float(self._slack() > 0)
         if self.config.interpolation == "reference":
             info.update(solver_status=self.last_move.solver_status, solver_iterations=self.last_move.solver_iterations,
                         solver_updates=self.solves, solver_capped_updates=self.capped_solves)

@@ -91,6 +91,10 @@ SCG_PRESETS: dict[str, Preset] = {
                         {"frontier_slack": 0.5}),
     "scg_detour": Preset("SCG candidate: coordinate-restricted paths plus 0.5 frontier slack (scg revision 1 on the maze)",
                          {"path_candidates": "axes", "frontier_slack": 0.5}),
+    "scg_axes": Preset("SCG candidate: coordinate-restricted paths only, never past the estimated frontier", DETOUR),
+    "scg_gated": Preset("SCG candidate: coordinate-restricted paths, plus the 0.5 frontier slack only while the "
+                        "particles have stalled (under 5 % progress to the target in 10 updates)",
+                        {**DETOUR, "slack_stall_window": 10}, scaled_slack=SLACK),
     "scg_ucb": Preset("SCG candidate: optimistic return constraint, GP mean + 1 std >= delta", {"return_optimism": 1.0}),
     "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**DETOUR, "alpha": 1.0}, 1, SLACK),
     "scg_nopp": Preset("SCG-NoPP: SCG without the performance-prioritising phase",
