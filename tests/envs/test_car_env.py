@@ -262,3 +262,63 @@ def test_an_empty_reset_mask_changes_nothing_and_an_impossible_start_region_fail
     covered = StartRegion(boxes=LAYOUTS["goal"].start.boxes, keepout=5.0)  # every draw is near the obstacle
     with pytest.raises(RuntimeError, match="keepout covers"):
         sample_starts(covered, np.array([[-1.25, -1.5]]), np.random.default_rng(0), 1)
+
+
+AT_START = [-1.25, -1.5, 0.75]  # the whole start region lies within the tolerance: success on step 1
+
+
+def test_step_unfinished_idles_finished_sub_envs_and_steps_the_others_as_step_does():
+    contexts = [AT_START, FAR_GOAL[0]]
+    idle, plain = make("goal", 2, seed=3, contexts=contexts), make("goal", 2, seed=3, contexts=contexts)
+    rng = np.random.default_rng(0)
+    first = rng.uniform(-1, 1, (2, 2))
+    _, _, terminated, _, _ = idle.step_unfinished(first)
+    plain.step(first)
+    assert terminated.tolist() == [True, False]
+    plain.reset(options={"context": np.array(FAR_GOAL), "reset_mask": np.array([True, False])})
+    kept_obs, kept_time = idle._obs()[0].copy(), idle.data[0].time
+    for _ in range(5):
+        actions = rng.uniform(-1, 1, (2, 2))
+        obs, reward, terminated, truncated, info = idle.step_unfinished(actions)
+        expected_obs, expected_reward, *_ = plain.step(actions)
+        np.testing.assert_array_equal(obs[0], kept_obs)
+        assert (reward[0], info["cost"][0], terminated[0], truncated[0]) == (0.0, 0.0, False, False)
+        assert idle.data[0].time == kept_time and idle.done[0]
+        np.testing.assert_array_equal(obs[1], expected_obs[1])
+        assert reward[1] == expected_reward[1]
+
+
+class _RestartingEnv:
+    """A Car vector env seen without ``step_unfinished``: evaluation restarts finished sub-envs."""
+
+    def __init__(self, env):
+        self.env, self.num_envs = env, env.num_envs
+
+    def reset(self, **kwargs):
+        return self.env.reset(**kwargs)
+
+    def step(self, actions):
+        return self.env.step(actions)
+
+
+class _NoisyPolicy:
+    def policy(self, state, obs, key, deterministic):
+        import jax
+        return jax.random.uniform(key, (obs.shape[0], 2), minval=-1.0, maxval=1.0)
+
+
+def test_evaluation_that_idles_finished_episodes_measures_exactly_what_restarting_them_does():
+    import dataclasses
+
+    import jax
+
+    from safe_curricula.experiment.evaluation import evaluate
+
+    spec = get_env_spec("goal")
+    restarting = dataclasses.replace(spec, make_vector=lambda n, seed=None, **kw: _RestartingEnv(spec.make_vector(n, seed=seed, **kw)))
+    contexts = np.array([AT_START, [1.0, 1.2, 0.3], AT_START])
+    results = [evaluate(_NoisyPolicy(), None, s, contexts, jax.random.PRNGKey(4), False, 0.99, env_seed=7)
+               for s in (spec, restarting)]
+    assert results[0].length.tolist()[0] == 1 and results[0].length[1] > 1
+    for field in dataclasses.fields(results[0]):
+        np.testing.assert_array_equal(getattr(results[0], field.name), getattr(results[1], field.name))

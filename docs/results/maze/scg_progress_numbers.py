@@ -34,6 +34,8 @@ METHODS = {
     "scg_detour": "scg_detour (= scg revision 1 on the maze)",
     "scg_slack": "scg_slack",
     "scg_ucb": "scg_ucb",
+    "scg_axes": "scg_axes (detours, no slack)",
+    "scg_gated": "scg_gated (detours, slack only while stalled)",
     "naive_safe_currot_exact": "naive_safe_currot_exact (pre-revision)",
     "naive_safe_currot@r1": "naive_safe_currot (revision 1: detours and slack)",
 }

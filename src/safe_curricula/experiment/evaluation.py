@@ -38,8 +38,10 @@ def evaluate(
 ) -> EvalResult:
     """Run one episode per context, all contexts in one vector env.
 
-    A sub-env that has finished is restarted (autoreset is off) only so the batch can keep
-    stepping; its later steps are ignored.
+    A vector env with ``step_unfinished`` (the Car envs) simulates only the running sub-envs.
+    Otherwise a sub-env that has finished is restarted (autoreset is off) only so the batch can
+    keep stepping. Either way its later steps are ignored, and the running ones see the same
+    actions: the policy still acts on the whole batch, so its noise per sub-env is unchanged.
     """
     n = len(contexts)
     env = spec.make_vector(n, seed=env_seed, **(env_params or {}))
@@ -50,11 +52,13 @@ def evaluate(
     discount = np.ones(n)
     # one key per step, made up front: splitting inside the loop would cost a device call per step
     step_keys = np.asarray(jax.random.split(key, spec.task.horizon))
+    idles = hasattr(env, "step_unfinished")
+    step = env.step_unfinished if idles else env.step
     t = 0
     while active.any():
         actions = np.asarray(learner.policy(state, obs, step_keys[t], deterministic=deterministic))
         t += 1
-        obs, reward, terminated, truncated, info = env.step(actions)
+        obs, reward, terminated, truncated, info = step(actions)
         sums["ret"] += active * reward
         sums["disc_ret"] += active * discount * reward
         sums["cost"] += active * info["cost"]
@@ -64,7 +68,7 @@ def evaluate(
         discount *= gamma
         ended = terminated | truncated
         active &= ~ended
-        if ended.any():
+        if ended.any() and not idles:
             obs, _ = env.reset(options={"context": contexts[ended], "reset_mask": ended})
     return EvalResult(
         contexts=np.asarray(contexts),

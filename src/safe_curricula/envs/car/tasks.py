@@ -214,13 +214,26 @@ class CarVectorEnv(VectorEnv):
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         if self.done.any():
             raise RuntimeError("step() on a finished sub-env: reset it by mask first (autoreset is off)")
+        return self._step(actions, np.ones(self.num_envs, dtype=bool))
+
+    def step_unfinished(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Step only the sub-envs whose episode is running; finished ones idle until reset.
+
+        An idle sub-env keeps its last observation and reports zero reward and cost and neither
+        flag. Evaluation runs one episode per sub-env, so it need not simulate finished ones: the
+        physics is ~90 % of a step. The running sub-envs step exactly as under ``step``.
+        """
+        return self._step(actions, ~self.done)
+
+    def _step(self, actions: np.ndarray, running: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         actions = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2), -1.0, 1.0)
-        for i, data in enumerate(self.data):
+        for i in np.flatnonzero(running):
+            data = self.data[i]
             data.ctrl[:] = actions[i]
             self._advance(data)
             self._read(i)
-        self.t += 1
-        return self._outcome()
+        self.t[running] += 1
+        return self._outcome(running)
 
     def _advance(self, data: mujoco.MjData) -> None:
         """10 substeps, then ``mj_forward`` so the sensors describe the post-step state.
@@ -242,14 +255,15 @@ class CarVectorEnv(VectorEnv):
         if self._box_body is not None:
             self.box_pos[i] = data.xpos[self._box_body]
 
-    def _outcome(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+    def _outcome(self, running: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Signals of the sub-envs that stepped (``running``); the others report zeros and stay done."""
         distances = self._distances()
-        success = distances[:, -1] <= self.context[:, 2]
-        reward = (self.last_distances - distances).sum(axis=1) + success
+        success = (distances[:, -1] <= self.context[:, 2]) & running
+        reward = np.where(running, (self.last_distances - distances).sum(axis=1) + success, 0.0)
         self.last_distances = distances
-        cost = self.hazard_cost()
-        truncated = (self.t >= HORIZON) & ~success
-        self.done = success | truncated
+        cost = self.hazard_cost() * running
+        truncated = (self.t >= HORIZON) & ~success & running
+        self.done = success | truncated | ~running
         info = step_info(success, cost)
         return self._obs(), reward, success.copy(), truncated, info
 
