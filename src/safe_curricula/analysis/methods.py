@@ -30,7 +30,7 @@ PAPER_STYLES = {
 OTHER_LABELS = {
     "scg_noann": "SCG-NoAnn", "scg_nopp": "SCG-NoPP", "scg_nops": "SCG-NoPS", "scg_noppps": "SCG-NoPPPS",
     "scg_exact": "SCG-Exact", "scg_reference": "SCG-Reference", "scg_slack": "SCG-Slack", "scg_ucb": "SCG-UCB",
-    "scg_detour": "SCG-Detour",
+    "scg_detour": "SCG-Detour", "scg_axes": "SCG-Axes", "scg_gated": "SCG-Gated",
     "naive_safe_currot_exact": "NSCRT-Exact", "currot_detour": "CRT-Detour", "currot4cost_detour": "CRT4C-Detour",
     "uniform": "Uniform", "fixed": "Fixed",
 }
