@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from safe_curricula.curricula.registry import curriculum_revision
+
 STEPS = 100
 METRICS_HEADER = ("iteration,env_steps,epoch,episodes,train_return,train_discounted_return,train_cost,"
                   "train_discounted_cost,train_teacher_return,train_teacher_cost,train_length,train_success,"
@@ -48,7 +50,7 @@ def write_run(root: Path, curriculum: str = "scg", seed: int = 1, env: str = "ma
     path.mkdir(parents=True)
     config = {"env": env, "curriculum": curriculum, "learner": "ppo_lag", "seed": seed, "total_steps": 4 * STEPS,
               "steps_per_iteration": STEPS, "eval_every": 2, "learner_params": {"gamma": 0.99},
-              "curriculum_params": curriculum_params or {}}
+              "curriculum_params": curriculum_params or {}, "curriculum_revision": curriculum_revision(curriculum)}
     (path / "config.yaml").write_text(yaml.safe_dump(config))
     (path / "metrics.csv").write_text(_metrics_csv(scale))
     (path / "eval.csv").write_text(_eval_csv(scale))

@@ -39,3 +39,14 @@ def test_a_method_keeps_its_colour_in_every_env(tmp_path):
     runs = [load_run(write_run(tmp_path, "scg", 1, env=env)) for env in ("maze", "goal")]
     methods = assign_methods(runs).values()
     assert {m.colour for m in methods} == {"red"} and len({m.key for m in methods}) == 2
+
+
+def test_a_run_made_before_its_preset_was_revised_is_labelled_with_its_revision(tmp_path):
+    path = write_run(tmp_path, "scg", 1)
+    config = yaml.safe_load((path / "config.yaml").read_text())
+    assert config["curriculum_revision"] >= 1  # scg was revised
+    (path / "config.yaml").write_text(yaml.safe_dump({**config, "curriculum_revision": 0}))
+    old = load_run(path)
+    assert [m.label for m in assign_methods([old]).values()] == ["SCG r0"]
+    current = load_run(write_run(tmp_path, "scg", 2))
+    assert sorted(m.label for m in assign_methods([old, current]).values()) == ["SCG r0", f"SCG r{config['curriculum_revision']}"]

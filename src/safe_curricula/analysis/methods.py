@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from safe_curricula.analysis.load import Run
+from safe_curricula.curricula.registry import curriculum_revision
 
 #: Paper labels and colours (experiments.md §5.1), in the paper's order; the rest follow.
 PAPER_STYLES = {
@@ -79,7 +80,14 @@ def _group(run: Run) -> tuple[str, str, str]:
 
 
 def _setting(run: Run, keys: list[str]) -> tuple:
+    """The run's values of ``keys``, plus its revision when that is not its preset's current one.
+
+    So a run made before a preset was revised is labelled "r0" even alone: it is not what the
+    name now runs.
+    """
     flat = _flatten(run.config)
+    if REVISION_KEY not in keys and int(flat.get(REVISION_KEY, 0)) != curriculum_revision(run.curriculum):
+        keys = [*keys, REVISION_KEY]
     return tuple((key, _hashable(flat.get(key, DEFAULT))) for key in keys)
 
 

@@ -1,0 +1,163 @@
+"""Every table a study README quotes, recomputed from one study's committed runs, as markdown.
+
+Usage: python docs/results/study_numbers.py docs/results/goal/runs [--seeds 1,2,3] [--methods SCG,CRT]
+       python docs/results/study_numbers.py docs/results/maze/runs --merge "SCG r0=SCG-Exact"
+
+Methods are told apart as ``safe-curricula report`` tells them apart (``analysis.methods``): by
+curriculum, preset revision ("r1") and any setting that differs, so runs of one curriculum made
+with different code never mix. Only finished runs are read (``summary.json``, ``metrics.csv``).
+``--merge "A=B"`` counts the runs of method A as method B, for a preset that reproduces an older
+revision bit for bit (``scg_exact`` is ``scg`` before revision 1: runs labelled "SCG r0").
+
+The comparison tables use the seeds that *every* listed method has finished, and say which; a
+method with other seeds too is not shown with more seeds than the others. Per method:
+
+* success, target cost (stochastic policy, 20 target contexts, last evaluation) and total CV
+  regret as median [min, max] and IQM [95 % stratified-bootstrap CI], and the seeds it solved
+  (zero target cost with success >= 0.95);
+* per seed: success / target cost / CV regret;
+* CV regret over the first 20 % of the iterations (iterations 1-100 of the maze's 500), where
+  the particle curricula travel to the target;
+* wall time per run and in total, and the training throughput: env steps per second and the share
+  of the time spent stepping the env, acting, updating the learner, the curriculum, evaluating.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from safe_curricula.analysis.aggregate import estimate
+from safe_curricula.analysis.load import Run, load_runs
+from safe_curricula.analysis.methods import assign_methods
+
+SOLVED = 0.95  # the success a seed needs, at zero target cost, to count as solving the task safely
+EARLY_SHARE = 0.2
+PHASES = ("env", "act", "update", "curriculum", "eval")
+
+
+def fmt(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def by_method(root: Path, seeds: list[int] | None, merge: dict[str, str]) -> dict[str, dict[int, Run]]:
+    """Finished runs by method label, then seed, in the report's method order.
+
+    Runs still training (or damaged) are left out with a note on stderr.
+    """
+    loaded = load_runs(root, seeds, skip_bad=True)
+    for reason in loaded.skipped:
+        print(f"note: {reason}", file=sys.stderr)
+    runs = [run for run in loaded.runs if run.summary]
+    methods = assign_methods(runs)
+    table: dict[str, dict[int, Run]] = defaultdict(dict)
+    for run in sorted(runs, key=lambda r: (methods[r.path].order, r.seed)):
+        label = methods[run.path].label
+        table[merge.get(label, label)][run.seed] = run
+    return dict(table)
+
+
+def early_regret(run: Run) -> float:
+    iterations = len(run.metrics)
+    return float(run.metrics["cv_regret"].iloc[max(1, round(EARLY_SHARE * iterations)) - 1])
+
+
+def seeds_table(table: dict[str, dict[int, Run]]) -> list[int]:
+    print("| method | finished seeds |\n|---|---|")
+    for label, runs in table.items():
+        print(f"| {label} | {len(runs)}: {', '.join(map(str, sorted(runs)))} |")
+    common = sorted(set.intersection(*(set(runs) for runs in table.values())))
+    print(f"\nseeds every method has finished: {common or 'none'}\n")
+    return common
+
+
+def summary_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> None:
+    print(f"over seeds {seeds}:\n")
+    print("| method | success: median [min, max] | success: IQM [95% CI] | target cost: median [min, max] "
+          "| CV regret: median [min, max] | CV regret: IQM [95% CI] | seeds at zero cost and success ≥ 0.95 |")
+    print("|---|---|---|---|---|---|---|")
+    for label, runs in table.items():
+        chosen = [runs[s].summary for s in seeds]
+        success, cost, regret = (estimate([r[key] for r in chosen]) for key in ("final_success", "final_cost", "cv_regret"))
+        solved = [s for s, r in zip(seeds, chosen) if r["final_cost"] == 0 and r["final_success"] >= SOLVED]
+        which = f" (seed{'s' if len(solved) > 1 else ''} {', '.join(map(str, solved))})" if solved else ""
+        print(f"| {label} | {fmt(success.median)} [{fmt(success.low)}, {fmt(success.high)}] "
+              f"| {fmt(success.iqm)} [{fmt(success.ci_low)}, {fmt(success.ci_high)}] "
+              f"| {fmt(cost.median)} [{fmt(cost.low)}, {fmt(cost.high)}] "
+              f"| {fmt(regret.median)} [{fmt(regret.low)}, {fmt(regret.high)}] "
+              f"| {fmt(regret.iqm)} [{fmt(regret.ci_low)}, {fmt(regret.ci_high)}] | {len(solved)} of {len(seeds)}{which} |")
+
+
+def per_seed_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> None:
+    print("\nper seed: success / target cost / CV regret\n")
+    print("| method | " + " | ".join(f"seed {s}" for s in seeds) + " |")
+    print("|---|" + "---|" * len(seeds))
+    for label, runs in table.items():
+        cells = [f"{runs[s].summary['final_success']:.2f} / {runs[s].summary['final_cost']:.2f} / "
+                 f"{runs[s].summary['cv_regret']:.0f}" for s in seeds]
+        print(f"| {label} | " + " | ".join(cells) + " |")
+
+
+def early_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> None:
+    print(f"\nCV regret over the first {EARLY_SHARE:.0%} of the iterations: median [min, max]; per seed\n")
+    for label, runs in table.items():
+        values = [early_regret(runs[s]) for s in seeds]
+        print(f"- {label}: {fmt(np.median(values))} [{fmt(min(values))}, {fmt(max(values))}]; "
+              + " / ".join(f"{v:.0f}" for v in values))
+
+
+def time_table(table: dict[str, dict[int, Run]]) -> None:
+    """Wall time and throughput of every finished run (all seeds: timing is not a comparison)."""
+    print("\nwall time and training throughput, every finished run (this machine; runs shared its 2 cores)\n")
+    print("| method | runs | wall time, min: median [min, max] | env steps/s: median | "
+          + " | ".join(f"{p} share" for p in PHASES) + " |")
+    print("|---|---|---|---|" + "---|" * len(PHASES))
+    minutes_all = []
+    for label, runs in table.items():
+        summaries = [run.summary for run in runs.values()]
+        minutes = np.array([s["wall_time_s"] / 60 for s in summaries])
+        minutes_all.extend(minutes)
+        shares = np.array([[s["time_breakdown_s"].get(p, 0.0) for p in PHASES] for s in summaries])
+        shares = shares / shares.sum(axis=1, keepdims=True)
+        rate = np.median([s["steps_per_s"] for s in summaries])
+        print(f"| {label} | {len(summaries)} | {np.median(minutes):.1f} [{minutes.min():.1f}, {minutes.max():.1f}] "
+              f"| {rate:.0f} | " + " | ".join(f"{share:.0%}" for share in np.median(shares, axis=0)) + " |")
+    minutes_all = np.array(minutes_all)
+    print(f"\n{minutes_all.size} runs: median {np.median(minutes_all):.1f} min, range "
+          f"[{minutes_all.min():.1f}, {minutes_all.max():.1f}], sum {minutes_all.sum() / 60:.1f} h of one core")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", type=Path, help="a study's runs directory")
+    parser.add_argument("--seeds", help="comma-separated seeds (default: those every method has finished)")
+    parser.add_argument("--methods", help="comma-separated method labels (default: every method found)")
+    parser.add_argument("--merge", action="append", default=[], metavar="A=B", help="count method A's runs as B's")
+    args = parser.parse_args()
+    if any("=" not in pair for pair in args.merge):
+        parser.error("--merge takes A=B (two method labels)")
+    table = by_method(args.runs, None, dict(pair.split("=", 1) for pair in args.merge))
+    if args.methods:
+        wanted = args.methods.split(",")
+        missing = [m for m in wanted if m not in table]
+        if missing:
+            parser.error(f"no finished runs of method '{missing[0]}' (found: {', '.join(table)})")
+        table = {m: table[m] for m in wanted}
+    common = seeds_table(table)
+    seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else common
+    absent = [(m, s) for m, runs in table.items() for s in seeds if s not in runs]
+    if absent:
+        parser.error(f"method '{absent[0][0]}' has not finished seed {absent[0][1]}")
+    if seeds:
+        summary_table(table, seeds)
+        per_seed_table(table, seeds)
+        early_table(table, seeds)
+    time_table(table)
+
+
+if __name__ == "__main__":
+    main()
