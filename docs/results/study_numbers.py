@@ -18,6 +18,8 @@ method with other seeds too is not shown with more seeds than the others. Per me
 * per seed: success / target cost / CV regret;
 * CV regret over the first 20 % of the iterations (iterations 1-100 of the maze's 500), where
   the particle curricula travel to the target;
+* the generalisation sweep (``sweep.csv``, 25 x 5 points over the target box): the mean over the
+  points of the per-point median over seeds (the paper's bird's-eye figures), and per seed;
 * wall time per run and in total, and the training throughput: env steps per second and the share
   of the time spent stepping the env, acting, updating the learner, the curriculum, evaluating.
 """
@@ -32,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from safe_curricula.analysis.aggregate import estimate
-from safe_curricula.analysis.load import Run, load_runs
+from safe_curricula.analysis.load import Run, load_runs, read_sweep
 from safe_curricula.analysis.methods import assign_methods
 
 SOLVED = 0.95  # the success a seed needs, at zero target cost, to count as solving the task safely
@@ -110,6 +112,18 @@ def early_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> None:
               + " / ".join(f"{v:.0f}" for v in values))
 
 
+def generalisation_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> None:
+    print("\ngeneralisation sweep: mean over points of the per-point seed median; per seed\n")
+    for label, runs in table.items():
+        sweeps = [read_sweep(runs[s].path) for s in seeds]
+        if any(sweep is None for sweep in sweeps):
+            print(f"- {label}: (a run has no sweep.csv; `safe-curricula sweep` writes it)")
+            continue
+        grids = np.array([sweep["success"].to_numpy(dtype=float) for sweep in sweeps])
+        print(f"- {label}: {np.median(grids, axis=0).mean():.2f}; per seed "
+              + " / ".join(f"{grid.mean():.2f}" for grid in grids))
+
+
 def time_table(table: dict[str, dict[int, Run]]) -> None:
     """Wall time and throughput of every finished run (all seeds: timing is not a comparison)."""
     print("\nwall time and training throughput, every finished run (this machine; runs shared its 2 cores)\n")
@@ -156,6 +170,7 @@ def main() -> None:
         summary_table(table, seeds)
         per_seed_table(table, seeds)
         early_table(table, seeds)
+        generalisation_table(table, seeds)
     time_table(table)
 
 
