@@ -817,12 +817,13 @@ CURROT_DEFAULTS: dict[str, dict[str, Any]] = {
     "push": {"num_particles": 100, "episodes_per_update": 40, "eps": 0.25, "delta_c": 1.0},
 }
 
-#: The revised SCG's exploration (detours plus a frontier slack of 0.5 at the maze's budget; see
-#: scg.py), shared by the SCG presets and NaiveSafeCURROT. CURROT and CURROT4Cost never
-#: froze on Safety-Maze, so they stay exact (revision 0) and get it as opt-in presets;
-#: NaiveSafeCURROT froze like SCG and gets it by default (revision 1; ``naive_safe_currot_exact`` is
-#: the form before).
-DETOUR, SLACK = {"path_candidates": "axes"}, 0.5
+#: The particle family's exploration (see scg.py): detours (``DETOUR``), and a frontier slack of
+#: ``SLACK`` = 0.5 context units at the maze's budget, taken every update (NaiveSafeCURROT revision 1,
+#: SCG revision 1) or only while the particles have stalled (``STALL_GATE``: SCG revision 2).
+#: CURROT and CURROT4Cost never froze on Safety-Maze, so they stay exact (revision 0) and get the
+#: exploration as opt-in presets; NaiveSafeCURROT froze like SCG and gets it by default
+#: (``naive_safe_currot_exact`` is the form before).
+DETOUR, SLACK, STALL_GATE = {"path_candidates": "axes"}, 0.5, {"slack_stall_window": 10}
 CURROT_PRESETS: dict[str, Preset] = {
     "currot": Preset("CURROT: particles interpolated toward the target under a return constraint"),
     "currot_detour": Preset("CURROT with the revised SCG's detours and frontier slack", DETOUR, scaled_slack=SLACK),

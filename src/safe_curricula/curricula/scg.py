@@ -16,6 +16,7 @@ from safe_curricula.config_util import check
 from safe_curricula.curricula.currot import (
     DETOUR,
     SLACK,
+    STALL_GATE,
     ParticleConfig,
     Phase,
     Preset,
@@ -70,18 +71,20 @@ SCG_DEFAULTS: dict[str, dict[str, Any]] = {
     "push": {"num_particles": 100, "episodes_per_update": 40, "eps": 0.25, "delta_c": 1.0, "alpha": 0.75},
 }
 
-#: The revised default (revision 1) explores past the GP frontier along detours: each particle
+#: The revised default (revision 2) explores past the GP frontier along detours: each particle
 #: also tries its OT step restricted to every subset of the context coordinates (the best one ends
-#: closest to its target partner), and may step 0.5 context units (at the maze's budget; scaled
-#: with sqrt(2 eps) elsewhere) past its estimated frontier. The exact solve freezes in 4 of 8 maze
-#: seeds; the slack alone and the optimistic return constraint froze on seed 6; see
-#: docs/results/maze/README.md ("The SCG freeze"). ``DETOUR`` and ``SLACK`` live in currot.py,
-#: which gives NaiveSafeCURROT the same exploration.
+#: closest to its target partner); and while the particles have stalled (their mean squared
+#: distance to the target box fell by less than 5 % in 10 updates) a blocked particle may step 0.5
+#: context units (at the maze's budget; scaled with sqrt(2 eps) elsewhere) past its estimated
+#: frontier. On 10 maze seeds the exact solve froze in 4, revision 1 (the slack every update) in 1,
+#: the detours alone in 1 of 7, the gated slack in none; see docs/results/maze/README.md ("The SCG
+#: freeze"). ``DETOUR``, ``SLACK`` and ``STALL_GATE`` live in currot.py.
+GATED = {**DETOUR, **STALL_GATE}
 
 SCG_PRESETS: dict[str, Preset] = {
     "scg": Preset("SCG: safety- then performance-prioritising particle curriculum under return and cost "
-                  "constraints, exploring along detours past the estimated frontier", DETOUR, revision=1,
-                  scaled_slack=SLACK),
+                  "constraints, exploring along detours, and past the estimated frontier while stalled", GATED,
+                  revision=2, scaled_slack=SLACK),
     "scg_exact": Preset("SCG, exact solve of the stated interpolation problem, no exploration (scg before revision 1)"),
     "scg_reference": Preset(
         "SCG as the reference code computes it: capped NLP solve at the pre-reset positions, defects D1/D2/D4/D5",
@@ -92,17 +95,17 @@ SCG_PRESETS: dict[str, Preset] = {
     "scg_detour": Preset("SCG candidate: coordinate-restricted paths plus 0.5 frontier slack (scg revision 1 on the maze)",
                          {"path_candidates": "axes", "frontier_slack": 0.5}),
     "scg_axes": Preset("SCG candidate: coordinate-restricted paths only, never past the estimated frontier", DETOUR),
-    "scg_gated": Preset("SCG candidate: coordinate-restricted paths, plus the 0.5 frontier slack only while the "
-                        "particles have stalled (under 5 % progress to the target in 10 updates)",
-                        {**DETOUR, "slack_stall_window": 10}, scaled_slack=SLACK),
+    "scg_gated": Preset("SCG candidate: coordinate-restricted paths, plus the frontier slack only while the "
+                        "particles have stalled (under 5 % progress to the target in 10 updates; = scg revision 2)",
+                        GATED, scaled_slack=SLACK),
     "scg_ucb": Preset("SCG candidate: optimistic return constraint, GP mean + 1 std >= delta", {"return_optimism": 1.0}),
-    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**DETOUR, "alpha": 1.0}, 1, SLACK),
+    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**GATED, "alpha": 1.0}, 2, SLACK),
     "scg_nopp": Preset("SCG-NoPP: SCG without the performance-prioritising phase",
-                       {**DETOUR, "prioritise_performance": False, "alpha": 1.0}, 1, SLACK),
+                       {**GATED, "prioritise_performance": False, "alpha": 1.0}, 2, SLACK),
     "scg_nops": Preset("SCG-NoPS: SCG without the safety-prioritising phase",
-                       {**DETOUR, "prioritise_safety": False, "alpha": 1.0}, 1, SLACK),
+                       {**GATED, "prioritise_safety": False, "alpha": 1.0}, 2, SLACK),
     "scg_noppps": Preset("SCG-NoPPPS: SCG without either prioritising phase",
-                         {**DETOUR, "prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0}, 1, SLACK),
+                         {**GATED, "prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0}, 2, SLACK),
 }
 
 
