@@ -38,6 +38,7 @@ METHODS = {
     "scg_gated": "scg_gated (detours, slack only while stalled)",
     "naive_safe_currot_exact": "naive_safe_currot_exact (pre-revision)",
     "naive_safe_currot@r1": "naive_safe_currot (revision 1: detours and slack)",
+    "naive_safe_currot_gated": "naive_safe_currot_gated (detours, slack only while stalled)",
 }
 #: committed runs whose curriculum was revised later: revision-0 runs are the "_exact" preset.
 PRE_REVISION = {"scg": "scg_exact", "naive_safe_currot": "naive_safe_currot_exact"}

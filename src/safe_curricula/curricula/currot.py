@@ -829,6 +829,8 @@ CURROT_PRESETS: dict[str, Preset] = {
     "currot_detour": Preset("CURROT with the revised SCG's detours and frontier slack", DETOUR, scaled_slack=SLACK),
     "naive_safe_currot": Preset("NaiveSafeCURROT: CURROT on the penalised return R - C, with SCG's detours and slack",
                                 {**DETOUR, "cost_penalty": 1.0}, revision=1, scaled_slack=SLACK),
+    "naive_safe_currot_gated": Preset("NaiveSafeCURROT candidate: SCG revision 2's exploration (detours, the slack only "
+                                      "while stalled)", {**DETOUR, **STALL_GATE, "cost_penalty": 1.0}, scaled_slack=SLACK),
     "naive_safe_currot_exact": Preset("NaiveSafeCURROT without exploration (naive_safe_currot before revision 1)",
                                       {"cost_penalty": 1.0}),
     "currot4cost": Preset("CURROT4Cost: CURROT constrained by the cost only", {"constrain": "cost"}),
