@@ -76,7 +76,7 @@ SCG_DEFAULTS: dict[str, dict[str, Any]] = {
 #: closest to its target partner); and while the particles have stalled (their mean squared
 #: distance to the target box fell by less than 5 % in 10 updates) a blocked particle may step 0.5
 #: context units (at the maze's budget; scaled with sqrt(2 eps) elsewhere) past its estimated
-#: frontier. On 10 maze seeds the exact solve froze in 4, revision 1 (the slack every update) in 1,
+#: frontier. On 10 maze seeds the exact solve froze in 5, revision 1 (the slack every update) in 1,
 #: the detours alone in 1 of 7, the gated slack in none; see docs/results/maze/README.md ("The SCG
 #: freeze"). ``DETOUR``, ``SLACK`` and ``STALL_GATE`` live in currot.py.
 GATED = {**DETOUR, **STALL_GATE}
@@ -93,7 +93,7 @@ SCG_PRESETS: dict[str, Preset] = {
     "scg_slack": Preset("SCG candidate: blocked particles step 0.5 context units past their frontier",
                         {"frontier_slack": 0.5}),
     "scg_detour": Preset("SCG candidate: coordinate-restricted paths plus 0.5 frontier slack (scg revision 1 on the maze)",
-                         {"path_candidates": "axes", "frontier_slack": 0.5}),
+                         {**DETOUR, "frontier_slack": SLACK}),
     "scg_axes": Preset("SCG candidate: coordinate-restricted paths only, never past the estimated frontier", DETOUR),
     "scg_gated": Preset("SCG candidate: coordinate-restricted paths, plus the frontier slack only while the "
                         "particles have stalled (under 5 % progress to the target in 10 updates; = scg revision 2)",
