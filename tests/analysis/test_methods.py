@@ -49,4 +49,15 @@ def test_a_run_made_before_its_preset_was_revised_is_labelled_with_its_revision(
     old = load_run(path)
     assert [m.label for m in assign_methods([old]).values()] == ["SCG r0"]
     current = load_run(write_run(tmp_path, "scg", 2))
-    assert sorted(m.label for m in assign_methods([old, current]).values()) == ["SCG r0", f"SCG r{config['curriculum_revision']}"]
+    assert sorted(m.label for m in assign_methods([old, current]).values()) == ["SCG", "SCG r0"]
+
+
+def test_revision_zero_recorded_or_not_is_one_unlabelled_method(tmp_path):
+    """Configs from before revisions were recorded lack the key; later ones say 0: same method."""
+    recorded = write_run(tmp_path, "currot", 1)
+    unrecorded = write_run(tmp_path, "currot", 2)
+    config = yaml.safe_load((unrecorded / "config.yaml").read_text())
+    config.pop("curriculum_revision")
+    (unrecorded / "config.yaml").write_text(yaml.safe_dump(config))
+    methods = assign_methods([load_run(recorded), load_run(unrecorded)]).values()
+    assert [m.label for m in methods] == ["CRT", "CRT"] and len({m.key for m in methods}) == 1

@@ -84,12 +84,15 @@ def _setting(run: Run, keys: list[str]) -> tuple:
     """The run's values of ``keys``, plus its revision when that is not its preset's current one.
 
     So a run made before a preset was revised is labelled "r0" even alone: it is not what the
-    name now runs.
+    name now runs. A revision is compared as a number, so a config that records revision 0 and one
+    written before revisions were recorded are the same method.
     """
     flat = _flatten(run.config)
-    if REVISION_KEY not in keys and int(flat.get(REVISION_KEY, 0)) != curriculum_revision(run.curriculum):
-        keys = [*keys, REVISION_KEY]
-    return tuple((key, _hashable(flat.get(key, DEFAULT))) for key in keys)
+    setting = tuple((key, _hashable(flat.get(key, DEFAULT))) for key in keys if key != REVISION_KEY)
+    revision = int(flat.get(REVISION_KEY) or 0)
+    if revision != curriculum_revision(run.curriculum):
+        setting += ((REVISION_KEY, revision),)
+    return setting
 
 
 def _hashable(value: Any) -> Any:
@@ -143,8 +146,8 @@ def _label(curriculum: str, learner: str, setting: tuple) -> str:
     if learner != PAPER_LEARNER:
         base = f"{base}+{learner.upper()}"
     revision = dict(setting).get(REVISION_KEY)
-    if revision is not None:  # runs before revisions existed have none: revision 0
-        base = f"{base} r{0 if revision == DEFAULT else revision}"
+    if revision is not None:
+        base = f"{base} r{revision}"
     details = ", ".join(f"{key.split('.')[-1]}={_short(value)}" for key, value in setting
                         if value != DEFAULT and key != REVISION_KEY)
     return f"{base} ({details})" if details else base
