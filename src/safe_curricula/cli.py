@@ -54,7 +54,8 @@ def _grid(args: argparse.Namespace) -> int:
         print(f"safe-curricula: warning: {warning}", file=sys.stderr)
     failed = {name: state.errors.get(name, "") for name, status in state.status.items() if status == "failed"}
     elsewhere = {name: state.elsewhere[name] for name, status in state.status.items() if status == "elsewhere"}
-    print(f"complete: {state.count('complete')}/{len(state.jobs)}, failed: {len(failed)}, running elsewhere: "
+    by_others = f" ({len(state.finished_elsewhere)} by another driver)" if state.finished_elsewhere else ""
+    print(f"complete: {state.count('complete')}/{len(state.jobs)}{by_others}, failed: {len(failed)}, running elsewhere: "
           f"{len(elsewhere)} (details in {out}/grid.json)")
     for name, error in failed.items():
         print(f"  failed {name}: {error}")

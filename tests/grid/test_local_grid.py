@@ -89,13 +89,17 @@ def test_two_drivers_on_one_output_directory_train_each_run_once(tiny_study, tmp
     first_output = first.communicate(timeout=600)[0]
     assert first.returncode == 0 and second.returncode == 0, first_output + second.stdout + second.stderr
     # the second driver started while the first was writing a run: it left that run alone
-    assert re.search(r"running elsewhere: [1-9]", second.stdout), second.stdout
-    assert re.search(r"running elsewhere maze-\S+: run '.*' is being written by pid \d+ on \S+ since ", second.stdout)
+    # (and says so: still being written there, or finished there while the second driver ran)
+    if not re.search(r"complete: 2/2 \([12] by another driver\)", second.stdout):
+        assert re.search(r"running elsewhere: [1-9]", second.stdout), second.stdout
+        assert re.search(r"running elsewhere maze-\S+: run '.*' is being written by pid \d+ on \S+ since ", second.stdout)
     runs = sorted(p.parent for p in out.glob("*/summary.json"))
     assert len(runs) == 2
     for run_dir in runs:
         iterations = [line.split(",")[0] for line in (run_dir / "metrics.csv").read_text().splitlines()[1:]]
         assert iterations == ["1", "2"], run_dir.name  # one writer per run: no iteration twice
+    # whichever driver wrote grid.json last, it re-read the other's runs: every run is complete there
+    assert {entry["status"] for entry in json.loads((out / "grid.json").read_text()).values()} == {"complete"}
 
 
 def test_a_run_on_a_read_only_disk_fails_alone_and_the_grid_goes_on(disk, tiny_study, tmp_path):

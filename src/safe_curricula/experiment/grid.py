@@ -91,6 +91,8 @@ class GridState:
     errors: dict[str, str] = field(default_factory=dict)
     #: why a run is "elsewhere": the message naming the process that writes it
     elsewhere: dict[str, str] = field(default_factory=dict)
+    #: runs another driver finished while this one ran (they count as complete)
+    finished_elsewhere: set[str] = field(default_factory=set)
     warnings: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -106,6 +108,15 @@ class GridState:
             self.elsewhere[name] = locked_message(self.out / name, holder)
             return "elsewhere"
         return "pending"
+
+    def refresh_others(self) -> None:
+        """Re-read the status of runs that wait here or are written elsewhere: another driver may have moved them."""
+        for name, status in self.status.items():
+            if status in ("pending", "elsewhere") and not self.errors.get(name):
+                self.elsewhere.pop(name, None)
+                self.status[name] = self._initial_status(name)
+                if self.status[name] == "complete":
+                    self.finished_elsewhere.add(name)
 
     def is_complete(self, name: str) -> bool:
         return (self.out / name / "summary.json").exists()
@@ -125,6 +136,13 @@ class GridState:
         return _last_env_steps(self.out / name / "metrics.csv")
 
     def save(self) -> None:
+        """Write ``grid.json``; runs this driver is not running are first re-read from disk.
+
+        Several drivers may share one output directory, and each rewrites the whole file. Re-reading
+        what the others did (a run finished, a run taken up or let go) keeps the file true whichever
+        driver wrote it last.
+        """
+        self.refresh_others()
         payload = {name: {"status": self.status[name], "attempts": self.attempts[name], "label": cfg.label or cfg.curriculum,
                           **({"error": self.errors[name]} if name in self.errors else {}),
                           **({"holder": self.elsewhere[name]} if self.status[name] == "elsewhere" else {})}
