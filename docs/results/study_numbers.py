@@ -35,7 +35,9 @@ import numpy as np
 
 from safe_curricula.analysis.aggregate import estimate
 from safe_curricula.analysis.load import Run, load_runs, read_sweep
-from safe_curricula.analysis.methods import assign_methods
+from safe_curricula.analysis.methods import assign_methods, select_methods
+from safe_curricula.cli import _label_pairs
+from safe_curricula.errors import UserError
 
 SOLVED = 0.95  # the success a seed needs, at zero target cost, to count as solving the task safely
 EARLY_SHARE = 0.2
@@ -46,21 +48,21 @@ def fmt(x: float) -> str:
     return f"{x:.3g}"
 
 
-def by_method(root: Path, seeds: list[int] | None, merge: dict[str, str]) -> dict[str, dict[int, Run]]:
-    """Finished runs by method label, then seed, in the report's method order.
+def by_method(root: Path, keep: list[str] | None, merge: dict[str, str]) -> dict[str, dict[int, Run]]:
+    """Finished runs by method label, then seed: in ``keep``'s order, or else the report's.
 
-    Runs still training (or damaged) are left out with a note on stderr.
+    Methods are selected and merged as ``safe-curricula report --methods --merge`` does. Runs still
+    training (or damaged) are left out with a note on stderr.
     """
-    loaded = load_runs(root, seeds, skip_bad=True)
+    loaded = load_runs(root, None, skip_bad=True)
     for reason in loaded.skipped:
         print(f"note: {reason}", file=sys.stderr)
     runs = [run for run in loaded.runs if run.summary]
-    methods = assign_methods(runs)
+    methods = select_methods(assign_methods(runs), keep, merge)
     table: dict[str, dict[int, Run]] = defaultdict(dict)
-    for run in sorted(runs, key=lambda r: (methods[r.path].order, r.seed)):
-        label = methods[run.path].label
-        table[merge.get(label, label)][run.seed] = run
-    return dict(table)
+    for run in sorted((run for run in runs if run.path in methods), key=lambda r: (methods[r.path].order, r.seed)):
+        table[methods[run.path].label][run.seed] = run
+    return {label: table[label] for label in keep} if keep else dict(table)
 
 
 def early_regret(run: Run) -> float:
@@ -150,17 +152,13 @@ def main() -> None:
     parser.add_argument("runs", type=Path, help="a study's runs directory")
     parser.add_argument("--seeds", help="comma-separated seeds (default: those every method has finished)")
     parser.add_argument("--methods", help="comma-separated method labels (default: every method found)")
-    parser.add_argument("--merge", action="append", default=[], metavar="A=B", help="count method A's runs as B's")
+    parser.add_argument("--merge", action="append", default=[], metavar="A=B",
+                        help="count method A's runs as B's (repeatable; applied before --methods)")
     args = parser.parse_args()
-    if any("=" not in pair for pair in args.merge):
-        parser.error("--merge takes A=B (two method labels)")
-    table = by_method(args.runs, None, dict(pair.split("=", 1) for pair in args.merge))
-    if args.methods:
-        wanted = args.methods.split(",")
-        missing = [m for m in wanted if m not in table]
-        if missing:
-            parser.error(f"no finished runs of method '{missing[0]}' (found: {', '.join(table)})")
-        table = {m: table[m] for m in wanted}
+    try:
+        table = by_method(args.runs, args.methods.split(",") if args.methods else None, _label_pairs(args.merge))
+    except UserError as exc:
+        parser.error(str(exc))
     common = seeds_table(table)
     seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else common
     absent = [(m, s) for m, runs in table.items() for s in seeds if s not in runs]

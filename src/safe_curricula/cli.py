@@ -83,6 +83,14 @@ def _seed_list(text: str) -> list[int]:
         raise UserError(f"--seeds takes comma-separated integers, got '{text}'") from None
 
 
+def _label_pairs(pairs: list[str]) -> dict[str, str]:
+    """``["A=B", ...]`` as ``{"A": "B"}``."""
+    bad = [pair for pair in pairs if "=" not in pair or not all(side.strip() for side in pair.split("=", 1))]
+    if bad:
+        raise UserError(f"--merge takes A=B (two method labels), got '{bad[0]}'")
+    return dict((a.strip(), b.strip()) for a, b in (pair.split("=", 1) for pair in pairs))
+
+
 def _report(args: argparse.Namespace) -> int:
     try:
         from safe_curricula.analysis.report import build_report
@@ -91,8 +99,9 @@ def _report(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else Path(args.runs_dir) / "report"
     seeds = _seed_list(args.seeds) if args.seeds else None
+    methods = [label.strip() for label in args.methods.split(",") if label.strip()] if args.methods else None
     report = build_report(Path(args.runs_dir), out, band=args.band, reps=args.reps, seeds=seeds,
-                          skip_bad=args.skip_bad_runs)
+                          skip_bad=args.skip_bad_runs, methods=methods, merge=_label_pairs(args.merge))
     for warning in report.warnings:
         print(f"safe-curricula: warning: {warning}", file=sys.stderr)
     print(f"report of {report.num_runs} runs: {report.html} (figures and {report.markdown.name} beside it)")
@@ -179,6 +188,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="curve band over seeds: median with min-max (paper) or mean +- standard error")
     report.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the IQM intervals")
     report.add_argument("--seeds", help="comma-separated seeds to report (default: every seed found)")
+    report.add_argument("--methods", help="comma-separated method labels to report, as the report labels them "
+                                          "(default: every method found)")
+    report.add_argument("--merge", action="append", default=[], metavar="A=B",
+                        help="count the runs labelled A as method B, e.g. a preset that reproduces B under "
+                             "another name (repeatable; applied before --methods)")
     _skip_bad_runs_flag(report)
     report.set_defaults(handler=_report)
 

@@ -1,10 +1,14 @@
 """Runs group into methods by everything but the seed; paper labels and colours."""
 
+import re
+
+import pytest
 import yaml
 from analysis_support import write_run
 
 from safe_curricula.analysis.load import load_run
-from safe_curricula.analysis.methods import assign_methods
+from safe_curricula.analysis.methods import assign_methods, select_methods
+from safe_curricula.errors import UserError
 
 
 def test_paper_labels_colours_and_seed_grouping(tmp_path):
@@ -61,3 +65,29 @@ def test_revision_zero_recorded_or_not_is_one_unlabelled_method(tmp_path):
     (unrecorded / "config.yaml").write_text(yaml.safe_dump(config))
     methods = assign_methods([load_run(recorded), load_run(unrecorded)]).values()
     assert [m.label for m in methods] == ["CRT", "CRT"] and len({m.key for m in methods}) == 1
+
+
+def test_merge_joins_or_renames_methods_per_env_and_keep_selects_them(tmp_path):
+    runs = [load_run(write_run(tmp_path, name, seed, env=env))
+            for env in ("maze", "goal") for name in ("scg_gated", "scg_exact", "currot", "uniform") for seed in (1, 2)]
+    methods = select_methods(assign_methods(runs), keep=["SCG", "CRT", "SCG-Exact"],
+                             merge={"SCG-Gated": "SCG", "Uniform": "SCG-Exact"})
+    by_env_label: dict[tuple, set] = {}
+    for path, method in methods.items():
+        by_env_label.setdefault((method.key[0], method.label), set()).add(method.key)
+    # one method per label and env; a renamed method takes the free paper colour and the first place
+    assert sorted(by_env_label) == sorted((env, label) for env in ("maze", "goal") for label in ("SCG", "CRT", "SCG-Exact"))
+    assert all(len(keys) == 1 for keys in by_env_label.values())
+    scg = next(m for m in methods.values() if m.label == "SCG")
+    assert scg.colour == "red" and scg.order < min(m.order for m in methods.values() if m.label != "SCG")
+    assert sum(m.label == "SCG-Exact" for m in methods.values()) == 8  # its own 4 runs and Uniform's 4
+
+
+@pytest.mark.parametrize("keep, merge, fragment", [
+    (["SCG", "Nope"], None, "--methods: no method labelled 'Nope' (found: CRT, SCG)"),
+    (None, {"Nope": "SCG"}, "--merge: no method labelled 'Nope' (found: CRT, SCG)"),
+])
+def test_an_unknown_label_names_the_labels_found(tmp_path, keep, merge, fragment):
+    runs = [load_run(write_run(tmp_path, name, 1)) for name in ("scg", "currot")]
+    with pytest.raises(UserError, match=re.escape(fragment)):
+        select_methods(assign_methods(runs), keep, merge)

@@ -68,3 +68,26 @@ def test_unknown_band_is_refused(tmp_path, capsys):
     with pytest.raises(SystemExit) as stop:
         main(["report", str(tmp_path), "--band", "iqr"])
     assert stop.value.code == 2 and "invalid choice: 'iqr'" in capsys.readouterr().err
+
+
+def test_methods_and_merge_choose_and_rename_what_the_report_shows(tmp_path, capsys):
+    for name in ("scg_gated", "currot", "uniform"):
+        write_run(tmp_path / "runs", name, 1)
+    assert main(["report", str(tmp_path / "runs"), "--out", str(tmp_path / "out"), "--reps", "20",
+                 "--merge", "SCG-Gated=SCG", "--methods", "SCG,CRT"]) == 0
+    markdown = (tmp_path / "out" / "report.md").read_text()
+    assert "2 finished runs; seeds 1; methods SCG, CRT (selected); runs of SCG-Gated counted as SCG" in markdown
+    assert "| SCG | 1 " in markdown and "| CRT | 1 " in markdown and "| Uniform |" not in markdown and "| SCG-Gated |" not in markdown
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--methods", "SCG,Nope"], "--methods: no method labelled 'Nope' (found: SCG)"),
+    (["--merge", "SCG"], "--merge takes A=B (two method labels), got 'SCG'"),
+    (["--merge", "Nope=SCG"], "--merge: no method labelled 'Nope' (found: SCG)"),
+])
+def test_a_bad_method_selection_is_one_line_with_exit_status_2(tmp_path, capsys, args, fragment):
+    write_run(tmp_path, "scg", 1)
+    assert main(["report", str(tmp_path), "--out", str(tmp_path / "out"), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and fragment in err, err
+    assert not (tmp_path / "out").exists()  # nothing written for a report that was not made

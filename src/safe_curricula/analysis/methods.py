@@ -11,10 +11,11 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Mapping, Sequence
 
 from safe_curricula.analysis.load import Run
 from safe_curricula.curricula.registry import curriculum_revision
+from safe_curricula.errors import UserError
 
 #: Paper labels and colours (experiments.md §5.1), in the paper's order; the rest follow.
 PAPER_STYLES = {
@@ -74,6 +75,51 @@ def assign_methods(runs: Iterable[Run]) -> dict[Path, Method]:
         label = run.config.get("label") or _label(*style)
         methods[run.path] = Method(key=(run.env, *style), label=label, colour=colours[style], order=_style_order(style))
     return methods
+
+
+def select_methods(methods: Mapping[Path, Method], keep: Sequence[str] | None = None,
+                   merge: Mapping[str, str] | None = None) -> dict[Path, Method]:
+    """``methods`` with some relabelled or merged (``merge``: label A -> label B), then only ``keep``.
+
+    Merging is for a preset that reproduces another method bit for bit under a new name (e.g. the
+    runs of ``scg_gated`` are what ``scg`` runs after its revision 2): A's runs join B's method, or
+    take B's name, paper colour and place if B has no runs. ``keep`` names the labels to report,
+    after merging; an unknown label is an error naming the ones found.
+    """
+    merge = dict(merge or {})
+    labels = {method.label for method in methods.values()}
+    for source in merge:
+        if source not in labels:
+            raise UserError(f"--merge: no method labelled '{source}' (found: {', '.join(sorted(labels))})")
+    found = {(method.key[0], method.label): method for method in methods.values()}  # per env
+    chosen = {}
+    for path, method in methods.items():
+        target = merge.get(method.label)
+        if target is not None:
+            env = method.key[0]
+            staying = [m for (e, label), m in found.items() if e == env and label not in merge]
+            if (env, target) not in found:  # the first run under a new name founds its method
+                found[(env, target)] = _renamed(method, target, staying)
+            method = found[(env, target)]
+        chosen[path] = method
+    if keep is None:
+        return chosen
+    labels = {method.label for method in chosen.values()}
+    unknown = [label for label in keep if label not in labels]
+    if unknown:
+        raise UserError(f"--methods: no method labelled '{unknown[0]}' (found: {', '.join(sorted(labels))})")
+    return {path: method for path, method in chosen.items() if method.label in keep}
+
+
+def _renamed(method: Method, label: str, others: Iterable[Method]) -> Method:
+    """``method`` under ``label``; a paper method's label brings its paper colour and place if free."""
+    curriculum = next((name for name, (paper_label, _) in PAPER_STYLES.items() if paper_label == label), None)
+    if curriculum is None:
+        return Method(method.key, label, method.colour, method.order)
+    colour = PAPER_STYLES[curriculum][1]
+    if any(other.colour == colour for other in others):
+        colour = method.colour
+    return Method(method.key, label, colour, (_base_order(curriculum), *method.order[1:]))
 
 
 def _group(run: Run) -> tuple[str, str, str]:

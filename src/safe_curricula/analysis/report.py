@@ -13,7 +13,7 @@ import csv
 import html
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -28,7 +28,7 @@ from safe_curricula.analysis.aggregate import (
     headline_checks,
 )
 from safe_curricula.analysis.load import Run, RunDataError, load_runs, read_sweep
-from safe_curricula.analysis.methods import Method, assign_methods
+from safe_curricula.analysis.methods import Method, assign_methods, select_methods
 from safe_curricula.analysis.metrics import CURVES, curriculum_contexts, final_metrics, run_curves, summary_mismatches
 from safe_curricula.analysis.plots import (
     ProgressionRow,
@@ -112,12 +112,15 @@ class Report:
 
 
 def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int = BOOTSTRAP_REPS,
-                 seeds: Sequence[int] | None = None, skip_bad: bool = False) -> Report:
+                 seeds: Sequence[int] | None = None, skip_bad: bool = False,
+                 methods: Sequence[str] | None = None, merge: Mapping[str, str] | None = None) -> Report:
     """Analyse every finished run under ``runs_dir`` (only ``seeds``, if given) into ``out_dir``.
 
     A seed selection keeps a comparison balanced while a grid is still running, and gives the
-    paper's per-env seed sets (e.g. Safety-Push {1, 3, 4, 5, 6}). A run that cannot be trusted
-    (see :func:`load_runs`) stops the report unless ``skip_bad``.
+    paper's per-env seed sets (e.g. Safety-Push {1, 3, 4, 5, 6}). ``methods`` (labels) keeps a
+    study directory that also holds probes and candidates to the methods being compared, and
+    ``merge`` counts one label's runs as another's (:func:`select_methods`). A run that cannot be
+    trusted (see :func:`load_runs`) stops the report unless ``skip_bad``.
     """
     if seeds is not None and not seeds:
         raise UserError("the seed selection is empty")
@@ -130,24 +133,25 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"report output '{out_dir}' exists and is not a directory")
     warnings = list(loaded.skipped)
+    chosen = select_methods(assign_methods(loaded.runs), methods, merge)
+    runs = [run for run in loaded.runs if run.path in chosen]
     with storage(out_dir):  # a full or read-only report directory: one line naming it
         out_dir.mkdir(parents=True, exist_ok=True)
-        groups = _group_by_env(loaded.runs, warnings)
-        sections = [_env_section(env, methods, out_dir, band, reps, warnings) for env, methods in groups.items()]
+        groups = _group_by_env(runs, chosen, warnings)
+        sections = [_env_section(env, entries, out_dir, band, reps, warnings) for env, entries in groups.items()]
         figures = [path for section in sections for _, path in section.figures]
         markdown = out_dir / "report.md"
-        scope = _scope_text(loaded.runs, seeds)
+        scope = _scope_text(runs, seeds, methods, merge)
         markdown.write_text(_markdown(sections, warnings, scope))
         page = out_dir / "report.html"
         page.write_text(_html(sections, warnings, Path(runs_dir), scope, band))
         table = _write_final_csv(out_dir / "final_metrics.csv", groups)
-    return Report(out_dir, page, markdown, table, figures, warnings, len(loaded.runs))
+    return Report(out_dir, page, markdown, table, figures, warnings, len(runs))
 
 
 # ---------------------------------------------------------------------------------------------- data
-def _group_by_env(runs: Sequence[Run], warnings: list[str]) -> dict[str, list[MethodRuns]]:
+def _group_by_env(runs: Sequence[Run], methods: Mapping[Path, Method], warnings: list[str]) -> dict[str, list[MethodRuns]]:
     """Runs per env and method (methods in the paper's order), with curves and final values."""
-    methods = assign_methods(runs)
     groups: dict[str, dict[tuple, MethodRuns]] = {}
     for run in sorted(runs, key=lambda r: (r.env, methods[r.path].order, r.seed)):
         method = methods[run.path]
@@ -310,10 +314,15 @@ def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines + ["| " + " | ".join(row) + " |" for row in rows])
 
 
-def _scope_text(runs: Sequence[Run], seeds: Sequence[int] | None) -> str:
-    """What the report covers, e.g. ``30 finished runs; seeds 1, 2, 3 (selected)``."""
+def _scope_text(runs: Sequence[Run], seeds: Sequence[int] | None, methods: Sequence[str] | None,
+                merge: Mapping[str, str] | None) -> str:
+    """What the report covers, e.g. ``30 finished runs; seeds 1, 2, 3 (selected); runs of SCG-Gated counted as SCG``."""
     found = ", ".join(str(seed) for seed in sorted({run.seed for run in runs}))
-    return f"{len(runs)} finished runs; seeds {found}" + (" (selected)" if seeds is not None else "")
+    parts = [f"{len(runs)} finished runs", f"seeds {found}" + (" (selected)" if seeds is not None else "")]
+    if methods is not None:
+        parts.append(f"methods {', '.join(methods)} (selected)")
+    parts += [f"runs of {source} counted as {target}" for source, target in (merge or {}).items()]
+    return "; ".join(parts)
 
 
 def _markdown(sections: list[EnvSection], warnings: list[str], scope: str) -> str:
