@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from api_support import write_dist_info
+from netns_support import needs_namespace, run_loopback_only
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
@@ -61,3 +62,21 @@ def test_third_party_package_env_runs_a_grid_and_a_report(tmp_path):
     report = run([*CLI, "report", "runs", "--out", "report", "--reps", "20"], tmp_path, env)
     assert "report of 2 runs" in report
     assert (tmp_path / "report" / "lava_corridor-generalisation.png").is_file()
+
+
+@needs_namespace
+@pytest.mark.timeout(600)
+def test_third_party_package_env_runs_a_grid_on_a_ray_cluster(tmp_path):
+    """Ray's workers find the package's env by its entry point, as the local pool's do."""
+    pytest.importorskip("ray", reason="the Ray backend needs the [ray] extra")
+    site = tmp_path / "site"
+    site.mkdir()
+    install(EXAMPLES / "third_party_env", site)
+    study = EXAMPLES / "third_party_env" / "lava_study.yaml"
+    grid = [*CLI, "grid", str(study), "--seeds", "1", "--backend", "ray", "--workers", "2", "--out", "runs",
+            "--quiet", *TINY]
+    result = run_loopback_only(grid, env={"PYTHONPATH": str(site)}, cwd=tmp_path, timeout=600)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert "complete: 2/2, failed: 0" in result.stdout
+    summaries = sorted((tmp_path / "runs").glob("lava_corridor-*/summary.json"))
+    assert [p.parent.name.split("-s1-")[0] for p in summaries] == ["lava_corridor-default-ppo_lag", "lava_corridor-scg-ppo_lag"]

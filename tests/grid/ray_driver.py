@@ -68,7 +68,8 @@ def main() -> None:
         wait_for_a_lock(out)
     state = run_grid(list(study.runs), out, backend="ray", max_retries=2, progress=False)
     print(json.dumps({"node_ip": node_ip, "gcs_address": gcs_address, "killed": killed, "status": state.status,
-                      "attempts": state.attempts, "errors": state.errors, "elsewhere": state.elsewhere}))
+                      "attempts": state.attempts, "errors": state.errors, "elsewhere": state.elsewhere,
+                      "finished_elsewhere": sorted(state.finished_elsewhere)}))
     ray.shutdown()
 
 
