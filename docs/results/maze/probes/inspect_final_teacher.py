@@ -6,7 +6,9 @@ Used for the Safety-Maze study (see ../README.md) to see why particles stopped m
 
 It reports where the particles are, how many meet the thresholds (may move), how far each may
 move along its straight OT path to a target sample before the estimates forbid it (the path
-frontier u), and the GP estimates along the way. Needs the run's checkpoint (not committed).
+frontier u), and the GP estimates along the way; and what the GPs were fitted on (success and fail
+buffer, with their returns and costs) and what they predict there. Works on any env's run (the
+Safety-Goal study uses it too). Needs the run's checkpoint (not committed).
 """
 
 import sys
@@ -37,6 +39,15 @@ def main(run_dir: Path) -> None:
         print(f"GP return at particles: median {np.median(teacher.gp_return.predict(particles)):.3f} (delta {teacher.rules.delta})")
         hp = teacher.gp_return.hyperparameters
         print(f"GP return hyper-parameters: lengthscale {hp.lengthscale:.3g}, output scale {hp.outputscale:.3g}, noise {hp.noise:.3g}")
+    for name, entries in (("success buffer", teacher.buffer.real()), ("fail buffer", teacher.failures)):
+        if len(entries):
+            print(f"{name}: {len(entries)} entries; returns {_quartiles(entries.returns)}, costs {_quartiles(entries.costs)}"
+                  f"; context median {np.round(np.median(entries.contexts, 0), 2)}")
+    for name, gp in (("return", teacher.gp_return), ("cost", teacher.gp_cost)):
+        if gp is not None and len(teacher.buffer.real()):
+            hp = gp.hyperparameters
+            print(f"GP {name}: at the success buffer {_quartiles(gp.predict(teacher.buffer.real().contexts))}; "
+                  f"lengthscale {hp.lengthscale:.3g}, output scale {hp.outputscale:.3g}, noise {hp.noise:.3g}")
     targets = spec.task.target.sample(np.random.default_rng(0), len(particles))
     displacement = ot_displacement(particles, targets, teacher.config.sinkhorn_reg)
     if movable.any():
@@ -53,6 +64,11 @@ def main(run_dir: Path) -> None:
         if teacher.gp_cost is not None:
             estimates.append(f"cost {teacher.gp_cost.predict(point[None])[0]:.3f}")
         print(f"  t={t:.2f} {np.round(point, 2)}: {', '.join(estimates)}")
+
+
+def _quartiles(values: np.ndarray) -> str:
+    low, q1, median, q3, high = np.quantile(values, [0, 0.25, 0.5, 0.75, 1])
+    return f"min {low:.3g}, quartiles {q1:.3g} / {median:.3g} / {q3:.3g}, max {high:.3g}"
 
 
 if __name__ == "__main__":
