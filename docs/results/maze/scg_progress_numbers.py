@@ -6,68 +6,59 @@ Per seed and method: final success and target cost (stochastic evaluation on the
 total CV regret, CV regret over iterations 1-100, and whether the particles froze
 (``safe_curricula.analysis.progress``: during some 200 consecutive iterations, 40 % of the run,
 their squared W2 to the target fell by less than 10 % while fewer than half of them were in the
-target box). Runs of ``scg`` made before curriculum revisions existed (revision 0) are
-``scg_exact``: that preset reproduces them bit for bit. For ``scg_reference`` also the share of
-solves stopped by the iteration cap and the GP-mean threshold breaks of the moved particles.
+target box). Methods are told apart and labelled as ``safe-curricula report`` does; runs of
+``scg`` and ``naive_safe_currot`` made before their first revision ("SCG r0", "NSCRT r0") count
+as the ``_exact`` presets, which reproduce them bit for bit. For ``scg_reference`` also the share
+of solves stopped by the iteration cap and the GP-mean threshold breaks of the moved particles.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from safe_curricula.analysis.load import load_runs
+from safe_curricula.analysis.methods import assign_methods, select_methods
 from safe_curricula.analysis.progress import run_progress
 from safe_curricula.envs.registry import curriculum_task
 
 RUNS = Path(__file__).resolve().parent / "runs"
 EARLY = 100
-#: method key -> label; a key is ``curriculum`` or ``curriculum@rN`` for revision N > 0.
+#: report label -> what the method is, in table order
 METHODS = {
-    "scg_exact": "scg_exact (pre-revision scg)",
-    "scg_reference": "scg_reference",
-    "scg@r1": "scg (revision 1: detours and slack)",
-    "scg_detour": "scg_detour (= scg revision 1 on the maze)",
-    "scg_slack": "scg_slack",
-    "scg_ucb": "scg_ucb",
-    "scg_axes": "scg_axes (detours, no slack)",
-    "scg_gated": "scg_gated (detours, slack only while stalled)",
-    "naive_safe_currot_exact": "naive_safe_currot_exact (pre-revision)",
-    "naive_safe_currot@r1": "naive_safe_currot (revision 1: detours and slack)",
-    "naive_safe_currot_gated": "naive_safe_currot_gated (detours, slack only while stalled)",
+    "SCG-Exact": "scg_exact (pre-revision scg)",
+    "SCG-Reference": "scg_reference",
+    "SCG-Detour": "scg_detour (= scg revision 1 on the maze)",
+    "SCG-Slack": "scg_slack",
+    "SCG-UCB": "scg_ucb",
+    "SCG-Axes": "scg_axes (detours, no slack)",
+    "SCG-Gated": "scg_gated (= scg revision 2: detours, slack only while stalled)",
+    "NSCRT-Exact": "naive_safe_currot_exact (pre-revision)",
+    "NSCRT": "naive_safe_currot (revision 1: detours and slack)",
+    "NSCRT-Gated": "naive_safe_currot_gated (detours, slack only while stalled)",
+    "CRT": "currot (never revised)",
+    "CRT4C": "currot4cost (never revised)",
 }
-#: committed runs whose curriculum was revised later: revision-0 runs are the "_exact" preset.
-PRE_REVISION = {"scg": "scg_exact", "naive_safe_currot": "naive_safe_currot_exact"}
-
-
-def method_key(config: dict) -> str:
-    name, revision = config["curriculum"], int(config.get("curriculum_revision", 0))
-    if revision:
-        return f"{name}@r{revision}"
-    return PRE_REVISION.get(name, name)
+MERGE = {"SCG r0": "SCG-Exact", "NSCRT r0": "NSCRT-Exact"}
 
 
 def load(seeds: list[int]) -> dict[str, dict[int, dict]]:
     target = curriculum_task("maze").target
+    loaded = load_runs(RUNS, seeds, skip_bad=True)
+    runs = [run for run in loaded.runs if run.summary]
+    methods = select_methods(assign_methods(runs), merge=MERGE)
     table: dict[str, dict[int, dict]] = {}
-    for summary_path in sorted(RUNS.glob("*/summary.json")):
-        run = summary_path.parent
-        config = yaml.safe_load((run / "config.yaml").read_text())
-        key = method_key(config)
-        if key not in METHODS or config["seed"] not in seeds:
+    for run in runs:
+        label = methods[run.path].label
+        if label not in METHODS:
             continue
-        summary = json.loads(summary_path.read_text())
-        with (run / "metrics.csv").open() as handle:
-            rows = list(csv.DictReader(handle))
-        progress = run_progress(run, target)
-        table.setdefault(key, {})[config["seed"]] = {
-            "success": summary["final_success"], "cost": summary["final_cost"], "regret": summary["cv_regret"],
-            "early": float(rows[EARLY - 1]["cv_regret"]), "froze": progress.froze(),
-            "w2": progress.w2[-1], "in_target": progress.in_target[-1], "rows": rows,
+        progress = run_progress(run.path, target)
+        table.setdefault(label, {})[run.seed] = {
+            "success": run.summary["final_success"], "cost": run.summary["final_cost"],
+            "regret": run.summary["cv_regret"], "early": float(run.metrics["cv_regret"].iloc[EARLY - 1]),
+            "froze": progress.froze(), "w2": progress.w2[-1], "in_target": progress.in_target[-1], "rows": run.metrics,
         }
     return table
 
@@ -93,17 +84,19 @@ def per_seed(table: dict[str, dict[int, dict]], seeds: list[int]) -> None:
 
 def reference_solver(table: dict[str, dict[int, dict]]) -> None:
     print("\nscg_reference's solve (metrics rows are per iteration: each shows that iteration's last update)")
-    for seed, run in sorted(table.get("scg_reference", {}).items()):
-        rows = [r for r in run["rows"] if float(r["curriculum_move_movable"]) > 0]
-        capped, solves = float(run["rows"][-1]["curriculum_solver_capped_updates"]), float(run["rows"][-1]["curriculum_solver_updates"])
+    for seed, run in sorted(table.get("SCG-Reference", {}).items()):
+        rows = run["rows"][run["rows"]["curriculum_move_movable"] > 0]
+        last = run["rows"].iloc[-1]
+        capped, solves = float(last["curriculum_solver_capped_updates"]), float(last["curriculum_solver_updates"])
+
         def spread(column: str) -> str:
-            values = np.array([float(r[column]) for r in rows])
+            values = rows[column].to_numpy(dtype=float)
             return f"{np.median(values):.0f} [{values.min():.0f}, {values.max():.0f}]"
         print(f"- seed {seed}: iteration cap in {capped:.0f} of {solves:.0f} solves; per update, movable "
               f"{spread('curriculum_move_movable')}, return breaks {spread('curriculum_move_return_violations')}, "
               f"cost breaks {spread('curriculum_move_cost_violations')} (median [min, max]); largest breaks "
-              f"{max(float(r['curriculum_move_max_return_violation']) for r in rows):.2f} in return, "
-              f"{max(float(r['curriculum_move_max_cost_violation']) for r in rows):.2f} in cost")
+              f"{rows['curriculum_move_max_return_violation'].max():.2f} in return, "
+              f"{rows['curriculum_move_max_cost_violation'].max():.2f} in cost")
 
 
 def main() -> None:
