@@ -12,11 +12,18 @@ import numpy as np
 import pytest
 import yaml
 
-from safe_curricula.analysis.methods import LABELS
 
 ROOT = Path(__file__).resolve().parents[2]
 STUDY = ROOT / "docs" / "results" / "maze"
-MAIN_STUDY = ROOT / "src" / "safe_curricula" / "experiment" / "studies" / "maze_main.yaml"
+#: The report's methods: label -> the (curriculum, revision) pairs whose runs it aggregates, written
+#: out by hand (the report gets them from ``--merge``): SCG is ``scg`` revision 2, whose runs were
+#: made under the name ``scg_gated``; SCG-Exact is ``scg`` before revision 1 and ``scg_exact``.
+REPORTED = {
+    "SCG": [("scg_gated", 0)], "CRT": [("currot", 0)], "NSCRT": [("naive_safe_currot", 1)],
+    "CRT4C": [("currot4cost", 0)], "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)],
+    "SPDL": [("spdl", 0)], "GoalGAN": [("goal_gan", 0)], "Uniform": [("uniform", 0)],
+    "SCG-Exact": [("scg", 0), ("scg_exact", 0)], "SCG-Reference": [("scg_reference", 0)],
+}
 SUMMARY_KEYS = {  # report column -> summary.json entry
     "success": ("final_eval", "stochastic", "success"),
     "return": ("final_eval", "stochastic", "return"),
@@ -35,20 +42,17 @@ def _report_seeds() -> list[int]:
 
 
 def _summaries() -> dict[str, list[dict]]:
-    """The committed summaries of the report's seeds, per curriculum of ``maze_main``.
-
-    Runs of the other studies committed beside them (the SCG-freeze candidates, revised presets:
-    configs with a ``curriculum_revision``) are not part of the report.
-    """
+    """The committed summaries of the report's seeds, per reported method (``REPORTED``)."""
     seeds = _report_seeds()
-    main = set(yaml.safe_load(MAIN_STUDY.read_text())["curricula"])
-    by_curriculum: dict[str, list[dict]] = {}
+    method_of = {pair: label for label, pairs in REPORTED.items() for pair in pairs}
+    by_method: dict[str, list[dict]] = {}
     for path in sorted((STUDY / "runs").glob("*/summary.json")):
         summary = json.loads(path.read_text())
         config = yaml.safe_load((path.parent / "config.yaml").read_text())
-        if summary["seed"] in seeds and summary["curriculum"] in main and not config.get("curriculum_revision"):
-            by_curriculum.setdefault(summary["curriculum"], []).append(summary)
-    return by_curriculum
+        label = method_of.get((summary["curriculum"], int(config.get("curriculum_revision") or 0)))
+        if summary["seed"] in seeds and label:
+            by_method.setdefault(label, []).append(summary)
+    return by_method
 
 
 def _median_table(markdown: str) -> tuple[list[str], dict[str, list[str]]]:
@@ -69,25 +73,25 @@ def _lookup(summary: dict, keys: tuple[str, ...]) -> float:
 
 
 def test_the_median_table_matches_the_committed_summaries():
-    by_curriculum = _summaries()
-    assert len(by_curriculum) == 10, sorted(by_curriculum)
+    by_method = _summaries()
+    assert set(by_method) == set(REPORTED), sorted(by_method)
     header, rows = _median_table((STUDY / "report" / "report.md").read_text())
-    assert set(rows) == {LABELS[name] for name in by_curriculum}
-    for curriculum, summaries in by_curriculum.items():
-        row = dict(zip(header, rows[LABELS[curriculum]]))
+    assert set(rows) == set(REPORTED)
+    for label, summaries in by_method.items():
+        row = dict(zip(header, rows[label]))
         zero_cost = sum(_lookup(s, SUMMARY_KEYS["cost"]) == 0 for s in summaries)
-        assert row["seeds"] == f"{len(summaries)} ({zero_cost} at zero cost)", curriculum
+        assert row["seeds"] == f"{len(summaries)} ({zero_cost} at zero cost)", label
         for column, keys in SUMMARY_KEYS.items():
             values = np.array([_lookup(s, keys) for s in summaries])
             expected = f"{_fmt(np.median(values))} [{_fmt(values.min())}, {_fmt(values.max())}]"
-            assert row[column] == expected, (curriculum, column)
+            assert row[column] == expected, (label, column)
 
 
-def test_every_curriculum_has_every_reported_seed_and_the_full_budget():
-    by_curriculum, expected = _summaries(), _report_seeds()
-    seeds = {name: sorted(s["seed"] for s in summaries) for name, summaries in by_curriculum.items()}
+def test_every_method_has_every_reported_seed_once_and_the_full_budget():
+    by_method, expected = _summaries(), _report_seeds()
+    seeds = {name: sorted(s["seed"] for s in summaries) for name, summaries in by_method.items()}
     assert all(found == expected for found in seeds.values()), seeds
-    assert all(s["env_steps"] == 2_000_000 for summaries in by_curriculum.values() for s in summaries)
+    assert all(s["env_steps"] == 2_000_000 for summaries in by_method.values() for s in summaries)
 
 
 @pytest.mark.parametrize("name", ["report.html", "report.md", "final_metrics.csv"])
