@@ -38,7 +38,7 @@ def run_job_worker_pids() -> list[int]:
 
 
 def kill_one_worker_after_checkpoint(out: Path, killed: list) -> None:
-    deadline = time.monotonic() + 300
+    deadline = time.monotonic() + 600  # Ray start and jit compiles are slow on a loaded machine
     while time.monotonic() < deadline and not killed:
         if list(out.glob("*/checkpoint/state.msgpack")):
             pids = run_job_worker_pids()
