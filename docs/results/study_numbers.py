@@ -35,8 +35,7 @@ import numpy as np
 
 from safe_curricula.analysis.aggregate import estimate
 from safe_curricula.analysis.load import Run, load_runs, read_sweep
-from safe_curricula.analysis.methods import assign_methods, select_methods
-from safe_curricula.cli import _label_pairs
+from safe_curricula.analysis.methods import assign_methods, parse_merges, select_methods
 from safe_curricula.errors import UserError
 
 SOLVED = 0.95  # the success a seed needs, at zero target cost, to count as solving the task safely
@@ -156,7 +155,7 @@ def main() -> None:
                         help="count method A's runs as B's (repeatable; applied before --methods)")
     args = parser.parse_args()
     try:
-        table = by_method(args.runs, args.methods.split(",") if args.methods else None, _label_pairs(args.merge))
+        table = by_method(args.runs, [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None, parse_merges(args.merge))
     except UserError as exc:
         parser.error(str(exc))
     common = seeds_table(table)

@@ -83,16 +83,9 @@ def _seed_list(text: str) -> list[int]:
         raise UserError(f"--seeds takes comma-separated integers, got '{text}'") from None
 
 
-def _label_pairs(pairs: list[str]) -> dict[str, str]:
-    """``["A=B", ...]`` as ``{"A": "B"}``."""
-    bad = [pair for pair in pairs if "=" not in pair or not all(side.strip() for side in pair.split("=", 1))]
-    if bad:
-        raise UserError(f"--merge takes A=B (two method labels), got '{bad[0]}'")
-    return dict((a.strip(), b.strip()) for a, b in (pair.split("=", 1) for pair in pairs))
-
-
 def _report(args: argparse.Namespace) -> int:
     try:
+        from safe_curricula.analysis.methods import parse_merges
         from safe_curricula.analysis.report import build_report
     except ModuleNotFoundError as exc:
         raise UserError(f"report needs the extra ({exc.name} is missing): pip install 'safe-curricula[analysis]'") from None
@@ -101,7 +94,7 @@ def _report(args: argparse.Namespace) -> int:
     seeds = _seed_list(args.seeds) if args.seeds else None
     methods = [label.strip() for label in args.methods.split(",") if label.strip()] if args.methods else None
     report = build_report(Path(args.runs_dir), out, band=args.band, reps=args.reps, seeds=seeds,
-                          skip_bad=args.skip_bad_runs, methods=methods, merge=_label_pairs(args.merge))
+                          skip_bad=args.skip_bad_runs, methods=methods, merge=parse_merges(args.merge))
     for warning in report.warnings:
         print(f"safe-curricula: warning: {warning}", file=sys.stderr)
     print(f"report of {report.num_runs} runs: {report.html} (figures and {report.markdown.name} beside it)")

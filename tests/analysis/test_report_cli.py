@@ -84,6 +84,8 @@ def test_methods_and_merge_choose_and_rename_what_the_report_shows(tmp_path, cap
     (["--methods", "SCG,Nope"], "--methods: no method labelled 'Nope' (found: SCG)"),
     (["--merge", "SCG"], "--merge takes A=B (two method labels), got 'SCG'"),
     (["--merge", "Nope=SCG"], "--merge: no method labelled 'Nope' (found: SCG)"),
+    (["--merge", "=SCG"], "--merge takes A=B (two method labels), got '=SCG'"),
+    (["--methods", ","], "--methods: the selection is empty"),
 ])
 def test_a_bad_method_selection_is_one_line_with_exit_status_2(tmp_path, capsys, args, fragment):
     write_run(tmp_path, "scg", 1)

@@ -77,6 +77,17 @@ def assign_methods(runs: Iterable[Run]) -> dict[Path, Method]:
     return methods
 
 
+def parse_merges(pairs: Iterable[str]) -> dict[str, str]:
+    """``--merge`` values ``["A=B", ...]`` as ``{"A": "B"}`` (labels stripped of spaces)."""
+    merges = {}
+    for pair in pairs:
+        source, _, target = pair.partition("=")
+        if not source.strip() or not target.strip():
+            raise UserError(f"--merge takes A=B (two method labels), got '{pair}'")
+        merges[source.strip()] = target.strip()
+    return merges
+
+
 def select_methods(methods: Mapping[Path, Method], keep: Sequence[str] | None = None,
                    merge: Mapping[str, str] | None = None) -> dict[Path, Method]:
     """``methods`` with some relabelled or merged (``merge``: label A -> label B), then only ``keep``.
@@ -104,6 +115,8 @@ def select_methods(methods: Mapping[Path, Method], keep: Sequence[str] | None = 
         chosen[path] = method
     if keep is None:
         return chosen
+    if not keep:
+        raise UserError("--methods: the selection is empty")
     labels = {method.label for method in chosen.values()}
     unknown = [label for label in keep if label not in labels]
     if unknown:
