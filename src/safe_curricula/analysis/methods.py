@@ -108,8 +108,8 @@ def select_methods(methods: Mapping[Path, Method], keep: Sequence[str] | None = 
         target = merge.get(method.label)
         if target is not None:
             env = method.key[0]
-            staying = [m for (e, label), m in found.items() if e == env and label not in merge]
             if (env, target) not in found:  # the first run under a new name founds its method
+                staying = [m for (e, label), m in found.items() if e == env and label not in merge]
                 found[(env, target)] = _renamed(method, target, staying)
             method = found[(env, target)]
         chosen[path] = method
