@@ -173,8 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
     report = sub.add_parser("report", help="analyse finished runs: HTML report, PNG figures, markdown table",
                             description="Curves, box plots, curriculum progression and final-metric tables over "
                                         "every finished run below RUNS_DIR (unfinished or damaged runs are skipped "
-                                        "with a warning; a run another process still writes, or whose logs repeat "
-                                        "or miss iterations, is refused unless --skip-bad-runs).")
+                                        "with a warning, runs still training too; a finished run another process "
+                                        "writes again, or whose logs repeat or miss iterations, is refused unless "
+                                        "--skip-bad-runs).")
     report.add_argument("runs_dir", metavar="RUNS_DIR", help="directory holding run directories (searched recursively)")
     report.add_argument("--out", help="report directory (default: RUNS_DIR/report)")
     report.add_argument("--band", choices=("minmax", "se"), default="minmax",
@@ -196,8 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _skip_bad_runs_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--skip-bad-runs", action="store_true", dest="skip_bad_runs",
-                        help="leave out (with a warning) runs whose logs miss or repeat iterations, or that another "
-                             "process is still writing, instead of refusing them")
+                        help="leave out (with a warning) runs whose logs miss or repeat iterations, or finished runs "
+                             "another process writes again, instead of refusing them")
 
 
 def _how_to_continue(command: str) -> str:

@@ -2,6 +2,7 @@
 is still writing, is refused by name unless the caller asks to skip such runs."""
 
 import os
+import socket
 
 import pytest
 from analysis_support import write_run
@@ -48,7 +49,7 @@ def test_a_run_with_repeated_or_missing_iterations_is_refused_by_name(tmp_path, 
     assert len(loaded.runs) == 1 and loaded.skipped == [f"run '{bad.name}' skipped: {problem}"]
 
 
-def test_a_run_being_written_is_refused(tmp_path):
+def test_a_finished_run_being_written_again_is_refused(tmp_path):
     write_run(tmp_path, "scg", 1)
     busy = write_run(tmp_path, "scg", 2)
     with RunLock(busy):
@@ -57,6 +58,17 @@ def test_a_run_being_written_is_refused(tmp_path):
             load_runs(tmp_path)
         assert len(load_runs(tmp_path, skip_bad=True).runs) == 1
     assert len(load_runs(tmp_path).runs) == 2
+
+
+def test_a_run_still_training_is_skipped_as_running_not_refused(tmp_path):
+    write_run(tmp_path, "scg", 1)
+    busy = write_run(tmp_path, "scg", 2)
+    (busy / "summary.json").unlink()
+    with RunLock(busy):
+        loaded = load_runs(tmp_path)
+    assert len(loaded.runs) == 1 and len(loaded.skipped) == 1
+    assert loaded.skipped[0].startswith(f"run '{busy.name}' skipped: still running (pid {os.getpid()} on "
+                                        f"{socket.gethostname()} since ")
 
 
 def test_the_report_command_refuses_in_one_line_or_skips_when_told(tmp_path, capsys):

@@ -6,8 +6,9 @@ a one-line reason naming it, and everything else is still reported; only a direc
 usable run at all is an error.
 
 A run that looks usable but cannot be trusted is another matter: logs that repeat or miss
-iterations (two writers on one run), or a run another process is still writing. Skipping it
-quietly would hide the damage, so it is refused by name unless the caller asks to skip such runs.
+iterations (two writers on one run), or a finished run another process is writing again (a
+resume, a sweep). Skipping it quietly would hide the damage, so it is refused by name unless the
+caller asks to skip such runs. A run that is still training is only unfinished, and skipped.
 """
 
 from __future__ import annotations
@@ -135,14 +136,17 @@ def find_run_dirs(root: Path) -> list[Path]:
 def load_run(path: Path) -> Run:
     """Read one run directory; raises :class:`RunDataError` naming the first problem.
 
-    :class:`BadRunError` (a live writer, logs that repeat or miss iterations) is raised instead
-    when the run looks usable but is not.
+    :class:`BadRunError` (a live writer on a run with a summary, logs that repeat or miss
+    iterations) is raised instead when the run looks usable but is not. A live writer on a run
+    without a summary is a run in progress: an ordinary unfinished run, skipped.
     """
     holder = live_holder(path)
+    summary_path = path / "summary.json"
     if holder is not None:
+        if not summary_path.is_file():  # a run in progress, as in a grid that is still going
+            raise RunDataError(f"still running ({holder.describe()})")
         raise BadRunError(f"another process is still writing it ({holder.describe()})")
     config = _read_config(path / "config.yaml")
-    summary_path = path / "summary.json"
     if not summary_path.is_file():
         raise RunDataError(_unfinished_reason(path))
     evaluation = read_table(path / "eval.csv", EVAL_COLUMNS, text_columns=("mode",))
