@@ -17,6 +17,13 @@ from typing import Any, Iterator, Mapping
 
 from safe_curricula.errors import StorageError
 
+#: The process umask, read once (``os.umask`` can only be read by setting it). Atomic writes give
+#: their file the mode ``open()`` would, not mkstemp's private 0600: run directories are shared
+#: (a report by a colleague, a Ray worker under another user, a web server over the results).
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+FILE_MODE = 0o666 & ~_UMASK
+
 
 @contextmanager
 def storage(path: Path, action: str = "write") -> Iterator[None]:
@@ -38,6 +45,7 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
         try:
             with os.fdopen(fd, "wb") as handle:
+                os.fchmod(handle.fileno(), FILE_MODE)
                 handle.write(data)
                 handle.flush()
                 os.fsync(handle.fileno())
