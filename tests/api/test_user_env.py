@@ -41,6 +41,17 @@ MODULE = textwrap.dedent('''
     def make_spec():
         return EnvSpec.from_env("slide", Slide, TASK, observe_context=True)
 
+    class SlideToGoal(Slide):
+        """Slide with a one-dimensional context: the goal alone, the tolerance fixed."""
+
+        def reset(self, *, seed=None, options=None):
+            return super().reset(seed=seed, options={"context": (*options["context"], 0.1)})
+
+    LINE = CurriculumTask(space=ContextSpace(("goal",), Box((-1.5,), (1.5,))), target=Box((1.2,), (1.5,)), horizon=20)
+
+    def make_line_spec():
+        return EnvSpec.from_env("slide_to_goal", SlideToGoal, LINE, observe_context=True)
+
     not_a_spec = {"name": "slide"}
 
     def broken():
@@ -122,14 +133,22 @@ def test_an_env_spec_from_an_env_with_the_wrong_spaces_is_refused():
         EnvSpec.from_env("pixels", Pixels, task)
 
 
-def test_the_experiment_loop_refuses_a_one_dimensional_context_up_front(user_module):
-    from safe_curricula import Box, ContextSpace, CurriculumTask
+def test_a_one_dimensional_context_trains_sweeps_and_reports(user_module, tmp_path):
+    """A single difficulty knob is a common context: the sweep runs along it and the report draws it as curves."""
+    from safe_curricula.analysis.report import build_report
 
-    sys.path.insert(0, ".")  # sys.path is restored by the fixture
-    module = __import__(user_module)
-    line = CurriculumTask(space=ContextSpace(("goal",), Box((-1.5,), (1.5,))), target=Box((1.2,), (1.5,)))
-    with pytest.raises(Exception, match="needs contexts of at least 2 dimensions"):
-        EnvSpec.from_env("line", module.Slide, line)
+    env = f"{user_module}:make_line_spec"
+    for curriculum in ("scg", "spdl"):
+        run_dir, summary = train(env, curriculum, out=tmp_path / "runs", progress=False, **SMALL)
+        assert summary["env_steps"] == 2400
+    sweep = list(csv.DictReader((run_dir / "sweep.csv").open()))
+    goals = [float(row["goal"]) for row in sweep]
+    assert len(goals) == 125 and goals[0] == 1.2 and goals[-1] == 1.5 and list(sweep[0]) == ["goal", "success",
+                                                                                             "return", "cost", "length"]
+    report = build_report(tmp_path / "runs", tmp_path / "report", reps=20)
+    assert report.num_runs == 2
+    generalisation = [path for path in report.figures if path.name.endswith("-generalisation.png")]
+    assert len(generalisation) == 1 and generalisation[0].stat().st_size > 10_000
 
 
 PLUGIN = textwrap.dedent('''

@@ -177,7 +177,8 @@ def _subsample(points: np.ndarray) -> np.ndarray:
 
 
 def context_traces_figsize(num_dims: int) -> tuple[float, float]:
-    return 4.8 * num_dims, 4.0
+    """4.8 inches per dimension, but never narrower than the title (one-dimensional contexts)."""
+    return max(4.8 * num_dims, 8.0), 4.0
 
 
 def context_traces_figure(rows: Sequence[ProgressionRow], task: CurriculumTask) -> Figure:
@@ -224,8 +225,11 @@ def sweep_figure(rows: Sequence[tuple[Method, int, pd.DataFrame]], task: Curricu
     """Bird's-eye maps of the final policy over the target box: per-point median over seeds.
 
     ``rows`` are (method, number of seeds, table with the first two context dims and the
-    ``SWEEP_PANELS`` columns); each column shares one colour scale across methods.
+    ``SWEEP_PANELS`` columns); each column shares one colour scale across methods. A task with a
+    one-dimensional context has no map to draw: it gets :func:`sweep_curve_figure`.
     """
+    if task.space.dim == 1:
+        return sweep_curve_figure(rows, task)
     x_name, y_name = task.space.names[:2]
     low, high = task.target.low_array[:2], task.target.high_array[:2]
     aspect = float(max((high[0] - low[0]) / max(high[1] - low[1], 1e-9), 1.0))
@@ -246,6 +250,26 @@ def sweep_figure(rows: Sequence[tuple[Method, int, pd.DataFrame]], task: Curricu
         for j, (column, title, _) in enumerate(SWEEP_PANELS):
             figure.colorbar(meshes[column], ax=grid[:, j], location="bottom", shrink=0.8, aspect=30, label=title)
         figure.suptitle("Generalisation over the target box (final policy, median over seeds per point)",
+                        fontweight="bold")
+    return figure
+
+
+def sweep_curve_figure(rows: Sequence[tuple[Method, int, pd.DataFrame]], task: CurriculumTask) -> Figure:
+    """The sweep of a 1-D context: each ``SWEEP_PANELS`` column against the context, one line per method."""
+    name = task.space.names[0]
+    with rc_context(STYLE):
+        figure = Figure(figsize=(3 * 4.2 + 1.0, 3.8), layout="constrained")
+        panels = figure.subplots(1, len(SWEEP_PANELS), squeeze=False)[0]
+        for axes, (column, title, _) in zip(panels, SWEEP_PANELS):
+            for method, seeds, table in rows:
+                ordered = table.sort_values(name)
+                axes.plot(ordered[name], ordered[column], color=method.colour, lw=1.6,
+                          label=f"{method.label} ({seeds} seed{'' if seeds == 1 else 's'})")
+            if column == "success":
+                axes.set_ylim(-0.05, 1.05)
+            axes.set(xlabel=name, title=title)
+        panels[0].legend(fontsize=8)
+        figure.suptitle("Generalisation over the target range (final policy, median over seeds per point)",
                         fontweight="bold")
     return figure
 

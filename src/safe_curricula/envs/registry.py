@@ -58,12 +58,6 @@ class EnvSpec:
     eval_context_seed: int = 20250101
     num_eval_contexts: int = 20
 
-    def __post_init__(self) -> None:
-        if self.task.space.dim < 2:
-            raise ConfigError(f"env '{self.name}': the experiment loop needs contexts of at least 2 dimensions (its "
-                              "generalisation sweep and report maps span the first two); a 1-D context works with "
-                              "the curricula and CurriculumWrapper in your own loop")
-
     @classmethod
     def from_env(
         cls, name: str, make_env: Callable[..., Any], task: CurriculumTask, summary: str = "",

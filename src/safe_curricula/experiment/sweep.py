@@ -2,7 +2,8 @@
 
 The 20 fixed eval contexts say how often a policy succeeds; the sweep says *where*. It evaluates
 a 25 × 5 grid over the target's (g_x, g_y) box with the tolerance at the target's upper bound,
-one stochastic episode per point, as the paper's bird's-eye generalisation figures do. A run
+one stochastic episode per point, as the paper's bird's-eye generalisation figures do. A task with
+a one-dimensional context gets as many points along its one dimension. A run
 writes ``sweep.csv`` when it finishes; ``safe-curricula sweep`` adds it to runs finished before.
 """
 
@@ -32,8 +33,13 @@ SWEEP_STREAM = 1_000_003  # folded into the run's eval seed: the sweep's own ran
 
 
 def sweep_contexts(spec: EnvSpec) -> np.ndarray:
-    """``GRID`` points over the target box's first two dims; every other dim at its upper bound."""
+    """``GRID`` points over the target box's first two dims; every other dim at its upper bound.
+
+    A 1-D context space gets ``GRID``'s number of points along its dimension (the same cost).
+    """
     low, high = spec.task.target.low_array, spec.task.target.high_array
+    if spec.task.space.dim == 1:
+        return np.linspace(low[0], high[0], GRID[0] * GRID[1])[:, None]
     xs, ys = np.meshgrid(np.linspace(low[0], high[0], GRID[0]), np.linspace(low[1], high[1], GRID[1]), indexing="ij")
     contexts = np.tile(high, (xs.size, 1))
     contexts[:, 0], contexts[:, 1] = xs.ravel(), ys.ravel()
