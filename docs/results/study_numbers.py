@@ -20,6 +20,9 @@ method with other seeds too is not shown with more seeds than the others. Per me
   the particle curricula travel to the target;
 * the generalisation sweep (``sweep.csv``, 25 x 5 points over the target box): the mean over the
   points of the per-point median over seeds (the paper's bird's-eye figures), and per seed;
+* for the particle curricula, per seed: the iteration from which on at least half the particles
+  stayed in the target box, the largest and the final share in it, and whether they froze
+  (``safe_curricula.analysis.progress``, a window of 40 % of the snapshots);
 * wall time per run and in total, and the training throughput: env steps per second and the share
   of the time spent stepping the env, acting, updating the learner, the curriculum, evaluating.
 """
@@ -36,6 +39,8 @@ import numpy as np
 from safe_curricula.analysis.aggregate import estimate
 from safe_curricula.analysis.load import Run, load_runs, read_sweep
 from safe_curricula.analysis.methods import assign_methods, parse_merges, select_methods
+from safe_curricula.analysis.progress import IN_TARGET, ParticleProgress, run_progress
+from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.errors import UserError
 
 SOLVED = 0.95  # the success a seed needs, at zero target cost, to count as solving the task safely
@@ -125,6 +130,37 @@ def generalisation_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> 
               + " / ".join(f"{grid.mean():.2f}" for grid in grids))
 
 
+def settled_iteration(progress: ParticleProgress) -> int | None:
+    """The snapshot iteration from which on at least ``IN_TARGET`` of the particles stayed in the target box."""
+    outside = np.flatnonzero(progress.in_target < IN_TARGET)
+    if outside.size == 0:
+        return int(progress.iterations[0])
+    return int(progress.iterations[outside[-1] + 1]) if outside[-1] + 1 < len(progress.iterations) else None
+
+
+def particle_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> None:
+    """Where the particles went: a curriculum that never gets half its particles into the target box
+    trains the learner elsewhere, whatever its final evaluation says."""
+    rows = []
+    for label, runs in table.items():
+        cells = []
+        for s in seeds:
+            progress = run_progress(runs[s].path, curriculum_task(runs[s].env).target)
+            if progress is None:
+                break
+            settled = settled_iteration(progress)
+            cells.append(f"{settled if settled is not None else 'never'} / {progress.in_target.max():.2f} / "
+                         f"{progress.in_target[-1]:.2f} / {'froze' if progress.froze() else 'moving'}")
+        else:
+            rows.append(f"| {label} | " + " | ".join(cells) + " |")
+    if rows:
+        print(f"\nparticles per seed: iteration from which on >= {IN_TARGET:.0%} stayed in the target box / "
+              "largest share in it / share at the end / froze (40 % window)\n")
+        print("| method | " + " | ".join(f"seed {s}" for s in seeds) + " |")
+        print("|---|" + "---|" * len(seeds))
+        print("\n".join(rows))
+
+
 def time_table(table: dict[str, dict[int, Run]]) -> None:
     """Wall time and throughput of every finished run (all seeds: timing is not a comparison)."""
     print("\nwall time and training throughput, every finished run (this machine; runs shared its 2 cores)\n")
@@ -168,6 +204,7 @@ def main() -> None:
         per_seed_table(table, seeds)
         early_table(table, seeds)
         generalisation_table(table, seeds)
+        particle_table(table, seeds)
     time_table(table)
 
 
