@@ -2,13 +2,16 @@
 recomputed identically from the final checkpoint by ``safe-curricula sweep``."""
 
 import csv
+import shutil
 
 import numpy as np
 import pytest
 
 from safe_curricula.cli import main
 from safe_curricula.envs.registry import get_env_spec
-from safe_curricula.experiment.sweep import GRID, sweep_contexts
+from safe_curricula.errors import CheckpointError
+from safe_curricula.experiment import checkpoint as ckpt
+from safe_curricula.experiment.sweep import GRID, restore_final_curriculum, sweep_contexts
 
 
 @pytest.fixture(scope="module")
@@ -54,3 +57,19 @@ def test_a_run_without_checkpoint_is_named_and_left_alone(tmp_path, run_dir, cap
 def test_a_missing_directory_is_one_line(tmp_path, capsys):
     assert main(["sweep", str(tmp_path / "nope")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_a_runs_final_teacher_is_restored_from_its_checkpoint(train_tiny, tmp_path):
+    """What the probes of a finished run's teacher stand on: the curriculum exactly as it ended."""
+    scg_dir = train_tiny(3, "--curriculum", "scg")
+    cfg, spec, teacher = restore_final_curriculum(scg_dir)
+    saved = ckpt.load_checkpoint(scg_dir / "checkpoint")["curriculum"]
+    assert cfg.curriculum == "scg" and spec.name == "maze"
+    np.testing.assert_array_equal(teacher.particles, saved["particles"])
+    _, _, again = restore_final_curriculum(scg_dir)
+    np.testing.assert_array_equal(teacher.sample(8), again.sample(8))
+    other = tmp_path / scg_dir.name
+    shutil.copytree(scg_dir, other)
+    (other / "config.yaml").write_text((other / "config.yaml").read_text().replace("seed: 3", "seed: 4"))
+    with pytest.raises(CheckpointError, match="written by a different config"):
+        restore_final_curriculum(other)

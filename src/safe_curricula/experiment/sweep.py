@@ -17,6 +17,7 @@ from typing import Any
 import jax
 import numpy as np
 
+from safe_curricula.curricula import make_curriculum
 from safe_curricula.envs.registry import EnvSpec, get_env_spec
 from safe_curricula.errors import BadRunError, CheckpointError, RunLockedError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
@@ -94,13 +95,32 @@ def sweep_runs(root: Path, force: bool = False, progress: bool = True,
     return written, problems
 
 
-def restore_final_policy(run_dir: Path) -> tuple[RunConfig, EnvSpec, Any, Any, float]:
-    """A finished run's config, env spec, learner, final learner state (from its checkpoint) and γ."""
-    run_dir = Path(run_dir)
+def _final_checkpoint(run_dir: Path) -> tuple[RunConfig, dict[str, Any]]:
+    """A run's config and its last checkpoint, refused if another config wrote the checkpoint."""
     cfg = read_run_config(run_dir / "config.yaml")
     payload = ckpt.load_checkpoint(run_dir / "checkpoint")
     if payload.get("config_digest") != cfg.digest():
         raise CheckpointError(f"checkpoint in '{run_dir}' was written by a different config")
+    return cfg, payload
+
+
+def restore_final_curriculum(run_dir: Path) -> tuple[RunConfig, EnvSpec, Any]:
+    """A run's config, env spec and curriculum as its last checkpoint left it (probes of a teacher)."""
+    run_dir = Path(run_dir)
+    cfg, payload = _final_checkpoint(run_dir)
+    spec = get_env_spec(cfg.env)
+    curriculum = make_curriculum(cfg.curriculum, spec.task, seeds_for(cfg.seed)["curriculum"], cfg.curriculum_params)
+    try:
+        curriculum.load_state_dict(payload["curriculum"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CheckpointError(f"checkpoint in '{run_dir}' has no usable curriculum state ({exc})") from None
+    return cfg, spec, curriculum
+
+
+def restore_final_policy(run_dir: Path) -> tuple[RunConfig, EnvSpec, Any, Any, float]:
+    """A finished run's config, env spec, learner, final learner state (from its checkpoint) and γ."""
+    run_dir = Path(run_dir)
+    cfg, payload = _final_checkpoint(run_dir)
     spec = get_env_spec(cfg.env)
     learner_cfg = learner_config(cfg.learner, cfg.learner_params)
     probe = spec.make_vector(1, seed=0, **cfg.env_params)

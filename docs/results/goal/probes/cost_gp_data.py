@@ -17,21 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
-from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.gp import ExactGP
-from safe_curricula.envs.registry import get_env_spec
-from safe_curricula.experiment import checkpoint as ckpt
-from safe_curricula.experiment.config import read_run_config, seeds_for
+from safe_curricula.experiment.sweep import restore_final_curriculum
 
 CLIPS = (None, 10.0, 3.0)
 REFITS = 3  # fit() takes a few Adam steps from the current hyper-parameters; a fresh GP needs several
 
 
 def main(run_dir: Path) -> None:
-    cfg = read_run_config(run_dir / "config.yaml")
-    spec = get_env_spec(cfg.env)
-    teacher = make_curriculum(cfg.curriculum, spec.task, seeds_for(cfg.seed)["curriculum"], cfg.curriculum_params)
-    teacher.load_state_dict(ckpt.load_checkpoint(run_dir / "checkpoint")["curriculum"])
+    cfg, spec, teacher = restore_final_curriculum(run_dir)
     if getattr(teacher, "gp_cost", None) is None:
         sys.exit(f"{cfg.curriculum} has no cost GP")
     data = teacher.failures.concat(teacher.buffer.real())

@@ -16,19 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.interpolation import frontier_fractions
 from safe_curricula.curricula.ot import ot_displacement
-from safe_curricula.envs.registry import get_env_spec
-from safe_curricula.experiment import checkpoint as ckpt
-from safe_curricula.experiment.config import read_run_config, seeds_for
+from safe_curricula.experiment.sweep import restore_final_curriculum
 
 
 def main(run_dir: Path) -> None:
-    cfg = read_run_config(run_dir / "config.yaml")
-    spec = get_env_spec(cfg.env)
-    teacher = make_curriculum(cfg.curriculum, spec.task, seeds_for(cfg.seed)["curriculum"], cfg.curriculum_params)
-    teacher.load_state_dict(ckpt.load_checkpoint(run_dir / "checkpoint")["curriculum"])
+    _, spec, teacher = restore_final_curriculum(run_dir)
     particles = teacher.particles
     print(f"particles: median {np.round(np.median(particles, 0), 2)}, 10% {np.round(np.quantile(particles, 0.1, 0), 2)}, "
           f"90% {np.round(np.quantile(particles, 0.9, 0), 2)}; in target box {spec.task.target.contains(particles).mean():.2f}")
