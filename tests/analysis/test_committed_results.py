@@ -1,11 +1,14 @@
-"""The committed Safety-Maze study report agrees with the committed run summaries.
+"""The committed study reports (Safety-Maze, Safety-Goal) agree with the committed run summaries.
 
 The median table is recomputed here from ``summary.json`` files alone (json + numpy, none of the
-report code), so a report regenerated from other runs, or edited by hand, fails this test.
+report code), so a report regenerated from other runs, or edited by hand, fails this test. A
+study still running (Goal) has more runs committed than its report covers: the report's scope line
+says which seeds it covers, and only those are compared.
 """
 
 import json
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -14,16 +17,40 @@ import yaml
 
 
 ROOT = Path(__file__).resolve().parents[2]
-STUDY = ROOT / "docs" / "results" / "maze"
-#: The report's methods: label -> the (curriculum, revision) pairs whose runs it aggregates, written
-#: out by hand (the report gets them from ``--merge``): SCG is ``scg`` revision 2, whose runs were
-#: made under the name ``scg_gated``; SCG-Exact is ``scg`` before revision 1 and ``scg_exact``.
-REPORTED = {
+
+
+@dataclass(frozen=True)
+class Study:
+    """A committed study: its directory, its report's methods and every run's env-step budget.
+
+    ``reported``: label -> the (curriculum, revision) pairs whose runs the report aggregates,
+    written out by hand (the report gets them from ``--merge`` and the revision labels).
+    """
+
+    name: str
+    reported: dict[str, list[tuple[str, int]]]
+    budget: int
+
+    @property
+    def path(self) -> Path:
+        return ROOT / "docs" / "results" / self.name
+
+
+#: Maze: SCG is ``scg`` revision 2, whose runs were made under the name ``scg_gated``; SCG-Exact is
+#: ``scg`` before revision 1 and ``scg_exact``. Goal: SCG and NaiveSafeCURROT ran at their current
+#: revisions (2 and 1) under their own names.
+MAZE = Study("maze", {
     "SCG": [("scg_gated", 0)], "CRT": [("currot", 0)], "NSCRT": [("naive_safe_currot", 1)],
     "CRT4C": [("currot4cost", 0)], "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)],
     "SPDL": [("spdl", 0)], "GoalGAN": [("goal_gan", 0)], "Uniform": [("uniform", 0)],
     "SCG-Exact": [("scg", 0), ("scg_exact", 0)], "SCG-Reference": [("scg_reference", 0)],
-}
+}, budget=2_000_000)
+GOAL = Study("goal", {
+    "SCG": [("scg", 2)], "CRT": [("currot", 0)], "NSCRT": [("naive_safe_currot", 1)], "CRT4C": [("currot4cost", 0)],
+    "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)], "SPDL": [("spdl", 0)],
+    "GoalGAN": [("goal_gan", 0)],
+}, budget=1_500_000)
+STUDIES = pytest.mark.parametrize("study", [MAZE, GOAL], ids=lambda study: study.name)
 SUMMARY_KEYS = {  # report column -> summary.json entry
     "success": ("final_eval", "stochastic", "success"),
     "return": ("final_eval", "stochastic", "return"),
@@ -34,19 +61,19 @@ SUMMARY_KEYS = {  # report column -> summary.json entry
 }
 
 
-def _report_seeds() -> list[int]:
+def _report_seeds(study: Study) -> list[int]:
     """The seeds the committed report covers, from its scope line."""
-    match = re.search(r"finished runs; seeds ([\d, ]+)", (STUDY / "report" / "report.md").read_text())
+    match = re.search(r"finished runs; seeds ([\d, ]+)", (study.path / "report" / "report.md").read_text())
     assert match, "report.md does not state its seeds"
     return [int(seed) for seed in match.group(1).split(",")]
 
 
-def _summaries() -> dict[str, list[dict]]:
-    """The committed summaries of the report's seeds, per reported method (``REPORTED``)."""
-    seeds = _report_seeds()
-    method_of = {pair: label for label, pairs in REPORTED.items() for pair in pairs}
+def _summaries(study: Study) -> dict[str, list[dict]]:
+    """The committed summaries of the report's seeds, per reported method (``study.reported``)."""
+    seeds = _report_seeds(study)
+    method_of = {pair: label for label, pairs in study.reported.items() for pair in pairs}
     by_method: dict[str, list[dict]] = {}
-    for path in sorted((STUDY / "runs").glob("*/summary.json")):
+    for path in sorted((study.path / "runs").glob("*/summary.json")):
         summary = json.loads(path.read_text())
         config = yaml.safe_load((path.parent / "config.yaml").read_text())
         label = method_of.get((summary["curriculum"], int(config.get("curriculum_revision") or 0)))
@@ -72,11 +99,12 @@ def _lookup(summary: dict, keys: tuple[str, ...]) -> float:
     return float(summary)
 
 
-def test_the_median_table_matches_the_committed_summaries():
-    by_method = _summaries()
-    assert set(by_method) == set(REPORTED), sorted(by_method)
-    header, rows = _median_table((STUDY / "report" / "report.md").read_text())
-    assert set(rows) == set(REPORTED)
+@STUDIES
+def test_the_median_table_matches_the_committed_summaries(study):
+    by_method = _summaries(study)
+    assert set(by_method) == set(study.reported), sorted(by_method)
+    header, rows = _median_table((study.path / "report" / "report.md").read_text())
+    assert set(rows) == set(study.reported)
     for label, summaries in by_method.items():
         row = dict(zip(header, rows[label]))
         zero_cost = sum(_lookup(s, SUMMARY_KEYS["cost"]) == 0 for s in summaries)
@@ -87,23 +115,26 @@ def test_the_median_table_matches_the_committed_summaries():
             assert row[column] == expected, (label, column)
 
 
-def test_every_method_has_every_reported_seed_once_and_the_full_budget():
-    by_method, expected = _summaries(), _report_seeds()
+@STUDIES
+def test_every_method_has_every_reported_seed_once_and_the_full_budget(study):
+    by_method, expected = _summaries(study), _report_seeds(study)
     seeds = {name: sorted(s["seed"] for s in summaries) for name, summaries in by_method.items()}
     assert all(found == expected for found in seeds.values()), seeds
-    assert all(s["env_steps"] == 2_000_000 for summaries in by_method.values() for s in summaries)
+    assert all(s["env_steps"] == study.budget for summaries in by_method.values() for s in summaries)
 
 
+@STUDIES
 @pytest.mark.parametrize("name", ["report.html", "report.md", "final_metrics.csv"])
-def test_the_report_files_are_committed(name):
-    assert (STUDY / "report" / name).is_file()
+def test_the_report_files_are_committed(study, name):
+    assert (study.path / "report" / name).is_file()
 
 
-def test_the_page_embeds_every_committed_figure():
-    figures = sorted((STUDY / "report").glob("*.png"))
-    expected = {f"maze-{m}.png" for m in ("success", "return", "cost", "cv_regret", "cv_regret_reference",
+@STUDIES
+def test_the_page_embeds_every_committed_figure(study):
+    figures = sorted((study.path / "report").glob("*.png"))
+    expected = {f"{study.name}-{m}.png" for m in ("success", "return", "cost", "cv_regret", "cv_regret_reference",
                                           "cv_regret_eval", "final", "progression", "generalisation")}
     assert expected <= {f.name for f in figures}
     assert all(f.stat().st_size > 10_000 for f in figures)
-    page = (STUDY / "report" / "report.html").read_text()
+    page = (study.path / "report" / "report.html").read_text()
     assert len(re.findall(r"data:image/png;base64,", page)) == len(figures)
