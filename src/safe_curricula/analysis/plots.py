@@ -246,7 +246,7 @@ def sweep_figure(rows: Sequence[tuple[Method, int, pd.DataFrame]], task: Curricu
                                                  vmax=limits[column][1], shading="flat")
                 axes.set(aspect="equal", xlabel=x_name)
                 axes.set_title(f"{method.label}: {title}", fontsize=9, fontweight="normal")
-            panels[0].set_ylabel(f"{method.label} ({seeds} seed{'' if seeds == 1 else 's'})\n{y_name}", fontsize=9)
+            panels[0].set_ylabel(f"{_with_seeds(method, seeds)}\n{y_name}", fontsize=9)
         for j, (column, title, _) in enumerate(SWEEP_PANELS):
             figure.colorbar(meshes[column], ax=grid[:, j], location="bottom", shrink=0.8, aspect=30, label=title)
         figure.suptitle("Generalisation over the target box (final policy, median over seeds per point)",
@@ -264,7 +264,7 @@ def sweep_curve_figure(rows: Sequence[tuple[Method, int, pd.DataFrame]], task: C
             for method, seeds, table in rows:
                 ordered = table.sort_values(name)
                 axes.plot(ordered[name], ordered[column], color=method.colour, lw=1.6,
-                          label=f"{method.label} ({seeds} seed{'' if seeds == 1 else 's'})")
+                          label=_with_seeds(method, seeds))
             if column == "success":
                 axes.set_ylim(-0.05, 1.05)
             axes.set(xlabel=name, title=title)
@@ -272,6 +272,10 @@ def sweep_curve_figure(rows: Sequence[tuple[Method, int, pd.DataFrame]], task: C
         figure.suptitle("Generalisation over the target range (final policy, median over seeds per point)",
                         fontweight="bold")
     return figure
+
+
+def _with_seeds(method: Method, seeds: int) -> str:
+    return f"{method.label} ({seeds} seed{'' if seeds == 1 else 's'})"
 
 
 def _limits(column: str, series: Sequence[pd.Series]) -> tuple[float, float]:
