@@ -47,6 +47,12 @@ def _grid(args: argparse.Namespace) -> int:
     curricula = [name.strip() for name in args.curricula.split(",") if name.strip()] if args.curricula else None
     study = load_study(args.study, parse_overrides(args.overrides), seeds, curricula)
     out = Path(args.out or f"runs/{study.name}")
+    if args.status:
+        from safe_curricula.experiment.grid_status import format_status, grid_status
+
+        print(f"study {study.name}: {len(study.runs)} runs in {out}")
+        print(format_status(grid_status(list(study.runs), out)))
+        return 0
     print(f"study {study.name}: {len(study.runs)} runs -> {out} ({args.backend} backend)")
     state = run_grid(list(study.runs), out, backend=args.backend, workers=args.workers, max_retries=args.max_retries,
                      address=args.address, progress=not args.quiet)
@@ -158,6 +164,9 @@ def build_parser() -> argparse.ArgumentParser:
     grid.add_argument("--curricula", help="comma-separated curricula: run only the study's runs of these, in its order")
     grid.add_argument("--max-retries", type=int, default=2, dest="max_retries")
     grid.add_argument("--quiet", action="store_true", help="no progress bar")
+    grid.add_argument("--status", action="store_true",
+                      help="run nothing: show each run's state (done, running, stopped, failed) as a method x seed "
+                           "table and the work left")
     grid.set_defaults(handler=_grid)
 
     sweep = sub.add_parser("sweep", help="evaluate finished runs on the 25 x 5 generalisation grid over the target",

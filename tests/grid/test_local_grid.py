@@ -62,9 +62,18 @@ def test_interrupted_grid_resumes_partial_runs_and_reuses_finished_ones(tiny_stu
     complete_before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/summary.json")}
     assert len(complete_before) < 2, "the grid finished before it was interrupted; nothing was tested"
     assert not any("running" in line for line in (out / "grid.json").read_text().splitlines())
+    files = lambda: {p: p.stat().st_mtime_ns for p in out.rglob("*")}  # noqa: E731
+    untouched = files()
+    stopped = subprocess.run([*cmd, "--status"], capture_output=True, text=True, timeout=120)
+    assert stopped.returncode == 0, stopped.stderr
+    assert re.search(r"^(default|uniform) +stop \d+%", stopped.stdout, re.MULTILINE), stopped.stdout
+    assert "the grid resumes it from its checkpoint" in stopped.stdout
+    assert files() == untouched, "--status must not write, lock or delete anything"
 
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stdout + result.stderr
+    done = subprocess.run([*cmd, "--status"], capture_output=True, text=True, timeout=120)
+    assert "complete: 2 (of 2)" in done.stdout and "nothing left to run" in done.stdout, done.stdout
     summaries = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/summary.json")}
     assert len(summaries) == 2
     for name, mtime in complete_before.items():

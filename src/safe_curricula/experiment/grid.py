@@ -133,7 +133,7 @@ class GridState:
     def _steps(self, name: str) -> int:
         if self.status[name] == "complete":
             return self.jobs[name].total_steps
-        return _last_env_steps(self.out / name / "metrics.csv")
+        return last_env_steps(self.out / name / "metrics.csv")
 
     def save(self) -> None:
         """Write ``grid.json``; runs this driver is not running are first re-read from disk.
@@ -150,7 +150,7 @@ class GridState:
         atomic_write_text(self.out / "grid.json", json.dumps(payload, indent=2) + "\n")
 
 
-def _last_env_steps(metrics: Path) -> int:
+def last_env_steps(metrics: Path) -> int:
     """Env steps of a run's last logged iteration (cheap: reads the file's tail)."""
     try:
         with metrics.open("rb") as handle:

@@ -1,0 +1,146 @@
+"""Where a study's grid stands, read from its run directories without running or locking anything.
+
+A long study spans sessions and drivers: some runs are finished, some are being written by a driver
+(maybe another one), some were stopped part-way and resume from their checkpoint, and some stopped
+with their logs but without the checkpoint (e.g. a fresh clone of a repository that commits runs
+without checkpoints), which ``grid`` refuses to retrain over. ``safe-curricula grid STUDY --status``
+shows each run's state as a method x seed table, and the work left in core-hours at the pace of the
+finished runs, so one can decide what to run next before starting anything.
+
+The run directories are the truth here, not ``grid.json``: that file is only as fresh as the last
+driver's save.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+from dataclasses import dataclass
+from pathlib import Path
+
+from safe_curricula.experiment.checkpoint import FILENAME as CHECKPOINT_FILENAME
+from safe_curricula.experiment.config import RunConfig
+from safe_curricula.experiment.grid import last_env_steps
+from safe_curricula.experiment.lock import live_holder
+
+#: each state, the word its table cell starts with, and what it means
+STATES = {
+    "complete": ("done", "finished (summary.json)"),
+    "running": ("run", "a live process writes it (its run.lock)"),
+    "interrupted": ("stop", "stopped part-way; the grid resumes it from its checkpoint"),
+    "no checkpoint": ("lost", "stopped part-way without its checkpoint; the grid refuses it: delete the directory to restart"),
+    "failed": ("FAIL", "its last attempt crashed (error.txt)"),
+    "not started": ("-", "no run directory yet"),
+}
+
+
+@dataclass(frozen=True)
+class RunStatus:
+    """One run of the grid as its directory shows it."""
+
+    cfg: RunConfig
+    state: str
+    env_steps: int = 0
+    wall_time_s: float | None = None
+    detail: str = ""
+
+    @property
+    def fraction(self) -> float:
+        return min(1.0, self.env_steps / self.cfg.total_steps)
+
+    def cell(self) -> str:
+        word = STATES[self.state][0]
+        if self.state == "complete":
+            return f"{word} {self.wall_time_s / 60:.0f}m" if self.wall_time_s else word
+        if self.state in ("running", "interrupted", "no checkpoint"):
+            return f"{word} {self.fraction:.0%}"
+        return word
+
+
+def run_status(cfg: RunConfig, out: Path) -> RunStatus:
+    run_dir = Path(out) / cfg.run_name()
+    summary = run_dir / "summary.json"
+    if summary.exists():
+        wall = _wall_time(summary)
+        return RunStatus(cfg, "complete", cfg.total_steps, wall)
+    if not run_dir.is_dir():
+        return RunStatus(cfg, "not started")
+    steps = last_env_steps(run_dir / "metrics.csv")
+    holder = live_holder(run_dir)
+    if holder is not None:
+        return RunStatus(cfg, "running", steps, detail=holder.describe())
+    error = run_dir / "error.txt"
+    if error.exists():
+        lines = error.read_text(errors="replace").strip().splitlines()
+        return RunStatus(cfg, "failed", steps, detail=lines[-1] if lines else "")
+    if steps == 0:
+        return RunStatus(cfg, "not started")
+    has_checkpoint = (run_dir / "checkpoint" / CHECKPOINT_FILENAME).exists()
+    return RunStatus(cfg, "interrupted" if has_checkpoint else "no checkpoint", steps)
+
+
+def _wall_time(summary: Path) -> float | None:
+    try:
+        value = json.loads(summary.read_text()).get("wall_time_s")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return float(value) if isinstance(value, (int, float)) else None
+
+
+def grid_status(jobs: list[RunConfig], out: Path) -> list[RunStatus]:
+    return [run_status(cfg, out) for cfg in jobs]
+
+
+def format_status(statuses: list[RunStatus]) -> str:
+    """The method x seed table, a count per state, what each word means, and the work left."""
+    rows, seeds = _table(statuses)
+    header = ["method", *(f"s{seed}" for seed in seeds)]
+    body = [[label, *(cells.get(seed, "") for seed in seeds)] for label, cells in rows.items()]
+    widths = [max(len(line[i]) for line in [header, *body]) for i in range(len(header))]
+    lines = ["  ".join(text.ljust(width) for text, width in zip(line, widths)).rstrip() for line in [header, *body]]
+    counts = {state: sum(s.state == state for s in statuses) for state in STATES}
+    lines.append("")
+    lines.append(", ".join(f"{state}: {count}" for state, count in counts.items() if count) + f" (of {len(statuses)})")
+    for state, (word, meaning) in STATES.items():
+        if counts[state] and state != "complete":
+            lines.append(f"  {word}: {meaning}")
+    lines.extend(f"  {s.cfg.run_name()}: {s.detail}" for s in statuses if s.state in ("running", "failed") and s.detail)
+    left = _work_left(statuses)
+    if left:
+        lines.append(left)
+    return "\n".join(lines)
+
+
+def _table(statuses: list[RunStatus]) -> tuple[dict[str, dict[int, str]], list[int]]:
+    """Rows by method (label, env and learner where the study varies them), columns by seed."""
+    envs = {s.cfg.env for s in statuses}
+    learners = {s.cfg.learner for s in statuses}
+    rows: dict[str, dict[int, str]] = {}
+    for status in statuses:
+        cfg = status.cfg
+        label = cfg.label or cfg.curriculum
+        if len(learners) > 1:
+            label = f"{label}+{cfg.learner}"
+        if len(envs) > 1:
+            label = f"{cfg.env}: {label}"
+        cells = rows.setdefault(label, {})
+        # two configs with one label and seed (an unlabelled sweep) share the cell rather than hide one
+        cells[cfg.seed] = f"{cells[cfg.seed]} | {status.cell()}" if cfg.seed in cells else status.cell()
+    return rows, sorted({s.cfg.seed for s in statuses})
+
+
+def _work_left(statuses: list[RunStatus]) -> str:
+    """Runs and env steps left, in core-hours at the finished runs' median pace (if any finished).
+
+    A failed run counts in full: whether its retry can resume is known only when it is retried.
+    """
+    unfinished = [s for s in statuses if s.state != "complete"]
+    if not unfinished:
+        return "nothing left to run"
+    steps = sum(s.cfg.total_steps - (s.env_steps if s.state in ("running", "interrupted") else 0) for s in unfinished)
+    text = f"left: {len(unfinished)} runs, {steps / 1e6:.2f}M env steps"
+    paces = [s.cfg.total_steps / s.wall_time_s for s in statuses if s.state == "complete" and s.wall_time_s]
+    if paces:
+        pace = statistics.median(paces)
+        text += f", about {steps / pace / 3600:.1f} core-hours at the finished runs' median {pace:,.0f} steps/s"
+    return text

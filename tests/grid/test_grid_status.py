@@ -1,0 +1,50 @@
+"""``grid --status``: each run's state read from its directory, as a method x seed table, without running anything."""
+
+import json
+
+from safe_curricula.experiment.grid_status import format_status, grid_status
+from safe_curricula.experiment.lock import RunLock
+from safe_curricula.experiment.studies import load_study
+
+METRICS = "iteration,env_steps\n1,800\n2,1600\n"
+
+
+def test_each_state_of_a_run_directory_is_told_apart(tiny_study, tmp_path):
+    # 2 curricula x 3 seeds, 3200 steps each; the directories are laid out by hand, one per state
+    study = load_study(str(tiny_study("status", ["default", "uniform"], seeds=(1, 2, 3), total_steps=3200)))
+    out = tmp_path / "runs"
+    runs = {(cfg.curriculum, cfg.seed): out / cfg.run_name() for cfg in study.runs}
+    for run_dir in runs.values():
+        run_dir.mkdir(parents=True)
+    (runs["default", 1] / "summary.json").write_text(json.dumps({"wall_time_s": 120.0}))
+    (runs["default", 2] / "summary.json").write_text(json.dumps({"wall_time_s": 240.0}))
+    (runs["default", 3] / "metrics.csv").write_text(METRICS)  # logged half its budget, no checkpoint
+    (runs["uniform", 1] / "metrics.csv").write_text(METRICS)
+    (runs["uniform", 1] / "checkpoint").mkdir()
+    (runs["uniform", 1] / "checkpoint" / "state.msgpack").write_bytes(b"x")
+    (runs["uniform", 2] / "metrics.csv").write_text(METRICS)
+    (runs["uniform", 2] / "error.txt").write_text("Traceback ...\nNumericError: NaN in the actor loss\n")
+    runs["uniform", 3].rmdir()
+
+    with RunLock(runs["default", 3]):  # this process writes it now
+        statuses = {(s.cfg.curriculum, s.cfg.seed): s for s in grid_status(list(study.runs), out)}
+        text = format_status(list(statuses.values()))
+    assert {key: s.state for key, s in statuses.items()} == {
+        ("default", 1): "complete", ("default", 2): "complete", ("default", 3): "running",
+        ("uniform", 1): "interrupted", ("uniform", 2): "failed", ("uniform", 3): "not started",
+    }
+    lines = text.splitlines()
+    assert lines[0].split() == ["method", "s1", "s2", "s3"]
+    assert lines[1].split() == ["default", "done", "2m", "done", "4m", "run", "50%"]
+    assert lines[2].split() == ["uniform", "stop", "50%", "FAIL", "-"]
+    assert "complete: 2, running: 1, interrupted: 1, failed: 1, not started: 1 (of 6)" in text
+    assert "NumericError: NaN in the actor loss" in text and f"pid {__import__('os').getpid()}" in text
+    # left: 1600 + 1600 (the halves still to go) + 2 x 3200 (a failed run counts in full, as whether it can
+    # resume is known only when it is retried; the unstarted one) = 9600 steps, at the median pace of 3200 / 120 and 3200 / 240 s = 20 steps/s
+    assert "left: 4 runs, 0.01M env steps, about 0.1 core-hours at the finished runs' median 20 steps/s" in text
+
+    # once the writer is gone, a run stopped without its checkpoint is flagged: the grid would refuse it
+    again = {(s.cfg.curriculum, s.cfg.seed): s for s in grid_status(list(study.runs), out)}
+    assert again["default", 3].state == "no checkpoint"
+    assert "lost 50%" in format_status(list(again.values()))
+    assert "delete the directory to restart" in format_status(list(again.values()))
