@@ -47,12 +47,16 @@ def _grid(args: argparse.Namespace) -> int:
     curricula = [name.strip() for name in args.curricula.split(",") if name.strip()] if args.curricula else None
     study = load_study(args.study, parse_overrides(args.overrides), seeds, curricula)
     out = Path(args.out or f"runs/{study.name}")
-    if args.status:
-        from safe_curricula.experiment.grid_status import format_status, grid_status
+    if args.status or args.restart_lost:
+        from safe_curricula.experiment.grid_status import delete_lost_runs, format_status, grid_status
 
-        print(f"study {study.name}: {len(study.runs)} runs in {out}")
-        print(format_status(grid_status(list(study.runs), out)))
-        return 0
+        statuses = grid_status(list(study.runs), out)
+        if args.status:
+            print(f"study {study.name}: {len(study.runs)} runs in {out}")
+            print(format_status(statuses))
+            return 0
+        for name in delete_lost_runs(statuses, out):
+            print(f"deleted {out / name}: it stopped without its checkpoint; it trains again from the start")
     print(f"study {study.name}: {len(study.runs)} runs -> {out} ({args.backend} backend)")
     state = run_grid(list(study.runs), out, backend=args.backend, workers=args.workers, max_retries=args.max_retries,
                      address=args.address, progress=not args.quiet)
@@ -164,6 +168,9 @@ def build_parser() -> argparse.ArgumentParser:
     grid.add_argument("--curricula", help="comma-separated curricula: run only the study's runs of these, in its order")
     grid.add_argument("--max-retries", type=int, default=2, dest="max_retries")
     grid.add_argument("--quiet", action="store_true", help="no progress bar")
+    grid.add_argument("--restart-lost", action="store_true", dest="restart_lost",
+                      help="first delete the runs stopped without their checkpoint (their logs cannot be continued), "
+                           "so they train again from the start")
     grid.add_argument("--status", action="store_true",
                       help="run nothing: show each run's state (done, running, stopped, failed) as a method x seed "
                            "table and the work left")

@@ -1,6 +1,7 @@
 """``grid --status``: each run's state read from its directory, as a method x seed table, without running anything."""
 
 import json
+import shutil
 
 from safe_curricula.experiment.grid_status import format_status, grid_status
 from safe_curricula.experiment.lock import RunLock
@@ -19,10 +20,10 @@ def test_each_state_of_a_run_directory_is_told_apart(tiny_study, tmp_path):
     (runs["default", 1] / "summary.json").write_text(json.dumps({"wall_time_s": 120.0}))
     (runs["default", 2] / "summary.json").write_text(json.dumps({"wall_time_s": 240.0}))
     (runs["default", 3] / "metrics.csv").write_text(METRICS)  # logged half its budget, no checkpoint
-    (runs["uniform", 1] / "metrics.csv").write_text(METRICS)
-    (runs["uniform", 1] / "checkpoint").mkdir()
-    (runs["uniform", 1] / "checkpoint" / "state.msgpack").write_bytes(b"x")
-    (runs["uniform", 2] / "metrics.csv").write_text(METRICS)
+    for seed in (1, 2):  # logged half, checkpointed; the second one's last attempt crashed
+        (runs["uniform", seed] / "metrics.csv").write_text(METRICS)
+        (runs["uniform", seed] / "checkpoint").mkdir()
+        (runs["uniform", seed] / "checkpoint" / "state.msgpack").write_bytes(b"x")
     (runs["uniform", 2] / "error.txt").write_text("Traceback ...\nNumericError: NaN in the actor loss\n")
     runs["uniform", 3].rmdir()
 
@@ -48,3 +49,25 @@ def test_each_state_of_a_run_directory_is_told_apart(tiny_study, tmp_path):
     assert again["default", 3].state == "no checkpoint"
     assert "lost 50%" in format_status(list(again.values()))
     assert "delete the directory to restart" in format_status(list(again.values()))
+
+
+def test_restart_lost_retrains_a_run_stopped_without_its_checkpoint(tiny_study, tmp_path, capsys):
+    from safe_curricula.cli import main
+
+    study_file = str(tiny_study("lost", ["default"], total_steps=1600))
+    out = tmp_path / "runs"
+    grid = ["grid", study_file, "--out", str(out), "--workers", "1", "--quiet"]
+    assert main(grid) == 0
+    (run_dir,) = [p for p in out.iterdir() if p.is_dir()]
+    # as in a fresh clone of a repository that commits runs without checkpoints
+    (run_dir / "summary.json").unlink()
+    shutil.rmtree(run_dir / "checkpoint")
+    assert main([*grid, "--max-retries", "0"]) == 1
+    refused = capsys.readouterr().out
+    assert "checkpoint is missing" in refused and "--restart-lost" in refused
+    assert main([*grid, "--status"]) == 0
+    assert "lost 100%" in capsys.readouterr().out
+    assert main([*grid, "--restart-lost"]) == 0
+    printed = capsys.readouterr().out
+    assert f"deleted {out / run_dir.name}" in printed and "complete: 1/1" in printed
+    assert (run_dir / "summary.json").exists() and not (run_dir / "error.txt").exists()

@@ -14,6 +14,7 @@ driver's save.
 from __future__ import annotations
 
 import json
+import shutil
 import statistics
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,7 @@ from safe_curricula.experiment.checkpoint import FILENAME as CHECKPOINT_FILENAME
 from safe_curricula.experiment.config import RunConfig
 from safe_curricula.experiment.grid import last_env_steps
 from safe_curricula.experiment.lock import live_holder
+from safe_curricula.experiment.train import checkpoint_lost
 
 #: each state, the word its table cell starts with, and what it means
 STATES = {
@@ -30,7 +32,7 @@ STATES = {
     "interrupted": ("stop", "stopped part-way; the grid resumes it from its checkpoint"),
     "no checkpoint": ("lost", "stopped part-way without its checkpoint; the grid refuses it: delete the directory to restart"),
     "failed": ("FAIL", "its last attempt crashed (error.txt)"),
-    "not started": ("-", "no run directory yet"),
+    "not started": ("-", "nothing to continue: no run directory, or stopped before its first checkpoint"),
 }
 
 
@@ -69,14 +71,15 @@ def run_status(cfg: RunConfig, out: Path) -> RunStatus:
     holder = live_holder(run_dir)
     if holder is not None:
         return RunStatus(cfg, "running", steps, detail=holder.describe())
+    if checkpoint_lost(run_dir, cfg):  # before "failed": the grid's retries fail on exactly this
+        return RunStatus(cfg, "no checkpoint", steps)
     error = run_dir / "error.txt"
     if error.exists():
         lines = error.read_text(errors="replace").strip().splitlines()
         return RunStatus(cfg, "failed", steps, detail=lines[-1] if lines else "")
-    if steps == 0:
-        return RunStatus(cfg, "not started")
-    has_checkpoint = (run_dir / "checkpoint" / CHECKPOINT_FILENAME).exists()
-    return RunStatus(cfg, "interrupted" if has_checkpoint else "no checkpoint", steps)
+    if not (run_dir / "checkpoint" / CHECKPOINT_FILENAME).exists():
+        return RunStatus(cfg, "not started")  # stopped before its first checkpoint: it starts over
+    return RunStatus(cfg, "interrupted", steps)
 
 
 def _wall_time(summary: Path) -> float | None:
@@ -89,6 +92,18 @@ def _wall_time(summary: Path) -> float | None:
 
 def grid_status(jobs: list[RunConfig], out: Path) -> list[RunStatus]:
     return [run_status(cfg, out) for cfg in jobs]
+
+
+def delete_lost_runs(statuses: list[RunStatus], out: Path) -> list[str]:
+    """Delete the directories of runs stopped without their checkpoint, so the grid trains them again.
+
+    Their logs cannot be continued (the learner's state is gone), and ``grid`` refuses to retrain over
+    them on its own. Only on request (``grid --restart-lost``): it deletes logs.
+    """
+    lost = [s.cfg.run_name() for s in statuses if s.state == "no checkpoint"]
+    for name in lost:
+        shutil.rmtree(Path(out) / name)
+    return lost
 
 
 def format_status(statuses: list[RunStatus]) -> str:

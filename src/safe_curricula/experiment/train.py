@@ -376,18 +376,26 @@ def _train_locked(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool) -
     return trainer.run()
 
 
-def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
-    """Resume of a run without checkpoint: fine if it never reached one (nothing to lose, start over).
+def checkpoint_lost(run_dir: Path, cfg: RunConfig) -> bool:
+    """True if the run logged past its first checkpoint but the checkpoint is not there.
 
     The first checkpoint follows the evaluation of iteration ``eval_every``, whose metrics row is
     already written, so a run killed during that evaluation has ``eval_every`` rows and no
-    checkpoint yet. A run that logged more must have written one; if it is missing, refuse rather
-    than silently retrain over checkpointed work.
+    checkpoint yet. A run that logged more must have written one.
     """
+    if (run_dir / "checkpoint" / ckpt.FILENAME).exists():
+        return False
     metrics = run_dir / "metrics.csv"
-    logged = CsvLog(metrics).rows if metrics.exists() else 0
-    if logged > cfg.eval_every:
-        raise CheckpointError(f"cannot resume '{run_dir}': its checkpoint is missing; delete the directory to restart")
+    return (CsvLog(metrics).rows if metrics.exists() else 0) > cfg.eval_every
+
+
+def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
+    """Resume of a run without checkpoint: fine if it never reached one (nothing to lose, start over).
+
+    If it did (:func:`checkpoint_lost`), refuse rather than silently retrain over checkpointed work.
+    """
+    if checkpoint_lost(run_dir, cfg):
+        raise CheckpointError(f"cannot resume '{run_dir}': its checkpoint is missing; delete the directory to restart (in a grid: --restart-lost)")
     for name in ("metrics.csv", "eval.csv", "eval_contexts.csv"):
         (run_dir / name).unlink(missing_ok=True)
     for snapshot in (run_dir / "curriculum").glob("*.npz"):
