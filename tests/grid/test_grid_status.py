@@ -48,7 +48,7 @@ def test_each_state_of_a_run_directory_is_told_apart(tiny_study, tmp_path):
     again = {(s.cfg.curriculum, s.cfg.seed): s for s in grid_status(list(study.runs), out)}
     assert again["default", 3].state == "no checkpoint"
     assert "lost 50%" in format_status(list(again.values()))
-    assert "delete the directory to restart" in format_status(list(again.values()))
+    assert "--restart-lost trains it again" in format_status(list(again.values()))
 
 
 def test_restart_lost_retrains_a_run_stopped_without_its_checkpoint(tiny_study, tmp_path, capsys):

@@ -3,7 +3,7 @@
 A long study spans sessions and drivers: some runs are finished, some are being written by a driver
 (maybe another one), some were stopped part-way and resume from their checkpoint, and some stopped
 with their logs but without the checkpoint (e.g. a fresh clone of a repository that commits runs
-without checkpoints), which ``grid`` refuses to retrain over. ``safe-curricula grid STUDY --status``
+without checkpoints), which ``grid`` retrains only when asked (``--restart-lost``). ``grid STUDY --status``
 shows each run's state as a method x seed table, and the work left in core-hours at the pace of the
 finished runs, so one can decide what to run next before starting anything.
 
@@ -30,7 +30,7 @@ STATES = {
     "complete": ("done", "finished (summary.json)"),
     "running": ("run", "a live process writes it (its run.lock)"),
     "interrupted": ("stop", "stopped part-way; the grid resumes it from its checkpoint"),
-    "no checkpoint": ("lost", "stopped part-way without its checkpoint; the grid refuses it: delete the directory to restart"),
+    "no checkpoint": ("lost", "stopped part-way without its checkpoint; the grid refuses it: --restart-lost trains it again"),
     "failed": ("FAIL", "its last attempt crashed (error.txt)"),
     "not started": ("-", "nothing to continue: no run directory, or stopped before its first checkpoint"),
 }
@@ -61,10 +61,8 @@ class RunStatus:
 
 def run_status(cfg: RunConfig, out: Path) -> RunStatus:
     run_dir = Path(out) / cfg.run_name()
-    summary = run_dir / "summary.json"
-    if summary.exists():
-        wall = _wall_time(summary)
-        return RunStatus(cfg, "complete", cfg.total_steps, wall)
+    if (run_dir / "summary.json").exists():
+        return RunStatus(cfg, "complete", cfg.total_steps, _wall_time(run_dir / "summary.json"))
     if not run_dir.is_dir():
         return RunStatus(cfg, "not started")
     steps = last_env_steps(run_dir / "metrics.csv")
