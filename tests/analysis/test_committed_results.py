@@ -1,8 +1,8 @@
-"""The committed study reports (Safety-Maze, Safety-Goal) agree with the committed run summaries.
+"""The committed study reports (Safety-Maze, Safety-Goal, Goal-NoConflict) agree with the committed run summaries.
 
 The median table is recomputed here from ``summary.json`` files alone (json + numpy, none of the
 report code), so a report regenerated from other runs, or edited by hand, fails this test. A
-study still running (Goal) has more runs committed than its report covers: the report's scope line
+study still running (NoConflict) has more runs committed than its report covers: the report's scope line
 says which seeds it covers, and only those are compared.
 """
 
@@ -50,7 +50,9 @@ GOAL = Study("goal", {
     "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)], "SPDL": [("spdl", 0)],
     "GoalGAN": [("goal_gan", 0)],
 }, budget=1_500_000)
-STUDIES = pytest.mark.parametrize("study", [MAZE, GOAL], ids=lambda study: study.name)
+#: NoConflict: only SCG and CURROT are in its report so far (the other methods are still to run)
+GOAL_NOCONFLICT = Study("goal_noconflict", {"SCG": [("scg", 2)], "CRT": [("currot", 0)]}, budget=1_500_000)
+STUDIES = pytest.mark.parametrize("study", [MAZE, GOAL, GOAL_NOCONFLICT], ids=lambda study: study.name)
 SUMMARY_KEYS = {  # report column -> summary.json entry
     "success": ("final_eval", "stochastic", "success"),
     "return": ("final_eval", "stochastic", "return"),
