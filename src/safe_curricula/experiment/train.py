@@ -395,7 +395,8 @@ def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
     If it did (:func:`checkpoint_lost`), refuse rather than silently retrain over checkpointed work.
     """
     if checkpoint_lost(run_dir, cfg):
-        raise CheckpointError(f"cannot resume '{run_dir}': its checkpoint is missing; delete the directory to restart (in a grid: --restart-lost)")
+        raise CheckpointError(f"cannot resume '{run_dir}': its checkpoint is missing; "
+                              "delete the directory to restart (in a grid: --restart-lost)")
     for name in ("metrics.csv", "eval.csv", "eval_contexts.csv"):
         (run_dir / name).unlink(missing_ok=True)
     for snapshot in (run_dir / "curriculum").glob("*.npz"):
