@@ -72,3 +72,21 @@ def test_curricula_selects_runs_in_the_study_order_and_names_a_missing_one(tiny_
     assert [(r.seed, r.curriculum) for r in study.runs] == [(1, "default"), (1, "currot"), (2, "default"), (2, "currot")]
     with pytest.raises(ConfigError, match="study 's' has no run of curriculum 'spdl' \\(its curricula: default, uniform, currot\\)"):
         load_study(path, curricula=["spdl"])
+
+
+def test_a_study_builds_each_curriculum_once_to_validate_it_not_once_per_seed(tiny_study, monkeypatch):
+    """Validation builds the curriculum and an env; a 45-run Car study did that 45 times per start."""
+    import safe_curricula.curricula as curricula
+    from safe_curricula.experiment import config
+
+    built = []
+    real_make = curricula.make_curriculum
+    monkeypatch.setattr(config, "_BUILT_OK", set())
+    monkeypatch.setattr(curricula, "make_curriculum", lambda name, *a: built.append(name) or real_make(name, *a))
+    study = load_study(str(tiny_study("s", ["default", "uniform"], seeds=(1, 2, 3))))
+    assert len(study.runs) == 6
+    assert sorted(built) == ["default", "uniform"]
+    # a failed check is not remembered: the same bad parameter fails again, for every seed
+    for seed in (1, 2):
+        with pytest.raises(ConfigError, match="bogus"):
+            config.resolve_config({"curriculum": "uniform", "seed": seed, "curriculum_params": {"bogus": 1}})

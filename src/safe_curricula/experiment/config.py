@@ -147,7 +147,6 @@ def resolve_config(
     base: Mapping[str, Any] | None = None, overrides: Mapping[str, Any] | None = None
 ) -> RunConfig:
     """Merge the env preset, ``base`` and ``overrides`` into a validated :class:`RunConfig`."""
-    from safe_curricula.curricula import make_curriculum
     from safe_curricula.curricula.registry import curriculum_revision
     from safe_curricula.envs.registry import get_env_spec
     from safe_curricula.learners import learner_config
@@ -164,10 +163,32 @@ def resolve_config(
     learner_cfg = learner_config(cfg.learner, cfg.learner_params)
     cfg = replace(cfg, learner_params=to_plain(learner_cfg))
     validate_schedule(cfg, learner_cfg)
-    make_curriculum(cfg.curriculum, get_env_spec(env).task, cfg.seed, cfg.curriculum_params)  # validates name and params
     cfg = replace(cfg, curriculum_revision=curriculum_revision(cfg.curriculum))
-    validate_env_params(cfg)
+    _validate_by_building(cfg)
     return cfg
+
+
+#: (env, curriculum, curriculum_params, env_params) combinations that :func:`_validate_by_building` passed
+_BUILT_OK: set[str] = set()
+
+
+def _validate_by_building(cfg: RunConfig) -> None:
+    """Build the curriculum and one sub-env, so an unknown name or a bad parameter fails here, in one line.
+
+    Building is the only check that also covers a user's registered curriculum or env. Validity does
+    not depend on the seed, so runs that differ only in seed are checked once per process: a 45-run
+    Car study would otherwise build 45 curricula (GoalGAN compiles its networks) and 45 MuJoCo envs
+    before a grid, or its ``--status``, could start.
+    """
+    from safe_curricula.curricula import make_curriculum
+    from safe_curricula.envs.registry import get_env_spec
+
+    key = json.dumps([cfg.env, cfg.curriculum, to_plain(cfg.curriculum_params), to_plain(cfg.env_params)], sort_keys=True)
+    if key in _BUILT_OK:
+        return
+    make_curriculum(cfg.curriculum, get_env_spec(cfg.env).task, cfg.seed, cfg.curriculum_params)
+    validate_env_params(cfg)
+    _BUILT_OK.add(key)
 
 
 def validate_env_params(cfg: RunConfig) -> None:
