@@ -50,8 +50,8 @@ GOAL = Study("goal", {
     "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)], "SPDL": [("spdl", 0)],
     "GoalGAN": [("goal_gan", 0)],
 }, budget=1_500_000)
-#: NoConflict: only SCG and CURROT are in its report so far (the other methods are still to run)
-GOAL_NOCONFLICT = Study("goal_noconflict", {"SCG": [("scg", 2)], "CRT": [("currot", 0)]}, budget=1_500_000)
+#: NoConflict: the same nine methods and revisions; its report covers the seeds all of them have
+GOAL_NOCONFLICT = Study("goal_noconflict", GOAL.reported, budget=1_500_000)
 STUDIES = pytest.mark.parametrize("study", [MAZE, GOAL, GOAL_NOCONFLICT], ids=lambda study: study.name)
 SUMMARY_KEYS = {  # report column -> summary.json entry
     "success": ("final_eval", "stochastic", "success"),
