@@ -1,6 +1,7 @@
 """The study scripts under docs/results run on the committed runs and agree with their summaries."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -10,11 +11,18 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 GOAL_RUNS = ROOT / "docs" / "results" / "goal" / "runs"
 COMPARISON = ROOT / "docs" / "results" / "conflict_comparison.py"
+COST_BY_CONTEXT = ROOT / "docs" / "results" / "cost_by_context.py"
 
 
-def run_script(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(COMPARISON), *args], capture_output=True, text=True, cwd=ROOT,
+def run_script(*args: str, script: Path = COMPARISON) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True, cwd=ROOT,
                           timeout=600)
+
+
+def table_rows(stdout: str) -> dict[str, list[str]]:
+    """The markdown table's rows by method label, as cells after the label."""
+    rows = [line.strip().strip("|").split("|") for line in stdout.splitlines() if line.startswith("| ")]
+    return {cells[0].strip(): [cell.strip() for cell in cells[1:]] for cells in rows[1:]}
 
 
 def regrets(curriculum: str, seeds: list[int]) -> list[float]:
@@ -45,3 +53,26 @@ def test_the_conflict_comparison_needs_two_known_labels():
     assert result.returncode == 2 and "--methods: give exactly two labels, got 1" in result.stderr
     result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG,Nope")
     assert result.returncode == 2 and "no method labelled 'Nope'" in result.stderr
+
+
+def test_cost_by_context_splits_each_runs_regret_exactly_and_default_trains_only_on_targets():
+    result = run_script(str(GOAL_RUNS), "--seeds", "1", "--methods", "DEF,CRT", script=COST_BY_CONTEXT)
+    assert result.returncode == 0, result.stderr[-2000:]
+    rows = table_rows(result.stdout)
+    default, currot = rows["DEF"], rows["CRT"]
+    # columns: seeds, regret, then episodes/regret for in hazard, touches hazard, clear, then regret in target box
+    assert default[0] == "1" and default[1] == f"{regrets('default', [1])[0]:.3g}"
+    assert default[2:7] == ["0.00", "0", "0.00", "0", "1.00"] and default[7] == default[8] == default[1]
+    assert currot[1] == f"{regrets('currot', [1])[0]:.3g}"
+    split = sum(float(currot[i]) for i in (3, 5, 7))
+    assert abs(split - float(currot[1])) <= 0.01 * float(currot[1])
+
+
+def test_cost_by_context_refuses_a_run_whose_snapshots_miss_episodes(tmp_path):
+    source = next(GOAL_RUNS.glob("goal-default-ppo_lag-s1-*"))
+    copy = tmp_path / source.name
+    shutil.copytree(source, copy, ignore=shutil.ignore_patterns("checkpoint"))
+    next(iter(sorted((copy / "curriculum").glob("*.npz")))).unlink()
+    result = run_script(str(tmp_path), script=COST_BY_CONTEXT)
+    assert result.returncode == 1
+    assert f"{source.name}: the snapshots hold" in result.stderr and "metrics.csv counts" in result.stderr
