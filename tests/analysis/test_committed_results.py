@@ -2,7 +2,7 @@
 
 The median table is recomputed here from ``summary.json`` files alone (json + numpy, none of the
 report code), so a report regenerated from other runs, or edited by hand, fails this test. A
-study still running (NoConflict) has more runs committed than its report covers: the report's scope line
+study still running has more runs committed than its report covers: the report's scope line
 says which seeds it covers, and only those are compared.
 """
 
@@ -50,7 +50,7 @@ GOAL = Study("goal", {
     "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)], "SPDL": [("spdl", 0)],
     "GoalGAN": [("goal_gan", 0)],
 }, budget=1_500_000)
-#: NoConflict: the same nine methods and revisions; its report covers the seeds all of them have
+#: NoConflict: the same nine methods and revisions
 GOAL_NOCONFLICT = Study("goal_noconflict", GOAL.reported, budget=1_500_000)
 STUDIES = pytest.mark.parametrize("study", [MAZE, GOAL, GOAL_NOCONFLICT], ids=lambda study: study.name)
 SUMMARY_KEYS = {  # report column -> summary.json entry
