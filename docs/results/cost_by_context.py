@@ -31,7 +31,7 @@ import numpy as np
 
 from safe_curricula.analysis.load import Run
 from safe_curricula.analysis.methods import parse_merges
-from safe_curricula.envs.car.layouts import HAZARD_RADIUS, LAYOUTS
+from safe_curricula.envs.car.layouts import HAZARD_RADIUS, LAYOUTS, Layout
 from safe_curricula.errors import UserError
 from study_numbers import by_method
 
@@ -50,23 +50,24 @@ def episode_regret(run: Run) -> tuple[np.ndarray, np.ndarray]:
     per_iteration = run.metrics["episodes"].to_numpy(dtype=int)
     if per_iteration.sum() != len(costs):
         raise UserError(f"{run.name}: the snapshots hold {len(costs)} episodes, metrics.csv counts {per_iteration.sum()}")
-    shares = costs / np.repeat(np.maximum(per_iteration, 1), per_iteration)
+    shares = costs / np.repeat(per_iteration, per_iteration)  # iterations without episodes repeat 0 times
     logged = float(run.metrics["cv_regret"].iloc[-1])
     if abs(shares.sum() - logged) > TOLERANCE * max(1.0, logged):
         raise UserError(f"{run.name}: the episodes' shares add up to {shares.sum():.4f}, the logged CV regret is {logged:.4f}")
     return contexts, shares
 
 
+def layout(run: Run) -> Layout:
+    if run.env not in LAYOUTS:
+        raise UserError(f"{run.name}: env '{run.env}' is not a Car layout (known: {', '.join(sorted(LAYOUTS))})")
+    return LAYOUTS[run.env]
+
+
 def goal_class(run: Run, contexts: np.ndarray) -> np.ndarray:
     """The index into CLASSES of every context's goal, by its distance to the nearest hazard centre."""
-    hazards = np.asarray(LAYOUTS[run.env].hazards)
+    hazards = np.asarray(layout(run).hazards)
     distance = np.linalg.norm(contexts[:, None, :2] - hazards[None], axis=-1).min(axis=1)
     return np.where(distance < HAZARD_RADIUS, 0, np.where(distance < HAZARD_RADIUS + contexts[:, 2], 1, 2))
-
-
-def in_target(run: Run, contexts: np.ndarray) -> np.ndarray:
-    target = LAYOUTS[run.env].target
-    return np.all((contexts >= np.asarray(target.low)) & (contexts <= np.asarray(target.high)), axis=1)
 
 
 def run_row(run: Run) -> dict[str, float]:
@@ -76,7 +77,7 @@ def run_row(run: Run) -> dict[str, float]:
     for index, name in enumerate(CLASSES):
         row[f"episodes {name}"] = float(np.mean(classes == index))
         row[f"regret {name}"] = float(shares[classes == index].sum())
-    row["regret in target box"] = float(shares[in_target(run, contexts)].sum())
+    row["regret in target box"] = float(shares[layout(run).target.contains(contexts)].sum())
     return row
 
 
@@ -92,7 +93,7 @@ def main() -> None:
         table = by_method(args.runs, keep, parse_merges([]))
         rows = {label: [run_row(run) for seed, run in sorted(runs.items()) if seeds is None or seed in seeds]
                 for label, runs in table.items()}
-    except (UserError, KeyError) as exc:
+    except UserError as exc:
         sys.exit(f"error: {exc}")
     columns = ["regret"] + [f"{kind} {c}" for c in CLASSES for kind in ("episodes", "regret")] + ["regret in target box"]
     print("Median over seeds; 'episodes X' is the share of training episodes with goals X, 'regret X' their CV regret.\n")

@@ -76,3 +76,11 @@ def test_cost_by_context_refuses_a_run_whose_snapshots_miss_episodes(tmp_path):
     result = run_script(str(tmp_path), script=COST_BY_CONTEXT)
     assert result.returncode == 1
     assert f"{source.name}: the snapshots hold" in result.stderr and "metrics.csv counts" in result.stderr
+
+
+def test_cost_by_context_refuses_a_run_on_an_env_without_a_car_layout(tmp_path):
+    source = next((ROOT / "docs" / "results" / "maze" / "runs").glob("maze-default-ppo_lag-s1-*"))
+    shutil.copytree(source, tmp_path / source.name, ignore=shutil.ignore_patterns("checkpoint"))
+    result = run_script(str(tmp_path), script=COST_BY_CONTEXT)
+    assert result.returncode == 1
+    assert f"{source.name}: env 'maze' is not a Car layout" in result.stderr
