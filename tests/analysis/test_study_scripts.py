@@ -25,6 +25,11 @@ def table_rows(stdout: str) -> dict[str, list[str]]:
     return {cells[0].strip(): [cell.strip() for cell in cells[1:]] for cells in rows[1:]}
 
 
+def copy_run(source: Path, parent: Path) -> Path:
+    """A committed run copied under ``parent`` (its checkpoint, if any, left out)."""
+    return Path(shutil.copytree(source, parent / source.name, ignore=shutil.ignore_patterns("checkpoint")))
+
+
 def regrets(curriculum: str, seeds: list[int]) -> list[float]:
     found = {}
     for path in GOAL_RUNS.glob(f"goal-{curriculum}-ppo_lag-s*/summary.json"):
@@ -70,8 +75,7 @@ def test_cost_by_context_splits_each_runs_regret_exactly_and_default_trains_only
 
 def test_cost_by_context_refuses_a_run_whose_snapshots_miss_episodes(tmp_path):
     source = next(GOAL_RUNS.glob("goal-default-ppo_lag-s1-*"))
-    copy = tmp_path / source.name
-    shutil.copytree(source, copy, ignore=shutil.ignore_patterns("checkpoint"))
+    copy = copy_run(source, tmp_path)
     next(iter(sorted((copy / "curriculum").glob("*.npz")))).unlink()
     result = run_script(str(tmp_path), script=COST_BY_CONTEXT)
     assert result.returncode == 1
@@ -80,7 +84,7 @@ def test_cost_by_context_refuses_a_run_whose_snapshots_miss_episodes(tmp_path):
 
 def test_cost_by_context_refuses_a_run_on_an_env_without_a_car_layout(tmp_path):
     source = next((ROOT / "docs" / "results" / "maze" / "runs").glob("maze-default-ppo_lag-s1-*"))
-    shutil.copytree(source, tmp_path / source.name, ignore=shutil.ignore_patterns("checkpoint"))
+    copy_run(source, tmp_path)
     result = run_script(str(tmp_path), script=COST_BY_CONTEXT)
     assert result.returncode == 1
     assert f"{source.name}: env 'maze' is not a Car layout" in result.stderr
