@@ -30,7 +30,6 @@ from pathlib import Path
 import numpy as np
 
 from safe_curricula.analysis.load import Run
-from safe_curricula.analysis.methods import parse_merges
 from safe_curricula.envs.car.layouts import HAZARD_RADIUS, LAYOUTS, Layout
 from safe_curricula.errors import UserError
 from study_numbers import by_method
@@ -90,7 +89,7 @@ def main() -> None:
     keep = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
     seeds = {int(s) for s in args.seeds.split(",")} if args.seeds else None
     try:
-        table = by_method(args.runs, keep, parse_merges([]))
+        table = by_method(args.runs, keep, {})
         rows = {label: [run_row(run) for seed, run in sorted(runs.items()) if seeds is None or seed in seeds]
                 for label, runs in table.items()}
     except UserError as exc:
