@@ -6,8 +6,10 @@ import struct
 import numpy as np
 import pytest
 from analysis_support import write_run
+from matplotlib.collections import LineCollection
 
 from safe_curricula.analysis import plots
+from safe_curricula.analysis.methods import Method
 from safe_curricula.analysis.metrics import CURVES, ContextSnapshot
 from safe_curricula.analysis.report import build_report, progression_iterations, snapshot_selection
 from safe_curricula.envs.registry import curriculum_task
@@ -84,16 +86,34 @@ def test_damaged_snapshots_and_unknown_envs_only_cost_their_figure(tmp_path):
     assert {"maze-progression.png", "hopscotch-final.png"} <= names and "hopscotch-progression.png" not in names
 
 
-def test_context_traces_for_envs_without_a_map(tmp_path):
-    task = curriculum_task("maze")
+def progression_row(task, iterations):
+    """SCG seed 1 with 50 uniform contexts at each of ``iterations`` (100 env steps an iteration)."""
     rng = np.random.default_rng(0)
     snapshots = [ContextSnapshot(i, 100 * i, rng.uniform(task.space.bounds.low, task.space.bounds.high, (50, 3)))
-                 for i in (2, 4, 6)]
-    from safe_curricula.analysis.methods import Method
+                 for i in iterations]
+    return plots.ProgressionRow(Method(("maze", "scg"), "SCG", "red", (0,)), 1, "particles", snapshots)
 
-    row = plots.ProgressionRow(Method(("maze", "scg"), "SCG", "red", (0,)), 1, "particles", snapshots)
+
+def test_context_traces_for_envs_without_a_map(tmp_path):
+    task = curriculum_task("maze")
+    row = progression_row(task, (2, 4, 6))
     path = plots.save(plots.context_traces_figure([row], task), tmp_path / "traces.png")
     assert png_size(path) == pixels(plots.context_traces_figsize(3))
+
+
+def test_a_single_snapshot_shows_as_its_median_with_its_range(tmp_path):
+    """A short run with one snapshot: a line through one point would leave every panel empty."""
+    task = curriculum_task("maze")
+    row = progression_row(task, (200,))
+    figure = plots.context_traces_figure([row], task)
+    contexts = row.snapshots[0].contexts
+    for dim, axes in enumerate(figure.axes):
+        [marker] = [line for line in axes.lines if line.get_marker() == "o"]
+        low, median, high = np.quantile(contexts[:, dim], (0.1, 0.5, 0.9))
+        assert (marker.get_xdata()[0], marker.get_ydata()[0]) == (20_000, pytest.approx(median))
+        [bar] = [c for c in axes.collections if isinstance(c, LineCollection)]
+        assert np.asarray(bar.get_segments()[0])[:, 1] == pytest.approx([low, high])
+    assert png_size(plots.save(figure, tmp_path / "one.png")) == pixels(plots.context_traces_figsize(3))
 
 
 def test_snapshot_selection_favours_early_training():

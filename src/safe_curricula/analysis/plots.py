@@ -22,7 +22,7 @@ from matplotlib.axes import Axes
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
-from matplotlib.ticker import EngFormatter
+from matplotlib.ticker import EngFormatter, MaxNLocator
 
 from safe_curricula.analysis.aggregate import aggregate_curve
 from safe_curricula.analysis.methods import Method
@@ -194,15 +194,26 @@ def context_traces_figure(rows: Sequence[ProgressionRow], task: CurriculumTask) 
             axes.axhspan(task.target.low[dim], task.target.high[dim], color=TARGET_COLOUR, alpha=0.35, lw=0,
                          label="target range")
             for row in rows:
-                steps, (low, mid, high) = _quantiles(row.snapshots, dim)
-                axes.plot(steps, mid, color=row.method.colour, lw=2, label=f"{row.method.label} (seed {row.seed})")
-                axes.fill_between(steps, low, high, color=row.method.colour, alpha=0.15, lw=0)
+                _trace(axes, row, *_quantiles(row.snapshots, dim))
             limits = (task.space.bounds.low[dim], task.space.bounds.high[dim])
             axes.set(title=name, xlabel="environment steps", ylim=limits)
             axes.xaxis.set_major_formatter(EngFormatter(sep=""))
+            axes.xaxis.set_major_locator(MaxNLocator(5))  # labels like "19.25k" overlap at the default density
         panels[0, -1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9)
         figure.suptitle("Curriculum progression: context dimensions (median, 10–90%)", fontweight="bold")
     return figure
+
+
+def _trace(axes: Axes, row: ProgressionRow, steps: np.ndarray, quantiles: np.ndarray) -> None:
+    """A row's median line and 10–90% band; a lone snapshot as its median with the range as an error bar,
+    because a line through one point and a band of zero width draw nothing."""
+    low, mid, high = quantiles
+    style = {"color": row.method.colour, "label": f"{row.method.label} (seed {row.seed})"}
+    if len(steps) == 1:
+        axes.errorbar(steps, mid, yerr=[mid - low, high - mid], fmt="o", ms=6, lw=2, capsize=5, **style)
+        return
+    axes.plot(steps, mid, lw=2, **style)
+    axes.fill_between(steps, low, high, color=row.method.colour, alpha=0.15, lw=0)
 
 
 def _quantiles(snapshots: Sequence[ContextSnapshot], dim: int) -> tuple[np.ndarray, np.ndarray]:
