@@ -10,6 +10,7 @@ from safe_curricula.curricula.baseline_util import build_config
 from safe_curricula.curricula.plr import PRESETS, PLRConfig, PLRCurriculum, gae_value_targets, replay_distribution
 from safe_curricula.curricula.registry import make_curriculum
 from safe_curricula.envs.registry import curriculum_task, env_names
+from safe_curricula.errors import UserError
 
 MAZE = curriculum_task("maze")
 
@@ -94,13 +95,28 @@ def test_value_network_trains_on_schedule_and_fits_its_targets():
     assert error_after < error_before
 
 
-def test_samples_stay_in_bounds_and_trajectories_are_required():
+def test_samples_stay_in_bounds_and_trajectory_curricula_say_so():
     curriculum = make_curriculum("plr", MAZE, seed=4, params={"value_hidden": (16,)})
     assert PLRCurriculum.needs_trajectories
     samples = run_episodes(curriculum, lambda c: trajectory_episode(c, -10.0 * c[2]), 60, batch=6)
     assert MAZE.space.bounds.contains(np.concatenate(samples)).all()
-    with pytest.raises(ValueError, match="trajectories"):
-        curriculum.observe(episode(curriculum.sample(1)[0]))
+
+
+@pytest.mark.parametrize("fields, got", [
+    ({}, "observations None and rewards None"),
+    ({"observations": np.zeros((5, 5)), "rewards": np.zeros(5)}, "observations (5, 5) and rewards (5,)"),
+    ({"observations": np.zeros((6, 2)), "rewards": np.zeros(5)}, "observations (6, 2) and rewards (5,)"),
+])
+def test_an_episode_without_its_steps_is_one_line_naming_what_to_pass(fields, got):
+    """A user's own loop that ignores ``needs_trajectories``: the guide promises one line for bad input."""
+    curriculum = make_curriculum("plr", MAZE, seed=4, params={"value_hidden": (16,)})
+    with pytest.raises(UserError) as refused:
+        curriculum.observe(episode(curriculum.sample(1)[0], **fields))
+    assert str(refused.value) == (
+        "curriculum 'plr' learns from every step: pass EpisodeResult(observations=..., rewards=...) with "
+        "observations of shape (T+1, 5) (context appended, final observation included) and rewards of shape (T,), "
+        f"got {got}; a loop records them when curriculum.needs_trajectories is True")
+    assert curriculum.size == 0  # nothing learnt from it
 
 
 def test_presets_follow_the_spec_tables():

@@ -28,7 +28,7 @@ from safe_curricula.curricula import nets
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
 from safe_curricula.curricula.baseline_util import TASK_NAMES, PendingContexts, build_config
 from safe_curricula.curricula.registry import register_curriculum
-from safe_curricula.errors import ConfigError
+from safe_curricula.errors import ConfigError, UserError
 
 #: Tag of a handed-out context that is a new level rather than a replayed buffer slot.
 NEW_LEVEL = -1
@@ -209,20 +209,34 @@ class PLRCurriculum(Curriculum):
         return self.rng.choice(self.size, size=count, p=probabilities)
 
     def observe(self, episode: EpisodeResult) -> None:
-        if episode.observations is None or episode.rewards is None:
-            raise ValueError("PLR needs per-step observations and rewards (needs_trajectories = True)")
-        observations = np.asarray(episode.observations)
+        observations, rewards = self._trajectory(episode)
         values = self.value.predict(observations)
         self.value.store(observations[:-1], gae_value_targets(
-            np.asarray(episode.rewards, np.float64), values, episode.truncated, self.task.gamma, self.config.gae_lambda
+            rewards, values, episode.truncated, self.task.gamma, self.config.gae_lambda
         ))
-        self.steps_seen += len(episode.rewards)
+        self.steps_seen += len(rewards)
         if self.steps_seen > self.next_training:
             self.value.train(self.rng)
             self.next_training += self.config.value_train_interval
             self.value_trainings += 1
             values = self.value.predict(observations)
         self._update_level(np.asarray(episode.context, np.float64), episode.learner_discounted_return, values)
+
+    def _trajectory(self, episode: EpisodeResult) -> tuple[np.ndarray, np.ndarray]:
+        """The episode's observations and rewards, refused in one line when missing or misshapen: a user's
+        own loop records them only if it honours ``needs_trajectories``, and the value network would
+        otherwise fail with an error about arrays instead of naming what to pass."""
+        observations = None if episode.observations is None else np.asarray(episode.observations)
+        rewards = None if episode.rewards is None else np.asarray(episode.rewards, np.float64)
+        obs_dim = self.task.obs_dim
+        if (observations is None or rewards is None or rewards.ndim != 1 or len(rewards) < 1
+                or observations.shape != (len(rewards) + 1, obs_dim)):
+            raise UserError(
+                f"curriculum 'plr' learns from every step: pass EpisodeResult(observations=..., rewards=...) with "
+                f"observations of shape (T+1, {obs_dim}) (context appended, final observation included) and "
+                f"rewards of shape (T,), got observations {_shape(observations)} and rewards {_shape(rewards)}; "
+                f"a loop records them when curriculum.needs_trajectories is True")
+        return observations, rewards
 
     def _update_level(self, context: np.ndarray, discounted_return: float, values: np.ndarray) -> None:
         """Score the episode's level and insert / refresh it in the buffer (spec §5.3)."""
@@ -290,6 +304,10 @@ class PLRCurriculum(Curriculum):
             "levels": self.levels[: self.size].copy(),
             "level_scores": occupied.copy(),
         }
+
+
+def _shape(array: np.ndarray | None) -> str:
+    return "None" if array is None else str(tuple(array.shape))
 
 
 def _positive_value_loss(target_return: float, values: np.ndarray) -> float:
