@@ -1,5 +1,8 @@
 """`safe-curricula report`: writes the report, warns about damaged runs, one-line errors with exit 2."""
 
+import subprocess
+import sys
+
 import pytest
 from analysis_support import write_run
 
@@ -7,6 +10,22 @@ from safe_curricula.analysis.load import load_runs
 from safe_curricula.analysis.report import build_report
 from safe_curricula.cli import main
 from safe_curricula.errors import UserError
+
+
+#: Imports of a report that would mean it loaded the curriculum methods (seconds of JAX, POT, scikit-learn).
+METHOD_IMPORTS = ("jax", "ot", "sklearn", *(f"safe_curricula.curricula.{name}" for name in (
+    "alp_gmm", "builtin", "currot", "default", "fixed", "goal_gan", "plr", "scg", "spdl", "uniform")))
+
+
+def test_a_report_labels_built_in_methods_without_importing_them(tmp_path):
+    for curriculum in ("scg", "naive_safe_currot", "plr"):  # revisions 2, 1 and 0
+        write_run(tmp_path / "runs", curriculum, 1)
+    probe = (f"import sys; from safe_curricula.cli import main; "
+             f"code = main(['report', {str(tmp_path / 'runs')!r}, '--out', {str(tmp_path / 'out')!r}, '--reps', '20']); "
+             f"print(code, [name for name in {METHOD_IMPORTS!r} if name in sys.modules])")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert done.stdout.splitlines()[-1] == "0 []", done.stderr
+    assert "| SCG | 1 " in (tmp_path / "out" / "report.md").read_text()  # current revisions: no "rN"
 
 
 def test_report_command_writes_the_page_and_warns_about_a_damaged_run(tmp_path, capsys):

@@ -22,6 +22,16 @@ class CurriculumEntry:
 
 
 _REGISTRY: dict[str, CurriculumEntry] = {}
+#: The behaviour revision of every built-in method, known without importing the method modules:
+#: readers of runs (the report's labels) need only this, and importing the methods costs seconds
+#: (JAX, POT, scikit-learn). The modules register the same numbers; a test keeps the two equal.
+BUILTIN_REVISIONS: dict[str, int] = {
+    "alp_gmm": 0, "currot": 0, "currot4cost": 0, "currot4cost_detour": 0, "currot_detour": 0, "default": 0,
+    "fixed": 0, "goal_gan": 0, "naive_safe_currot": 1, "naive_safe_currot_exact": 0, "naive_safe_currot_gated": 0,
+    "plr": 0, "scg": 2, "scg_axes": 0, "scg_detour": 0, "scg_exact": 0, "scg_gated": 0, "scg_noann": 2,
+    "scg_nopp": 2, "scg_noppps": 2, "scg_nops": 2, "scg_reference": 0, "scg_slack": 0, "scg_ucb": 0, "spdl": 0,
+    "uniform": 0,
+}
 #: installed packages name modules here whose import registers their curricula (``register_curriculum``)
 ENTRY_POINT_GROUP = "safe_curricula.curricula"
 _plugins_loaded = False
@@ -54,7 +64,12 @@ def curriculum_entries() -> list[CurriculumEntry]:
 
 
 def curriculum_revision(name: str) -> int:
-    """The behaviour revision of curriculum ``name`` (0 for unknown names; those fail elsewhere)."""
+    """The behaviour revision of curriculum ``name`` (0 for unknown names; those fail elsewhere).
+
+    A built-in's comes from :data:`BUILTIN_REVISIONS`; only other names import the methods and plugins.
+    """
+    if name in BUILTIN_REVISIONS:
+        return BUILTIN_REVISIONS[name]
     _load_builtin()
     entry = _REGISTRY.get(name)
     return entry.revision if entry else 0

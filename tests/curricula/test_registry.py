@@ -1,0 +1,11 @@
+"""The registry knows the built-in methods' revisions without importing them, and knows them right."""
+
+from safe_curricula.curricula.registry import BUILTIN_REVISIONS, curriculum_entries
+
+BUILTIN_PACKAGE = "safe_curricula.curricula."
+
+
+def test_the_builtin_revision_table_is_what_the_method_modules_register():
+    registered = {entry.name: entry.revision for entry in curriculum_entries()
+                  if entry.build.__module__.startswith(BUILTIN_PACKAGE)}  # not a test's or a plugin's
+    assert BUILTIN_REVISIONS == registered
