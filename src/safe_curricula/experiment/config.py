@@ -54,6 +54,9 @@ class RunConfig:
     #: new hash instead of being mistaken for finished runs of the old code. Left out of the hash
     #: while 0, so runs made before revisions existed keep their names.
     curriculum_revision: int = 0
+    #: the same for the learner (:mod:`safe_curricula.learners`): 1 is OmniSafe's PPOLag, 0 the
+    #: learner before it (``ppo_lag_r0``). Left out of the hash while 0.
+    learner_revision: int = 0
 
     def __post_init__(self) -> None:
         check(self.seed >= 0, "seed", "must be >= 0")
@@ -70,8 +73,9 @@ class RunConfig:
     def digest(self) -> str:
         fields = to_plain(self)
         fields.pop("label")
-        if not fields["curriculum_revision"]:
-            fields.pop("curriculum_revision")
+        for revision in ("curriculum_revision", "learner_revision"):
+            if not fields[revision]:
+                fields.pop(revision)
         text = json.dumps(fields, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
 
@@ -149,21 +153,22 @@ def resolve_config(
     """Merge the env preset, ``base`` and ``overrides`` into a validated :class:`RunConfig`."""
     from safe_curricula.curricula.registry import curriculum_revision
     from safe_curricula.envs.registry import get_env_spec
-    from safe_curricula.learners import learner_config
+    from safe_curricula.learners import learner_config, learner_entry
 
     raw = _merge(dict(base or {}), dict(overrides or {}))
     env = coerce(str, raw.get("env", RunConfig.env), "env")
     get_env_spec(env)  # unknown env -> clear error before anything else
     preset = env_preset(env)
     learner_defaults = preset.pop("learner_defaults", {})
-    learner = coerce(str, raw.get("learner", preset.get("learner", RunConfig.learner)), "learner")
-    preset["learner_params"] = _merge(learner_defaults.get("common", {}), learner_defaults.get(learner, {}))
+    entry = learner_entry(coerce(str, raw.get("learner", preset.get("learner", RunConfig.learner)), "learner"))
+    section = learner_defaults.get(entry.preset_section, {})
+    preset["learner_params"] = _merge(_merge(learner_defaults.get("common", {}), section), entry.fixed)
     raw = _merge(preset, raw)
     cfg = build_dataclass(RunConfig, raw)
     learner_cfg = learner_config(cfg.learner, cfg.learner_params)
     cfg = replace(cfg, learner_params=to_plain(learner_cfg))
     validate_schedule(cfg, learner_cfg)
-    cfg = replace(cfg, curriculum_revision=curriculum_revision(cfg.curriculum))
+    cfg = replace(cfg, curriculum_revision=curriculum_revision(cfg.curriculum), learner_revision=entry.revision)
     _validate_by_building(cfg)
     return cfg
 

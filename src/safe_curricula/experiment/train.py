@@ -56,6 +56,9 @@ class LoopState:
     last_eval: dict = field(default_factory=dict)  # mode -> summary of the latest evaluation
     timers: dict = field(default_factory=lambda: dict.fromkeys(TIMERS, 0.0))
     wall_time: float = 0.0
+    #: per sub-env, the length at which its first episode is cut (``stagger_starts``; 0 = no cut
+    #: pending); empty once every sub-env's first episode has ended
+    first_episode_cut: list = field(default_factory=list)
 
 
 class Trainer:
@@ -78,6 +81,8 @@ class Trainer:
         self.tracker = EpisodeTracker(cfg.num_envs, self.learner_cfg.gamma, self.curriculum.needs_trajectories)
         self.eval_contexts = self.spec.eval_contexts()
         self.loop = LoopState()
+        if self.learner_cfg.stagger_starts:
+            self.loop.first_episode_cut = staggered_cuts(cfg.num_envs, self.spec.task.horizon)
         self.contexts = self.curriculum.sample(cfg.num_envs)
         self.obs, _ = self.env.reset(options={"context": self.contexts})
         self.tracker.start(self.obs, np.ones(cfg.num_envs, dtype=bool))
@@ -130,6 +135,8 @@ class Trainer:
             tock = time.perf_counter()
             next_obs, reward, terminated, truncated, info = self.env.step(action)
             self.tracker.step(next_obs, reward, info)
+            cut = self._first_episode_cut(terminated)
+            truncated = truncated | cut
             timers["act"] += tock - tick
             timers["env"] += time.perf_counter() - tock
             buf.obs[t], buf.actions[t], buf.log_probs[t] = norm_obs, action, log_prob
@@ -140,7 +147,7 @@ class Trainer:
             if truncated.any():
                 truncated_values[:, t] = np.asarray(self.learner.values(self.learner_state, next_obs))
             if ended.any():
-                next_obs = self._restart(ended, truncated, costs_finished)
+                next_obs = self._restart(ended, truncated, cut, costs_finished)
             self.obs = next_obs
         self.loop.env_steps += self.epoch_steps
         self._fill_bootstrap(buf, truncated_values, terminated_all)
@@ -162,12 +169,28 @@ class Trainer:
         buf.next_reward_value[:] = successor_values(buf.reward_values, last_r, truncated_values[0], buf.episode_ends, terminated)
         buf.next_cost_value[:] = successor_values(buf.cost_values, last_c, truncated_values[1], buf.episode_ends, terminated)
 
-    def _restart(self, ended: np.ndarray, truncated: np.ndarray, costs_finished: list[float]) -> np.ndarray:
-        """Report finished episodes in order, sample each a new context, reset those sub-envs."""
+    def _first_episode_cut(self, terminated: np.ndarray) -> np.ndarray:
+        """The sub-envs whose first episode is cut short now to stagger the sub-envs (``stagger_starts``)."""
+        if not self.loop.first_episode_cut:
+            return np.zeros_like(terminated)
+        cuts = np.asarray(self.loop.first_episode_cut)
+        return (cuts > 0) & (self.tracker.length >= cuts) & ~terminated
+
+    def _restart(self, ended: np.ndarray, truncated: np.ndarray, cut: np.ndarray, costs_finished: list[float]) -> np.ndarray:
+        """Report finished episodes in order, sample each a new context, reset those sub-envs.
+
+        A first episode ``cut`` short to stagger the sub-envs is a fragment, not an episode: it is
+        not reported, so the curriculum, J_c and the episode statistics see whole episodes only.
+        """
         tick = time.perf_counter()
         new_contexts = []
         for i in np.flatnonzero(ended):
             record = self.tracker.pop(i)
+            if self.loop.first_episode_cut:
+                self._first_episode_ended(i)
+            if cut[i]:
+                new_contexts.append(self.curriculum.sample(1)[0])
+                continue
             record["context"] = self.contexts[i].copy()
             record["truncated"] = bool(truncated[i])
             self.curriculum.observe(episode_result(record))
@@ -184,6 +207,12 @@ class Trainer:
         self.tracker.start(obs, ended)
         self.loop.timers["env"] += time.perf_counter() - tick
         return obs
+
+    def _first_episode_ended(self, i: int) -> None:
+        cuts = self.loop.first_episode_cut
+        cuts[i] = 0
+        if not any(cuts):
+            self.loop.first_episode_cut = []
 
     # ------------------------------------------------------------------ iteration bookkeeping
     def _end_iteration(self, bar: tqdm) -> None:
@@ -401,6 +430,16 @@ def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
         (run_dir / name).unlink(missing_ok=True)
     for snapshot in (run_dir / "curriculum").glob("*.npz"):
         snapshot.unlink()
+
+
+def staggered_cuts(num_envs: int, horizon: int) -> list[int]:
+    """First-episode lengths that spread ``num_envs`` sub-envs evenly over the phases of an episode.
+
+    Sub-env i starts i/N of a horizon into its first episode: its first episode is cut after
+    ``horizon - round(i * horizon / N)`` steps (0 = not cut, for sub-env 0). From then on the
+    sub-envs' episodes end at different steps, as the episodes of one env in a row do.
+    """
+    return [horizon - round(i * horizon / num_envs) if i else 0 for i in range(num_envs)]
 
 
 def _trace_row(record: dict[str, Any]) -> dict[str, Any]:

@@ -26,7 +26,7 @@ import optax
 from jax.flatten_util import ravel_pytree
 
 from safe_curricula.config_util import check
-from safe_curricula.learners.networks import Critic, GaussianActor, gaussian_kl, gaussian_log_prob
+from safe_curricula.learners.networks import INITS, Critic, GaussianActor, gaussian_kl, gaussian_log_prob
 from safe_curricula.learners.normalizer import RunningNorm
 from safe_curricula.learners.rollout import RolloutBuffer, gae
 
@@ -37,6 +37,19 @@ class ActorCriticConfig:
 
     ``update_iters`` passes over the epoch in minibatches of ``minibatch_size`` train the critics
     (and, for the first-order learners, the actor too).
+
+    Three settings decide how close the learner is to OmniSafe 0.5.0's, the paper's
+    (experiments.md §2.2-2.3, corrections); their defaults are OmniSafe's (learner revision 1):
+
+    - ``weight_init``: ``omnisafe`` (PyTorch's ``kaiming_uniform_(a=sqrt(5))`` weights and default
+      biases) or ``he_uniform`` (2.45x larger weights, zero biases; revision 0);
+    - ``cost_window``: J_c is the mean cost of the last ``cost_window`` episodes; OmniSafe
+      hard-codes 50 (revision 0: 100, the reference config's ignored ``window_lens``);
+    - ``stagger_starts``: the experiment loop cuts sub-env i's first episode short by i/N of the
+      horizon, so N sub-envs stepped together do not stay in lockstep (every epoch holding the same
+      phase of every episode, all episodes ending in one burst). The cut fragments are learnt from,
+      bootstrapped like any truncation, but are not episodes: the curriculum, J_c and the episode
+      statistics never see them. With ``num_envs=1`` (the paper's protocol) it changes nothing.
     """
 
     hidden_sizes: tuple[int, ...] = (64, 64)
@@ -52,7 +65,9 @@ class ActorCriticConfig:
     log_std_init: float = 0.0
     obs_normalize: bool = True
     cost_limit: float = 0.0
-    cost_window: int = 100
+    cost_window: int = 50
+    weight_init: str = "omnisafe"
+    stagger_starts: bool = True
 
     def __post_init__(self) -> None:
         check(len(self.hidden_sizes) > 0 and min(self.hidden_sizes) > 0, "hidden_sizes", "must be positive sizes")
@@ -67,6 +82,7 @@ class ActorCriticConfig:
         check(self.critic_l2 >= 0, "critic_l2", "must be >= 0")
         check(self.cost_limit >= 0, "cost_limit", "must be >= 0")
         check(self.cost_window > 0, "cost_window", "must be > 0")
+        check(self.weight_init in INITS, "weight_init", f"must be one of {', '.join(INITS)}")
 
 
 @flax.struct.dataclass
@@ -112,8 +128,8 @@ class ActorCriticLearner:
         self.cfg = cfg
         self.obs_dim, self.act_dim = obs_dim, act_dim
         self.total_epochs = max(1, total_epochs)
-        self.actor_net = GaussianActor(cfg.hidden_sizes, act_dim, cfg.activation, cfg.log_std_init)
-        self.critic_net = Critic(cfg.hidden_sizes, cfg.activation)
+        self.actor_net = GaussianActor(cfg.hidden_sizes, act_dim, cfg.activation, cfg.log_std_init, cfg.weight_init)
+        self.critic_net = Critic(cfg.hidden_sizes, cfg.activation, cfg.weight_init)
         dummy = jnp.zeros((1, obs_dim))
         actor_flat, self._unravel_actor = ravel_pytree(self.actor_net.init(jax.random.PRNGKey(0), dummy))
         critic_flat, self._unravel_critic = ravel_pytree(self.critic_net.init(jax.random.PRNGKey(0), dummy))

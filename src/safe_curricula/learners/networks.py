@@ -1,17 +1,41 @@
 """Flax MLPs of the constrained learners: Gaussian actor and scalar critics.
 
-Initialisation follows OmniSafe (kaiming-uniform weights, zero biases) so the learner starts from
-the same kind of function the paper's runs did.
+The initialisation decides which function a learner starts from, and the paper's runs started
+from OmniSafe's (experiments.md §2.2, correction): its "kaiming_uniform" is PyTorch's
+``kaiming_uniform_(w, a=sqrt(5))``, weights U(±1/sqrt(fan_in)), with biases left at PyTorch's
+default U(±1/sqrt(fan_in)). He-uniform (bound sqrt(6/fan_in), zero biases; Flax's
+``kaiming_uniform()``) makes every layer 2.45x larger: on unit-variance inputs the initial action
+mean then varies across states with std ~0.9 instead of ~0.15, and a fifth of the first layer's
+tanh units start saturated. It is kept as ``weight_init: he_uniform`` (learner revision 0).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import flax.linen as nn
+import jax
 import jax.numpy as jnp
 
 ACTIVATIONS = {"tanh": nn.tanh, "relu": nn.relu}
+INITS = ("omnisafe", "he_uniform")
+
+
+def _uniform(bound: float):
+    """U(-bound, bound), the distribution of PyTorch's ``nn.Linear`` biases for bound 1/sqrt(fan_in)."""
+    def init(key, shape, dtype=jnp.float32):
+        return jax.random.uniform(key, shape, dtype, -bound, bound)
+    return init
+
+
+def dense(size: int, fan_in: int, weight_init: str) -> nn.Dense:
+    """A linear layer initialised as OmniSafe's (``omnisafe``) or as He-uniform (``he_uniform``)."""
+    if weight_init == "he_uniform":
+        return nn.Dense(size, kernel_init=nn.initializers.kaiming_uniform())
+    bound = 1.0 / math.sqrt(fan_in)
+    return nn.Dense(size, kernel_init=nn.initializers.variance_scaling(1 / 3, "fan_in", "uniform"),
+                    bias_init=_uniform(bound))
 
 
 class MLP(nn.Module):
@@ -20,14 +44,14 @@ class MLP(nn.Module):
     hidden: Sequence[int]
     out: int
     activation: str = "tanh"
+    weight_init: str = "omnisafe"
 
     @nn.compact
     def __call__(self, x: jnp.ndarray) -> jnp.ndarray:
         act = ACTIVATIONS[self.activation]
-        init = nn.initializers.kaiming_uniform()
         for size in self.hidden:
-            x = act(nn.Dense(size, kernel_init=init)(x))
-        return nn.Dense(self.out, kernel_init=init)(x)
+            x = act(dense(size, x.shape[-1], self.weight_init)(x))
+        return dense(self.out, x.shape[-1], self.weight_init)(x)
 
 
 class GaussianActor(nn.Module):
@@ -37,10 +61,11 @@ class GaussianActor(nn.Module):
     act_dim: int
     activation: str = "tanh"
     log_std_init: float = 0.0
+    weight_init: str = "omnisafe"
 
     @nn.compact
     def __call__(self, obs: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
-        mean = MLP(self.hidden, self.act_dim, self.activation)(obs)
+        mean = MLP(self.hidden, self.act_dim, self.activation, self.weight_init)(obs)
         log_std = self.param("log_std", nn.initializers.constant(self.log_std_init), (self.act_dim,))
         return mean, log_std
 
@@ -50,10 +75,11 @@ class Critic(nn.Module):
 
     hidden: Sequence[int]
     activation: str = "tanh"
+    weight_init: str = "omnisafe"
 
     @nn.compact
     def __call__(self, obs: jnp.ndarray) -> jnp.ndarray:
-        return MLP(self.hidden, 1, self.activation)(obs)[..., 0]
+        return MLP(self.hidden, 1, self.activation, self.weight_init)(obs)[..., 0]
 
 
 def gaussian_log_prob(mean: jnp.ndarray, log_std: jnp.ndarray, action: jnp.ndarray) -> jnp.ndarray:

@@ -23,7 +23,7 @@ learner_defaults:
     target_kl: 0.02
     lagrange_init: 0.001
     lagrange_lr: 0.035
-    cost_window: 100
+    cost_window: 50
   # The other learners. App. F.3's Safety-Push settings (15 passes, minibatch 256; PID-Lag is not in the paper).
   pid_lag:
     update_iters: 15
@@ -33,7 +33,7 @@ learner_defaults:
     clip_ratio: 0.2
     target_kl: 0.02
     lagrange_init: 0.001
-    cost_window: 100
+    cost_window: 50
     pid_kp: 0.1               # OmniSafe CPPOPID defaults
     pid_ki: 0.01
     pid_kd: 0.01
@@ -52,7 +52,7 @@ learner_defaults:
     lagrange_init: 0.001
     lagrange_lr: 0.035
     lagrange_upper: 2.0
-    cost_window: 100
+    cost_window: 50
   cpo:
     update_iters: 15          # critic passes
     minibatch_size: 256
@@ -61,7 +61,7 @@ learner_defaults:
     cg_iters: 15
     cg_damping: 0.1
     fvp_sample_freq: 1
-    cost_window: 100
+    cost_window: 50
   pcpo:
     update_iters: 15
     minibatch_size: 256
@@ -71,4 +71,4 @@ learner_defaults:
     cg_damping: 0.1
     fvp_sample_freq: 1
     projection: kl
-    cost_window: 100
+    cost_window: 50
