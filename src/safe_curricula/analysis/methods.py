@@ -59,21 +59,26 @@ class Method:
 
 
 def assign_methods(runs: Iterable[Run]) -> dict[Path, Method]:
-    """The method of every run, by run directory; runs of one env are compared with each other.
+    """The method of every run, by run directory (:func:`methods_of_configs` of their configs)."""
+    return methods_of_configs({run.path: run.config for run in runs})
+
+
+def methods_of_configs(configs: Mapping[Path, Mapping[str, Any]]) -> dict[Path, Method]:
+    """The method of every run directory from its config; runs of one env are compared with each other.
 
     A run's own ``label`` (set by a study) names its method; otherwise the label is derived from
-    the curriculum, the learner and the settings that set it apart.
+    the curriculum, the learner and the settings that set it apart. Configs suffice, so a report
+    can choose its methods before it reads or checks any run.
     """
-    runs = list(runs)
-    varying = _varying_keys(runs)
-    settings = {run.path: _setting(run, varying[_group(run)]) for run in runs}
-    styles = sorted({(run.curriculum, run.learner, settings[run.path]) for run in runs}, key=_style_order)
-    colours = _colours(styles)
+    varying = _varying_keys(configs.values())
+    styles = {path: _style(config, varying[_group(config)]) for path, config in configs.items()}
+    colours = _colours(sorted(set(styles.values()), key=_style_order))
     methods = {}
-    for run in runs:
-        style = (run.curriculum, run.learner, settings[run.path])  # one method looks the same in every env
-        label = run.config.get("label") or _label(*style)
-        methods[run.path] = Method(key=(run.env, *style), label=label, colour=colours[style], order=_style_order(style))
+    for path, config in configs.items():
+        style = styles[path]  # one method looks the same in every env
+        label = config.get("label") or _label(*style)
+        methods[path] = Method(key=(_group(config)[0], *style), label=label, colour=colours[style],
+                               order=_style_order(style))
     return methods
 
 
@@ -135,21 +140,28 @@ def _renamed(method: Method, label: str, others: Iterable[Method]) -> Method:
     return Method(method.key, label, colour, (_base_order(curriculum), *method.order[1:]))
 
 
-def _group(run: Run) -> tuple[str, str, str]:
-    return run.env, run.curriculum, run.learner
+def _group(config: Mapping[str, Any]) -> tuple[str, str, str]:
+    """Env, curriculum and learner: runs that share them are told apart by their other settings."""
+    return str(config["env"]), str(config["curriculum"]), str(config["learner"])
 
 
-def _setting(run: Run, keys: list[str]) -> tuple:
+def _style(config: Mapping[str, Any], keys: list[str]) -> tuple:
+    """Curriculum, learner and :func:`_setting`: what a method is in every env."""
+    _, curriculum, learner = _group(config)
+    return curriculum, learner, _setting(config, curriculum, keys)
+
+
+def _setting(config: Mapping[str, Any], curriculum: str, keys: list[str]) -> tuple:
     """The run's values of ``keys``, plus its revision when that is not its preset's current one.
 
     So a run made before a preset was revised is labelled "r0" even alone: it is not what the
     name now runs. A revision is compared as a number, so a config that records revision 0 and one
     written before revisions were recorded are the same method.
     """
-    flat = _flatten(run.config)
+    flat = _flatten(config)
     setting = tuple((key, _hashable(flat.get(key, DEFAULT))) for key in keys if key != REVISION_KEY)
     revision = int(flat.get(REVISION_KEY) or 0)
-    if revision != curriculum_revision(run.curriculum):
+    if revision != curriculum_revision(curriculum):
         setting += ((REVISION_KEY, revision),)
     return setting
 
@@ -176,19 +188,19 @@ def _colours(styles: list[tuple]) -> dict[tuple, str]:
     return colours
 
 
-def _varying_keys(runs: list[Run]) -> dict[tuple, list[str]]:
+def _varying_keys(configs: Iterable[Mapping[str, Any]]) -> dict[tuple, list[str]]:
     """Per (env, curriculum, learner): the config keys whose values differ between its runs."""
-    configs: dict[tuple, list[dict]] = {}
-    for run in runs:
-        configs.setdefault(_group(run), []).append(_flatten(run.config))
+    groups: dict[tuple, list[dict]] = {}
+    for config in configs:
+        groups.setdefault(_group(config), []).append(_flatten(config))
     return {
         group: sorted(key for key in set().union(*flats)
                       if key not in IGNORED_KEYS and len({repr(flat.get(key, DEFAULT)) for flat in flats}) > 1)
-        for group, flats in configs.items()
+        for group, flats in groups.items()
     }
 
 
-def _flatten(config: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+def _flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """``{"curriculum_params": {"alpha": 1}}`` -> ``{"curriculum_params.alpha": 1}``."""
     flat = {}
     for key, value in config.items():
