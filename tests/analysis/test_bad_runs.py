@@ -1,6 +1,7 @@
 """Readers check what they read: a run whose logs repeat or miss iterations, or that another process
 is still writing, is refused by name unless the caller asks to skip such runs."""
 
+import contextlib
 import os
 import socket
 
@@ -69,6 +70,25 @@ def test_a_run_still_training_is_skipped_as_running_not_refused(tmp_path):
     assert len(loaded.runs) == 1 and len(loaded.skipped) == 1
     assert loaded.skipped[0].startswith(f"run '{busy.name}' skipped: still running (pid {os.getpid()} on "
                                         f"{socket.gethostname()} since ")
+
+
+def damaged(run_dir):
+    """Logs two writers left (see :func:`interleave`); nothing to hold while the test runs."""
+    interleave(run_dir)
+    return contextlib.nullcontext()
+
+
+@pytest.mark.parametrize("trouble", [RunLock, damaged], ids=["being written", "repeated iterations"])
+def test_a_method_selection_never_looks_at_the_runs_of_other_methods(tmp_path, capsys, trouble):
+    write_run(tmp_path / "runs", "scg", 1)
+    other = write_run(tmp_path / "runs", "currot", 1)
+    argv = ["report", str(tmp_path / "runs"), "--out", str(tmp_path / "out"), "--reps", "20"]
+    with trouble(other):
+        assert main([*argv, "--methods", "CRT"]) == 2  # a selected run is still refused
+        assert f"error: run '{other.name}' refused: " in capsys.readouterr().err
+        assert main([*argv, "--methods", "SCG"]) == 0
+        assert capsys.readouterr().err == ""
+    assert "1 finished runs; seeds 1; methods SCG (selected)." in (tmp_path / "out" / "report.md").read_text()
 
 
 def test_the_report_command_refuses_in_one_line_or_skips_when_told(tmp_path, capsys):

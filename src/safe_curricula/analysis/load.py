@@ -18,7 +18,7 @@ import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Collection, Sequence
 
 import numpy as np
 import pandas as pd
@@ -83,11 +83,15 @@ class LoadedRuns:
     skipped: list[str] = field(default_factory=list)
 
 
-def load_runs(root: Path, seeds: Sequence[int] | None = None, skip_bad: bool = False) -> LoadedRuns:
+def load_runs(root: Path, seeds: Sequence[int] | None = None, skip_bad: bool = False,
+              select: Callable[[dict[Path, dict[str, Any]]], Collection[Path]] | None = None) -> LoadedRuns:
     """Every finished run below ``root`` (searched recursively, so grid layouts work too).
 
     With ``seeds``, runs of other seeds are left out silently (a selection, not a problem); a run
-    whose config cannot be read is still loaded so that its problem is reported.
+    whose config cannot be read is still loaded so that its problem is reported. ``select`` gets
+    the readable configs of the rest and returns the run directories to keep: the others are left
+    out the same way, before their lock or logs are looked at, so a report of some methods is not
+    stopped by a run of another method that is still being written.
 
     Raises :class:`UserError` when ``root`` is not a directory, holds no run directory, or holds
     no run that can be read; a single damaged run only adds to ``skipped``. A run that cannot be
@@ -101,6 +105,8 @@ def load_runs(root: Path, seeds: Sequence[int] | None = None, skip_bad: bool = F
         raise UserError(f"no run directories under '{root}' (a run directory holds config.yaml and metrics.csv)")
     if seeds is not None:
         candidates = [path for path in candidates if _seed_of(path) in (*seeds, None)]
+    if select is not None:
+        candidates = _selected(candidates, select)
     loaded = LoadedRuns(runs=[])
     for path in candidates:
         try:
@@ -125,6 +131,18 @@ def _seed_of(path: Path) -> int | None:
         return int(_read_config(path / "config.yaml")["seed"])
     except (RunDataError, TypeError, ValueError):
         return None
+
+
+def _selected(candidates: list[Path], select: Callable[[dict[Path, dict[str, Any]]], Collection[Path]]) -> list[Path]:
+    """The candidates ``select`` keeps by their configs, and those whose config cannot be read."""
+    configs = {}
+    for path in candidates:
+        try:
+            configs[path] = _read_config(path / "config.yaml")
+        except RunDataError:
+            pass  # loaded, so that its problem is reported
+    kept = set(select(configs)) if configs else set()
+    return [path for path in candidates if path in kept or path not in configs]
 
 
 def find_run_dirs(root: Path) -> list[Path]:

@@ -13,7 +13,7 @@ import csv
 import html
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import Any, Callable, Collection, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -27,8 +27,8 @@ from safe_curricula.analysis.aggregate import (
     estimate,
     headline_checks,
 )
-from safe_curricula.analysis.load import Run, RunDataError, load_runs, read_sweep
-from safe_curricula.analysis.methods import Method, assign_methods, select_methods
+from safe_curricula.analysis.load import LoadedRuns, Run, RunDataError, load_runs, read_sweep
+from safe_curricula.analysis.methods import Method, methods_of_configs, select_methods
 from safe_curricula.analysis.metrics import CURVES, curriculum_contexts, final_metrics, run_curves, summary_mismatches
 from safe_curricula.analysis.plots import (
     ProgressionRow,
@@ -128,13 +128,12 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
         raise UserError(f"bootstrap resamples must be >= 1, got {reps}")
     if band not in BANDS:
         raise UserError(f"unknown curve band '{band}' (known: {', '.join(BANDS)})")
-    loaded = load_runs(Path(runs_dir), seeds, skip_bad)
+    loaded, chosen = _load_chosen(Path(runs_dir), seeds, skip_bad, methods, merge)
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"report output '{out_dir}' exists and is not a directory")
     warnings = list(loaded.skipped)
-    chosen = select_methods(assign_methods(loaded.runs), methods, merge)
-    runs = [run for run in loaded.runs if run.path in chosen]
+    runs = loaded.runs
     with storage(out_dir):  # a full or read-only report directory: one line naming it
         out_dir.mkdir(parents=True, exist_ok=True)
         groups = _group_by_env(runs, chosen, warnings)
@@ -150,6 +149,22 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
 
 
 # ---------------------------------------------------------------------------------------------- data
+def _load_chosen(runs_dir: Path, seeds: Sequence[int] | None, skip_bad: bool, methods: Sequence[str] | None,
+                 merge: Mapping[str, str] | None) -> tuple[LoadedRuns, dict[Path, Method]]:
+    """The runs of the chosen methods, and their methods.
+
+    The methods come from the configs alone, so the runs of the others are never read: not their
+    logs, not even the lock of one that another process is still writing.
+    """
+    chosen: dict[Path, Method] = {}
+
+    def choose(configs: dict[Path, dict[str, Any]]) -> Collection[Path]:
+        chosen.update(select_methods(methods_of_configs(configs), methods, merge))
+        return chosen.keys()
+
+    return load_runs(runs_dir, seeds, skip_bad, select=choose), chosen
+
+
 def _group_by_env(runs: Sequence[Run], methods: Mapping[Path, Method], warnings: list[str]) -> dict[str, list[MethodRuns]]:
     """Runs per env and method (methods in the paper's order), with curves and final values."""
     groups: dict[str, dict[tuple, MethodRuns]] = {}
