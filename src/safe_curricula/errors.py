@@ -26,6 +26,10 @@ class BadRunError(UserError):
     """A run whose logs repeat or miss iterations, or that another process still writes: readers refuse it."""
 
 
+class SnapshotError(UserError):
+    """A run's curriculum snapshots are damaged or do not match its checkpoint; the message names the file."""
+
+
 class StorageError(UserError):
     """A file could not be written or read: no space, permission denied, read-only filesystem.
 

@@ -1,4 +1,4 @@
-"""Atomic file writes and append-only CSV logs that can be rolled back to a checkpoint.
+"""Atomic file writes, append-only CSV logs that can be rolled back to a checkpoint, gzipped finished logs.
 
 Every write names its file when the OS refuses it (:class:`StorageError`): the ``OSError`` of a
 ``write()`` on a full disk carries no file name, and "No space left on device" alone does not
@@ -8,6 +8,7 @@ say which run is stuck.
 from __future__ import annotations
 
 import csv
+import gzip
 import io
 import os
 import tempfile
@@ -15,7 +16,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator, Mapping
 
-from safe_curricula.errors import StorageError
+from safe_curricula.errors import StorageError, UserError
 
 #: The process umask, read once (``os.umask`` can only be read by setting it). Atomic writes give
 #: their file the mode ``open()`` would, not mkstemp's private 0600: run directories are shared
@@ -103,6 +104,40 @@ class CsvLog:
         kept = lines[: rows + 1]
         atomic_write_text(self.path, "".join(kept))
         self.rows = max(len(kept) - 1, 0)
+
+
+def gzip_log(path: Path) -> Path:
+    """Replace a log no one appends to any more by ``<name>.gz``; returns the new file.
+
+    The gzip is deterministic (mtime 0, no file name in its header), so a committed run's file
+    changes only with its content. It is written atomically and read back before the plain file
+    is deleted, so a crash leaves the plain file, or both, never a log that is lost or torn.
+    """
+    target = path.with_name(path.name + ".gz")
+    with storage(path, "read"):
+        data = path.read_bytes()
+    atomic_write_bytes(target, gzip.compress(data, mtime=0))
+    with storage(target, "read"):
+        same = gzip.decompress(target.read_bytes()) == data
+    if not same:
+        target.unlink()
+        raise UserError(f"'{target}' did not decompress to the bytes of '{path}'; kept '{path}'")
+    with storage(path):
+        path.unlink()
+    return target
+
+
+def log_path(path: Path) -> Path:
+    """The file a log is kept in: ``path`` while it is written, ``<name>.gz`` once :func:`gzip_log` ran."""
+    gzipped = path.with_name(path.name + ".gz")
+    return gzipped if not path.exists() and gzipped.exists() else path
+
+
+def read_log(path: Path) -> bytes:
+    """The bytes of log ``path``, kept plain or gzipped (OS and decompression errors raised as they are)."""
+    kept = log_path(path)
+    data = kept.read_bytes()
+    return gzip.decompress(data) if kept != path else data
 
 
 def _fmt(value: Any) -> Any:

@@ -1,0 +1,265 @@
+"""A run's curriculum snapshots in one append-only file, ``curriculum.snapshots``.
+
+Every ``eval_every`` iterations the loop saves a snapshot: the training episodes since the last
+one and the curriculum's arrays (particles, ...), as the bytes of an ``.npz`` file. One file per
+snapshot made a 500-iteration run 100 files and a study tens of thousands, so a run appends each
+snapshot to one file as a record::
+
+    magic (8 bytes) | iteration (uint32) | payload length (uint64) | CRC-32 of the payload (uint32) | payload
+
+little-endian, where the payload is exactly the ``.npz`` file's bytes. A record is flushed and
+fsynced before the checkpoint that counts it is written, so a crash can only tear the last
+record: readers stop at the first record whose header or CRC is bad, and the next append first
+cuts such a torn tail off. A bad record followed by a good one is damage, not a crash, and is
+reported as such.
+
+Runs written before this file existed keep one ``curriculum/iteration-NNNN.npz`` per snapshot
+(the *legacy* layout). :func:`run_snapshots` reads either layout, and :func:`migrate` moves the
+legacy files into the record file (when such a run resumes, and ``safe-curricula compact``).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import struct
+import zipfile
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Mapping
+
+import numpy as np
+
+from safe_curricula.errors import SnapshotError
+from safe_curricula.experiment.io import storage
+
+FILENAME = "curriculum.snapshots"
+LEGACY_DIR = "curriculum"
+MAGIC = b"SCSNAP\x00\x01"
+_HEADER = struct.Struct("<8sIQI")  # magic, iteration, payload length, CRC-32 of the payload
+
+
+@dataclass(frozen=True)
+class Record:
+    """Where one snapshot's payload lies in the record file."""
+
+    iteration: int
+    offset: int
+    length: int
+
+    @property
+    def end(self) -> int:
+        return self.offset + self.length
+
+
+# ---------------------------------------------------------------------------------------------- payloads
+def encode(arrays: Mapping[str, np.ndarray]) -> bytes:
+    """A snapshot's ``.npz`` bytes, as ``np.savez_compressed`` writes them (its zip entries carry no
+    time stamp, so equal arrays give equal bytes: a resumed run's file equals an uninterrupted one's)."""
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    return buffer.getvalue()
+
+
+def decode(payload: bytes, where: str) -> dict[str, np.ndarray]:
+    """The arrays of one snapshot's ``.npz`` bytes; ``where`` names the snapshot in the error."""
+    try:
+        with np.load(io.BytesIO(payload), allow_pickle=False) as data:
+            return {name: data[name] for name in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise SnapshotError(f"cannot read {where} ({exc})") from None
+
+
+# ---------------------------------------------------------------------------------------------- the record file
+def scan(path: Path) -> list[Record]:
+    """The good records of ``path`` in order (none if there is no file); a torn last record is left out.
+
+    Raises :class:`SnapshotError` when a bad record is followed by a good one, or when the
+    iterations do not increase: neither can a crash leave behind.
+    """
+    return _records(_read(path), path)
+
+
+def read_records(path: Path) -> dict[int, bytes]:
+    """Every good record's payload (``.npz`` bytes) by iteration."""
+    data = _read(path)
+    return {r.iteration: data[r.offset:r.end] for r in _records(data, path)}
+
+
+def count(path: Path) -> int:
+    """How many good records ``path`` holds: what a checkpoint records, to cut the file back on resume."""
+    return len(scan(path))
+
+
+def append(path: Path, iteration: int, payload: bytes) -> int:
+    """Append one snapshot; it is on disk (flushed, fsynced) on return. Returns the records now in the file."""
+    return _append(path, [(iteration, payload)])
+
+
+def truncate(path: Path, records: int) -> None:
+    """Keep the first ``records`` records, as a resume from the checkpoint that counted them must."""
+    found = scan(path)
+    if len(found) < records:
+        raise SnapshotError(f"'{path}' holds {len(found)} snapshots, fewer than the {records} its checkpoint counts")
+    if path.exists():
+        _cut(path, found[records - 1].end if records else 0)
+
+
+def _append(path: Path, items: Iterable[tuple[int, bytes]]) -> int:
+    """Append records in one write, after cutting a torn tail off."""
+    records = scan(path)
+    last = records[-1].iteration if records else -1
+    chunks = []
+    for iteration, payload in items:
+        if iteration <= last:
+            raise SnapshotError(f"cannot append the snapshot of iteration {iteration} to '{path}': "
+                                f"it already ends at iteration {last}")
+        chunks.append(_HEADER.pack(MAGIC, iteration, len(payload), zlib.crc32(payload)) + payload)
+        last = iteration
+    with storage(path), path.open("ab") as handle:
+        handle.truncate(records[-1].end if records else 0)
+        handle.write(b"".join(chunks))
+        handle.flush()
+        os.fsync(handle.fileno())
+    return len(records) + len(chunks)
+
+
+def _cut(path: Path, size: int) -> None:
+    with storage(path), path.open("r+b") as handle:
+        handle.truncate(size)
+        os.fsync(handle.fileno())
+
+
+def _read(path: Path) -> bytes:
+    with storage(path, "read"):
+        try:
+            return path.read_bytes()
+        except FileNotFoundError:
+            return b""
+
+
+def _records(data: bytes, path: Path) -> list[Record]:
+    records: list[Record] = []
+    offset = 0
+    while offset < len(data):
+        record = _record_at(data, offset)
+        if record is None:
+            _check_torn_tail(data, offset, path, len(records))
+            break
+        if records and record.iteration <= records[-1].iteration:
+            raise SnapshotError(f"'{path}' is corrupt: its record {len(records) + 1} is of iteration "
+                                f"{record.iteration}, after iteration {records[-1].iteration}")
+        records.append(record)
+        offset = record.end
+    return records
+
+
+def _record_at(data: bytes, offset: int) -> Record | None:
+    """The record at ``offset`` if its header and CRC are good, else None."""
+    if len(data) - offset < _HEADER.size:
+        return None
+    magic, iteration, length, crc = _HEADER.unpack_from(data, offset)
+    start = offset + _HEADER.size
+    if magic != MAGIC or start + length > len(data) or zlib.crc32(memoryview(data)[start:start + length]) != crc:
+        return None
+    return Record(iteration, start, length)
+
+
+def _check_torn_tail(data: bytes, offset: int, path: Path, good: int) -> None:
+    """The bad bytes from ``offset`` on are a torn last append, unless a good record follows them."""
+    later = data.find(MAGIC, offset + 1)
+    while later != -1:
+        if _record_at(data, later) is not None:
+            raise SnapshotError(f"'{path}' is corrupt: its record {good + 1} (byte {offset}) is damaged, "
+                                f"but a good record follows at byte {later}")
+        later = data.find(MAGIC, later + 1)
+
+
+# ---------------------------------------------------------------------------------------------- either layout
+@dataclass(frozen=True)
+class Snapshot:
+    """One snapshot of a run in either layout; its bytes are read only when asked for."""
+
+    iteration: int
+    path: Path
+    record: Record | None = None  # None: a legacy ``.npz`` file
+
+    @property
+    def name(self) -> str:
+        """How messages name it: ``curriculum/iteration-0005.npz`` or ``curriculum.snapshots (iteration 5)``."""
+        return f"{LEGACY_DIR}/{self.path.name}" if self.record is None else f"{FILENAME} (iteration {self.iteration})"
+
+    def read_bytes(self) -> bytes:
+        with storage(self.path, "read"), self.path.open("rb") as handle:
+            if self.record is None:
+                return handle.read()
+            handle.seek(self.record.offset)
+            return handle.read(self.record.length)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return decode(self.read_bytes(), self.name)
+
+
+def run_snapshots(run_dir: Path) -> dict[int, Snapshot]:
+    """Every snapshot of a run by iteration, from its record file and any legacy ``.npz`` files.
+
+    A record wins over a legacy file of the same iteration: that file was moved into the record
+    file by a migration stopped before it deleted the file (and the two hold the same arrays).
+    """
+    path = Path(run_dir) / FILENAME
+    found = {iteration: Snapshot(iteration, npz) for iteration, npz in legacy_files(run_dir).items()}
+    found.update({r.iteration: Snapshot(r.iteration, path, r) for r in scan(path)})
+    return dict(sorted(found.items()))
+
+
+def legacy_files(run_dir: Path) -> dict[int, Path]:
+    """``curriculum/iteration-NNNN.npz`` by iteration (temporary files of an interrupted save ignored)."""
+    paths = {}
+    for path in (Path(run_dir) / LEGACY_DIR).glob("iteration-*.npz"):
+        number = path.name[len("iteration-"):-len(".npz")]
+        if number.isdigit():
+            paths[int(number)] = path
+    return dict(sorted(paths.items()))
+
+
+def migrate(run_dir: Path) -> int:
+    """Move a run's legacy ``.npz`` snapshots into its record file, byte for byte; returns how many.
+
+    Every legacy file is read before anything is written, and deleted only once its record has
+    been read back and every array compared with the file's (dtype, shape and bits). A migration
+    stopped at any point loses nothing: the next one finds the record of a file not yet deleted,
+    compares it and deletes the file. The caller holds the run's lock.
+    """
+    legacy = legacy_files(run_dir)
+    if not legacy:
+        return 0
+    path = Path(run_dir) / FILENAME
+    payloads = {iteration: Snapshot(iteration, npz).read_bytes() for iteration, npz in legacy.items()}
+    originals = {iteration: decode(data, f"{LEGACY_DIR}/{legacy[iteration].name}") for iteration, data in payloads.items()}
+    present = {r.iteration for r in scan(path)}
+    _append(path, [(iteration, data) for iteration, data in payloads.items() if iteration not in present])
+    stored = read_records(path)
+    for iteration, npz in legacy.items():
+        _check_same(originals[iteration], decode(stored[iteration], f"{FILENAME} (iteration {iteration})"), npz, path)
+        with storage(npz):
+            npz.unlink()
+    _remove_legacy_dir(Path(run_dir) / LEGACY_DIR)
+    return len(legacy)
+
+
+def _check_same(original: dict[str, np.ndarray], moved: dict[str, np.ndarray], npz: Path, path: Path) -> None:
+    same = list(original) == list(moved) and all(
+        a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+        for a, b in zip(original.values(), moved.values()))
+    if not same:
+        raise SnapshotError(f"'{npz}' and its record in '{path}' hold different arrays; both are kept")
+
+
+def _remove_legacy_dir(folder: Path) -> None:
+    """Drop the emptied ``curriculum/`` with the temporary files of saves a crash interrupted."""
+    with storage(folder):
+        for leftover in folder.glob(".iteration-*.tmp"):
+            leftover.unlink()
+        if not any(folder.iterdir()):
+            folder.rmdir()

@@ -1,0 +1,151 @@
+"""The snapshot record file: round trips, torn tails, damage, both layouts, the legacy migration; gzipped logs."""
+
+import gzip
+
+import numpy as np
+import pytest
+
+from safe_curricula.errors import SnapshotError
+from safe_curricula.experiment import snapshots
+from safe_curricula.experiment.io import gzip_log, log_path, read_log
+
+
+def payload(iteration: int) -> bytes:
+    rng = np.random.default_rng(iteration)
+    return snapshots.encode({"trace_context": rng.normal(size=(iteration, 3)), "trace_success": rng.random(iteration) > 0.5,
+                             "trace_length": np.arange(iteration)})
+
+
+def write(path, iterations):
+    for iteration in iterations:
+        snapshots.append(path, iteration, payload(iteration))
+    return path
+
+
+@pytest.fixture
+def file(tmp_path):
+    return write(tmp_path / snapshots.FILENAME, [5, 10, 15])
+
+
+def test_records_round_trip_byte_for_byte(file):
+    assert snapshots.read_records(file) == {i: payload(i) for i in (5, 10, 15)}
+    assert snapshots.count(file) == 3
+    assert snapshots.decode(payload(10), "x")["trace_length"].tolist() == list(range(10))
+    snapshots.truncate(file, 1)
+    assert list(snapshots.read_records(file)) == [5] and file.stat().st_size == len(payload(5)) + 24
+    snapshots.truncate(file, 0)
+    assert file.read_bytes() == b""
+
+
+def test_equal_arrays_give_equal_bytes():
+    assert payload(7) == payload(7)
+
+
+@pytest.mark.parametrize("tear", [
+    lambda record: record[:10],                                   # half a header
+    lambda record: record[:-1],                                   # the payload cut short
+    lambda record: record[:24] + bytes(len(record) - 24),         # full length, zeros instead of the payload
+])
+def test_a_torn_last_record_is_ignored_and_cut_off_by_the_next_append(tmp_path, file, tear):
+    intact = file.read_bytes()
+    record = write(tmp_path / "other", [20]).read_bytes()
+    file.write_bytes(intact + tear(record))
+    assert list(snapshots.read_records(file)) == [5, 10, 15] and snapshots.count(file) == 3
+    snapshots.append(file, 20, payload(20))
+    assert file.read_bytes() == intact + record
+
+
+@pytest.mark.parametrize("where", ["payload", "magic"])
+def test_damage_in_the_middle_is_a_one_line_error_naming_the_file(file, where):
+    data = bytearray(file.read_bytes())
+    data[24 + len(payload(5)) + (30 if where == "payload" else 0)] ^= 0xFF  # inside record 2
+    file.write_bytes(bytes(data))
+    for read in (snapshots.scan, snapshots.read_records, snapshots.count):
+        with pytest.raises(SnapshotError, match=f"^'{file}' is corrupt: its record 2 .* is damaged, but a good record follows"):
+            read(file)
+    with pytest.raises(SnapshotError, match="is corrupt"):
+        snapshots.append(file, 20, payload(20))
+
+
+def test_iterations_must_increase(file):
+    with pytest.raises(SnapshotError, match="cannot append the snapshot of iteration 15 .* ends at iteration 15"):
+        snapshots.append(file, 15, payload(15))
+
+
+def test_truncating_to_more_records_than_the_file_holds_is_refused(file):
+    with pytest.raises(SnapshotError, match=f"'{file}' holds 3 snapshots, fewer than the 4 its checkpoint counts"):
+        snapshots.truncate(file, 4)
+
+
+def test_a_missing_file_holds_no_snapshots(tmp_path):
+    assert snapshots.run_snapshots(tmp_path) == {} and snapshots.count(tmp_path / snapshots.FILENAME) == 0
+    snapshots.truncate(tmp_path / snapshots.FILENAME, 0)
+    assert not (tmp_path / snapshots.FILENAME).exists()
+
+
+def legacy_run(run_dir, iterations):
+    folder = run_dir / snapshots.LEGACY_DIR
+    folder.mkdir(parents=True)
+    for iteration in iterations:
+        (folder / f"iteration-{iteration:04d}.npz").write_bytes(payload(iteration))
+    return run_dir
+
+
+def test_both_layouts_read_alike(tmp_path):
+    legacy = legacy_run(tmp_path / "legacy", [5, 10])
+    compact = tmp_path / "compact"
+    compact.mkdir()
+    write(compact / snapshots.FILENAME, [5, 10])
+    for run_dir in (legacy, compact):
+        found = snapshots.run_snapshots(run_dir)
+        assert list(found) == [5, 10] and found[10].read_bytes() == payload(10)
+        np.testing.assert_array_equal(found[5].arrays()["trace_context"], snapshots.decode(payload(5), "")["trace_context"])
+    assert snapshots.run_snapshots(legacy)[5].name == "curriculum/iteration-0005.npz"
+    assert snapshots.run_snapshots(compact)[5].name == "curriculum.snapshots (iteration 5)"
+
+
+def test_migration_moves_every_file_byte_for_byte_and_only_once(tmp_path):
+    run_dir = legacy_run(tmp_path, [5, 10, 15])
+    (run_dir / snapshots.LEGACY_DIR / ".iteration-0020.npz.x1.tmp").write_bytes(b"half")  # an interrupted save
+    assert snapshots.migrate(run_dir) == 3
+    assert not (run_dir / snapshots.LEGACY_DIR).exists()
+    assert (run_dir / snapshots.FILENAME).read_bytes() == write(tmp_path / "direct", [5, 10, 15]).read_bytes()
+    assert snapshots.migrate(run_dir) == 0
+
+
+def test_a_migration_stopped_before_it_deleted_a_file_finishes_without_duplicates(tmp_path):
+    run_dir = legacy_run(tmp_path, [5, 10, 15])
+    write(run_dir / snapshots.FILENAME, [5])  # moved, but its file not yet deleted
+    assert list(snapshots.run_snapshots(run_dir)) == [5, 10, 15]
+    assert snapshots.migrate(run_dir) == 3
+    assert list(snapshots.read_records(run_dir / snapshots.FILENAME)) == [5, 10, 15]
+
+
+def test_a_migration_keeps_both_when_a_record_and_its_file_differ(tmp_path):
+    run_dir = legacy_run(tmp_path, [5, 10])
+    snapshots.append(run_dir / snapshots.FILENAME, 5, payload(6))
+    with pytest.raises(SnapshotError, match="iteration-0005.npz' and its record in .* hold different arrays; both are kept"):
+        snapshots.migrate(run_dir)
+    assert sorted(p.name for p in (run_dir / snapshots.LEGACY_DIR).iterdir()) == ["iteration-0005.npz", "iteration-0010.npz"]
+
+
+def test_a_damaged_legacy_file_stops_the_migration_before_it_writes(tmp_path):
+    run_dir = legacy_run(tmp_path, [5, 10])
+    (run_dir / snapshots.LEGACY_DIR / "iteration-0010.npz").write_bytes(b"not a zip")
+    with pytest.raises(SnapshotError, match=r"^cannot read curriculum/iteration-0010.npz \("):
+        snapshots.migrate(run_dir)
+    assert not (run_dir / snapshots.FILENAME).exists()
+
+
+def test_a_gzipped_log_is_deterministic_and_reads_as_the_plain_one(tmp_path):
+    text = b"iteration,mode\r\n0,stochastic\r\n"
+    logs = []
+    for name in ("a", "b"):
+        path = tmp_path / name / "eval_contexts.csv"
+        path.parent.mkdir()
+        path.write_bytes(text)
+        assert read_log(path) == text and log_path(path) == path
+        logs.append(gzip_log(path))
+        assert not path.exists() and log_path(path) == logs[-1] and read_log(path) == text
+    assert logs[0].read_bytes() == logs[1].read_bytes() == gzip.compress(text, mtime=0)
+    assert logs[0].read_bytes()[3] == 0  # no flags: no file name in the header
