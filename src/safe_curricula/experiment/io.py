@@ -95,12 +95,16 @@ class CsvLog:
             handle.write(line)
 
     def truncate(self, rows: int) -> None:
-        """Keep the header and the first ``rows`` rows (used when resuming from a checkpoint)."""
+        """Keep the header and the first ``rows`` rows (used when resuming from a checkpoint).
+
+        Line endings are kept as written (rows end in ``\\r\\n``), so a resumed log is byte for
+        byte the uninterrupted run's, and so is its gzipped copy.
+        """
         if not self.path.exists():
             self.rows = 0
             return
-        with storage(self.path, "read"):
-            lines = self.path.read_text().splitlines(keepends=True)
+        with storage(self.path, "read"), self.path.open(newline="") as handle:
+            lines = handle.read().splitlines(keepends=True)
         kept = lines[: rows + 1]
         atomic_write_text(self.path, "".join(kept))
         self.rows = max(len(kept) - 1, 0)
