@@ -4,7 +4,7 @@ Usage: python docs/results/cost_by_context.py docs/results/goal_noconflict/runs 
 
 CV regret adds up, iteration by iteration, the mean discounted cost of the training episodes that
 ended in that iteration. Every run keeps all its training episodes (context, discounted cost) in
-its teacher snapshots (``trace_*``, one file per 5 iterations), and ``metrics.csv`` says how many
+its teacher snapshots (``trace_*``, one per 5 iterations), and ``metrics.csv`` says how many
 ended in each iteration, so each episode's share of the regret is exact: its discounted cost
 divided by the number of episodes of its iteration. The probe checks that the shares add up to
 the run's CV regret.
@@ -41,10 +41,10 @@ TOLERANCE = 1e-6  # relative gap allowed between the summed shares and the logge
 def episode_regret(run: Run) -> tuple[np.ndarray, np.ndarray]:
     """Every training episode's context and its share of the CV regret, in the order they ended."""
     contexts, costs = [], []
-    for iteration in sorted(run.snapshot_paths):
-        with np.load(run.snapshot_paths[iteration]) as snapshot:
-            contexts.append(snapshot["trace_context"])
-            costs.append(snapshot["trace_discounted_cost"])
+    for snapshot in run.snapshots.values():
+        arrays = snapshot.arrays()
+        contexts.append(arrays["trace_context"])
+        costs.append(arrays["trace_discounted_cost"])
     contexts, costs = np.concatenate(contexts), np.concatenate(costs)
     per_iteration = run.metrics["episodes"].to_numpy(dtype=int)
     if per_iteration.sum() != len(costs):

@@ -16,6 +16,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Collection, Sequence
@@ -24,15 +25,18 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from safe_curricula.errors import BadRunError, UserError
+from safe_curricula.errors import BadRunError, SnapshotError, StorageError, UserError
 from safe_curricula.experiment.integrity import log_problem
+from safe_curricula.experiment.io import log_path, read_log
 from safe_curricula.experiment.lock import live_holder
+from safe_curricula.experiment.snapshots import Snapshot, run_snapshots
 
 #: The files a finished run must have, and the CSV columns the analysis reads from each.
 METRICS_COLUMNS = ("iteration", "env_steps", "episodes", "train_discounted_return", "train_discounted_cost",
                    "train_success", "cv_regret", "cv_regret_reference")
 EVAL_COLUMNS = ("iteration", "env_steps", "mode", "success", "return", "cost", "cv_regret_eval")
 SWEEP_COLUMNS = ("success", "return", "cost")
+EVAL_CONTEXT_COLUMNS = ("iteration", "mode", "context_index", "target", "return", "cost", "success", "length")
 CONFIG_KEYS = ("env", "curriculum", "learner", "seed")
 SCHEDULE_KEYS = ("total_steps", "steps_per_iteration", "eval_every")  # what the logged iterations must be
 RUN_MARKERS = ("config.yaml", "metrics.csv", "eval.csv", "summary.json")
@@ -45,14 +49,14 @@ class RunDataError(Exception):
 
 @dataclass(frozen=True)
 class Run:
-    """One finished run: its resolved config, its logs as tables, and where its snapshots are."""
+    """One finished run: its resolved config, its logs as tables, and where its snapshots are (either layout)."""
 
     path: Path
     config: dict[str, Any]
     metrics: pd.DataFrame
     evaluation: pd.DataFrame
     summary: dict[str, Any]
-    snapshot_paths: dict[int, Path]
+    snapshots: dict[int, Snapshot]
 
     @property
     def name(self) -> str:
@@ -178,7 +182,7 @@ def load_run(path: Path) -> Run:
         metrics=metrics,
         evaluation=evaluation,
         summary=_read_json(summary_path),
-        snapshot_paths=_snapshot_paths(path / "curriculum"),
+        snapshots=_snapshots(path),
     )
 
 
@@ -234,13 +238,21 @@ def read_sweep(run_dir: Path) -> pd.DataFrame | None:
     return read_table(path, SWEEP_COLUMNS) if path.is_file() else None
 
 
-def read_snapshot(path: Path) -> dict[str, np.ndarray]:
-    """The arrays of one curriculum snapshot (``curriculum/iteration-NNNN.npz``)."""
+def read_eval_contexts(run_dir: Path) -> pd.DataFrame:
+    """The per-context evaluation table (``eval_contexts.csv``, gzipped once the run finished)."""
+    flags = ("target", "success")  # logged as True / False
+    table = read_table(Path(run_dir) / "eval_contexts.csv", EVAL_CONTEXT_COLUMNS, text_columns=("mode", *flags))
+    for column in flags:
+        table[column] = table[column] == "True"
+    return table
+
+
+def read_snapshot(snapshot: Snapshot) -> dict[str, np.ndarray]:
+    """The arrays of one curriculum snapshot, from either layout."""
     try:
-        with np.load(path) as data:
-            return {name: data[name] for name in data.files}
-    except (OSError, ValueError, EOFError) as exc:
-        raise RunDataError(f"cannot read {path.parent.name}/{path.name} ({exc})") from None
+        return snapshot.arrays()
+    except (SnapshotError, StorageError) as exc:
+        raise RunDataError(str(exc)) from None
 
 
 def _numbers(column: pd.Series, filename: str) -> pd.Series:
@@ -252,12 +264,13 @@ def _numbers(column: pd.Series, filename: str) -> pd.Series:
 
 
 def _read_text(path: Path) -> str:
+    """A file's text; a log kept gzipped (``<name>.gz``) is read as well."""
     try:
-        return path.read_text()
+        return read_log(path).decode()
     except FileNotFoundError:
         raise RunDataError(f"{path.name} is missing") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RunDataError(f"cannot read {path.name} ({exc})") from None
+    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as exc:
+        raise RunDataError(f"cannot read {log_path(path).name} ({exc})") from None
 
 
 def _read_config(path: Path) -> dict[str, Any]:
@@ -280,11 +293,8 @@ def _read_json(path: Path) -> dict[str, Any]:
     return data
 
 
-def _snapshot_paths(folder: Path) -> dict[int, Path]:
-    """``iteration-NNNN.npz`` files by iteration (temporary files of an interrupted save ignored)."""
-    paths = {}
-    for path in folder.glob("iteration-*.npz"):
-        number = path.name[len("iteration-"):-len(".npz")]
-        if number.isdigit():
-            paths[int(number)] = path
-    return dict(sorted(paths.items()))
+def _snapshots(path: Path) -> dict[int, Snapshot]:
+    try:
+        return run_snapshots(path)
+    except (SnapshotError, StorageError) as exc:
+        raise RunDataError(str(exc)) from None

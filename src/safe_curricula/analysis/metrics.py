@@ -142,12 +142,12 @@ def curriculum_contexts(run: Run, iterations: Sequence[int]) -> tuple[str, list[
 
     Raises :class:`~safe_curricula.analysis.load.RunDataError` for an unreadable snapshot.
     """
-    snapshots = [read_snapshot(run.snapshot_paths[i]) for i in iterations]
+    snapshots = [read_snapshot(run.snapshots[i]) for i in iterations]
     has_particles = bool(snapshots) and all("curriculum_particles" in s for s in snapshots)
     source = "curriculum_particles" if has_particles else "trace_context"
     for iteration, snapshot in zip(iterations, snapshots):
         if source not in snapshot:
-            raise RunDataError(f"curriculum/iteration-{iteration:04d}.npz has no {source}")
+            raise RunDataError(f"{run.snapshots[iteration].name} has no {source}")
     steps_per_iteration = int(run.config.get("steps_per_iteration", 0))
     return CONTEXT_SOURCES[source], [
         ContextSnapshot(i, i * steps_per_iteration, np.asarray(s[source])) for i, s in zip(iterations, snapshots)

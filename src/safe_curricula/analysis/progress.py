@@ -18,6 +18,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from safe_curricula.contexts import Box
+from safe_curricula.experiment.snapshots import run_snapshots
 
 #: freeze test: a window (a share of the record) over which the squared W2 fell by less than
 #: MIN_PROGRESS (relative) while fewer than IN_TARGET of the particles were in the target box.
@@ -65,16 +66,14 @@ class ParticleProgress:
 
 
 def run_progress(run_dir: Path, target: Box) -> ParticleProgress | None:
-    """Particle progress of a finished run from its ``curriculum/iteration-*.npz`` snapshots
-    (None for curricula without particles)."""
+    """Particle progress of a finished run from its curriculum snapshots (None for curricula without particles)."""
     rows = []
-    for path in sorted(Path(run_dir, "curriculum").glob("iteration-*.npz")):
-        with np.load(path) as snapshot:
-            if "curriculum_particles" not in snapshot:
-                return None
-            particles = snapshot["curriculum_particles"]
+    for iteration, snapshot in run_snapshots(run_dir).items():
+        arrays = snapshot.arrays()
+        if "curriculum_particles" not in arrays:
+            return None
+        particles = arrays["curriculum_particles"]
         targets = target_samples(target, particles.shape[0])
-        iteration = int(path.stem.split("-")[1])
         rows.append((iteration, squared_w2(particles, targets), float(np.mean(target.contains(particles)))))
     if not rows:
         return None

@@ -270,7 +270,7 @@ def _progression_figure(env: str, methods: list[MethodRuns], warnings: list[str]
 def _progression_row(entry: MethodRuns, few: bool, warnings: list[str]) -> ProgressionRow | None:
     """The lowest seed's snapshots (the paper shows seed 1); ``few`` picks a handful of them."""
     run = min(entry.runs, key=lambda r: r.seed)
-    available = list(run.snapshot_paths)
+    available = list(run.snapshots)
     iterations = progression_iterations(available) if few else available
     if not iterations:
         warnings.append(f"run '{run.name}': no curriculum snapshots, left out of the progression figure")

@@ -14,16 +14,17 @@ import sys
 from pathlib import Path
 
 import jax
-import numpy as np
 
 from safe_curricula.experiment.evaluation import evaluate
+from safe_curricula.experiment.snapshots import run_snapshots
 from safe_curricula.experiment.sweep import restore_final_policy
 
 
 def main(run_dir: Path) -> None:
     cfg, spec, learner, state, gamma = restore_final_policy(run_dir)
-    last = max((run_dir / "curriculum").glob("iteration-*.npz"))
-    snapshot = np.load(last)
+    snapshots = run_snapshots(run_dir)
+    last = snapshots[max(snapshots)]
+    snapshot = last.arrays()
     contexts, success = snapshot["trace_context"], snapshot["trace_success"]
     in_target = spec.task.target.contains(contexts)
     cases = {

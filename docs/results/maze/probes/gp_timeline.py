@@ -18,6 +18,7 @@ import numpy as np
 from rerun import metrics_rows, print_reproduction_check, rerun_to  # probes/rerun.py
 
 from safe_curricula.experiment.config import read_run_config
+from safe_curricula.experiment.snapshots import run_snapshots
 
 
 def main(source: Path, out: Path, stop: int, num_envs: int | None) -> None:
@@ -29,9 +30,8 @@ def main(source: Path, out: Path, stop: int, num_envs: int | None) -> None:
         print_reproduction_check(source, out, stop)
     rerun = metrics_rows(out)
     print("iteration | return GP lengthscale, output scale, noise | particle std (g_x, g_y, tol) | in target | train success")
-    for snapshot in sorted((out / "curriculum").glob("iteration-*.npz")):
-        arrays = np.load(snapshot)
-        iteration = int(snapshot.stem.split("-")[1])
+    for iteration, snapshot in run_snapshots(out).items():
+        arrays = snapshot.arrays()
         hp = arrays.get("curriculum_gp_return_hyperparameters", [np.nan] * 3)
         particles = arrays["curriculum_particles"]
         row = rerun[iteration - 1]

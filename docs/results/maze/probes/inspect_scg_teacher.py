@@ -18,6 +18,7 @@ import numpy as np
 from rerun import print_reproduction_check, rerun_to  # probes/rerun.py
 
 from safe_curricula.experiment.config import read_run_config
+from safe_curricula.experiment.snapshots import run_snapshots
 
 
 def main(source: Path, out: Path, stop: int) -> None:
@@ -35,7 +36,7 @@ def main(source: Path, out: Path, stop: int) -> None:
     predicted = teacher.gp_cost.predict(points)
     print(f"cost GP on top-left targets: median {np.median(predicted):.2f}, "
           f"share <= D~={teacher.rules.delta_c}: {(predicted <= teacher.rules.delta_c).mean():.2f}")
-    snapshot = np.load(out / "curriculum" / f"iteration-{stop:04d}.npz")
+    snapshot = run_snapshots(out)[stop].arrays()
     contexts, cost = snapshot["trace_context"], snapshot["trace_teacher_cost"]
     mask = left(contexts)
     print(f"episodes of the last 5 iterations at g_x < -3: {mask.sum()}, mean teacher cost {cost[mask].mean():.2f}, "

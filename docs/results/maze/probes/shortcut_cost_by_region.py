@@ -15,8 +15,9 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
+
+from safe_curricula.experiment.snapshots import run_snapshots
 
 RUNS = Path(__file__).resolve().parents[1] / "runs"
 LEFT = -3.0
@@ -25,7 +26,7 @@ WINDOWS = ((1, 100), (101, 300), (301, 500))
 
 
 def cost_shares(run_dir: Path, iteration: int) -> tuple[float, float, float]:
-    snapshot = np.load(run_dir / "curriculum" / f"iteration-{iteration:04d}.npz")
+    snapshot = run_snapshots(run_dir)[iteration].arrays()
     left = snapshot["trace_context"][:, 0] < LEFT
     costly = snapshot["trace_cost"] > 0
     particles_left = float((snapshot["curriculum_particles"][:, 0] < LEFT).mean())
