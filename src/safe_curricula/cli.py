@@ -1,4 +1,4 @@
-"""Command line: ``safe-curricula train | grid | sweep | report | list``.
+"""Command line: ``safe-curricula train | grid | sweep | report | compact | list``.
 
 Every user mistake (unknown name, bad value, malformed YAML, missing or corrupt checkpoint) and
 every fault the user must act on (a run another process is writing, a full disk, a NaN in
@@ -111,6 +111,19 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compact(args: argparse.Namespace) -> int:
+    from safe_curricula.experiment.compact import compact_runs
+
+    problems = 0
+    for root in args.runs_dirs:
+        result = compact_runs(Path(root))
+        for problem in result.problems:
+            print(f"safe-curricula: warning: {problem}", file=sys.stderr)
+        print(result.describe())
+        problems += len(result.problems)
+    return 1 if problems else 0
+
+
 def _list(args: argparse.Namespace) -> int:
     from safe_curricula.curricula import curriculum_entries
     from safe_curricula.envs.registry import env_names, get_env_spec
@@ -205,6 +218,16 @@ def build_parser() -> argparse.ArgumentParser:
                              "another name (repeatable; applied before --methods)")
     _skip_bad_runs_flag(report)
     report.set_defaults(handler=_report)
+
+    compact = sub.add_parser("compact", help="move runs into the compact layout (a few files per run); idempotent",
+                             description="For every run directory below each RUNS_DIR: move its curriculum/"
+                                         "iteration-*.npz snapshots into one curriculum.snapshots file (every array "
+                                         "compared before a file is deleted) and gzip a finished run's "
+                                         "eval_contexts.csv. A run another process writes is left alone with a "
+                                         "warning (exit status 1).")
+    compact.add_argument("runs_dirs", nargs="+", metavar="RUNS_DIR",
+                         help="directory holding run directories (searched recursively)")
+    compact.set_defaults(handler=_compact)
 
     lister = sub.add_parser("list", help="list envs, curricula, learners and presets")
     lister.set_defaults(handler=_list)

@@ -1,0 +1,89 @@
+"""``safe-curricula compact``: bring run directories into the compact layout, losing nothing.
+
+A run of the legacy layout keeps one ``curriculum/iteration-NNNN.npz`` per snapshot, 100 files
+for 500 iterations. Compaction moves them into the run's ``curriculum.snapshots``
+(:func:`~safe_curricula.experiment.snapshots.migrate`, which compares every array before it
+deletes a file) and gzips a finished run's ``eval_contexts.csv``, as a run that finishes now does.
+
+It holds each run's lock while it works, so a run that a live process writes is left alone. An
+unfinished run that nobody writes is compacted too: its legacy checkpoint counts no snapshot
+records, and a resume takes the records up to the checkpoint's iteration, as it would have taken
+the ``.npz`` files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from safe_curricula.errors import UserError
+from safe_curricula.experiment import snapshots
+from safe_curricula.experiment.io import gzip_log
+from safe_curricula.experiment.lock import RunLock
+
+EVAL_CONTEXTS = "eval_contexts.csv"
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """Files and bytes below a directory."""
+
+    files: int
+    size: int
+
+    @classmethod
+    def of(cls, root: Path) -> "Footprint":
+        sizes = [path.stat().st_size for path in root.rglob("*") if path.is_file()]
+        return cls(len(sizes), sum(sizes))
+
+    def describe(self) -> str:
+        return f"{self.files} files, {self.size / 1e6:.1f} MB"
+
+
+@dataclass
+class Compaction:
+    """What compacting one directory of runs did, and the runs it left as they were (one line each)."""
+
+    root: Path
+    before: Footprint
+    after: Footprint
+    moved: int = 0
+    gzipped: int = 0
+    problems: list[str] = field(default_factory=list)
+
+    def describe(self) -> str:
+        return (f"{self.root}: {self.before.describe()} -> {self.after.describe()}; {self.moved} snapshots moved "
+                f"into {snapshots.FILENAME}, {self.gzipped} {EVAL_CONTEXTS} gzipped")
+
+
+def compact_runs(root: Path) -> Compaction:
+    """Compact every run directory (one with a ``config.yaml``) below ``root``; idempotent.
+
+    A run another process holds, or one that cannot be compacted (a damaged snapshot), is left
+    as it is with a one-line reason in ``problems``.
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise UserError(f"runs directory '{root}' does not exist or is not a directory")
+    runs = sorted(path.parent for path in root.rglob("config.yaml"))
+    if not runs:
+        raise UserError(f"no run directories under '{root}' (a run directory holds config.yaml)")
+    result = Compaction(root, Footprint.of(root), Footprint(0, 0))
+    for run_dir in runs:
+        try:
+            with RunLock(run_dir):
+                result.moved += snapshots.migrate(run_dir)
+                result.gzipped += _gzip_finished(run_dir)
+        except UserError as exc:
+            result.problems.append(f"run '{run_dir.name}' left as it is: {exc}")
+    result.after = Footprint.of(root)
+    return result
+
+
+def _gzip_finished(run_dir: Path) -> int:
+    """Gzip the eval-contexts log of a finished run (an unfinished one still appends to it)."""
+    log = run_dir / EVAL_CONTEXTS
+    if not (run_dir / "summary.json").is_file() or not log.is_file():
+        return 0
+    gzip_log(log)
+    return 1
