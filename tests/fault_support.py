@@ -1,5 +1,5 @@
 """Real faults for the fault tests: a small tmpfs that can be filled up or remounted read-only, and
-the check that a run resumed after a fault equals the uninterrupted run."""
+the uninterrupted run that a run resumed after a fault must equal."""
 
 from __future__ import annotations
 
@@ -8,15 +8,12 @@ import os
 import subprocess
 from pathlib import Path
 
-import numpy as np
 import pytest
-from test_resume import comparable_summary, read_rows
 
 #: A Safety-Maze run of 4 iterations of 2 epochs, checkpointed after iterations 2 and 4, through the CLI.
 SMALL_RUN = ["train", "--env", "maze", "--curriculum", "default", "--seed", "5", "--total-steps", "3200",
              "--num-envs", "4", "steps_per_iteration=800", "eval_every=2", "learner.steps_per_epoch=400",
              "learner.update_iters=1", "learner.hidden_sizes=[8]", "--quiet"]
-LOGS = ("metrics.csv", "eval.csv", "eval_contexts.csv", "sweep.csv")
 
 
 class Disk:
@@ -68,20 +65,6 @@ def reference(tmp_path_factory):
     assert main([*SMALL_RUN, "--out", str(out)]) == 0
     [run_dir] = out.iterdir()
     return run_dir
-
-
-def assert_same_run(run_dir: Path, reference: Path) -> None:
-    """Logs, summary and curriculum snapshots equal, apart from wall-clock timings."""
-    for name in LOGS:
-        assert read_rows(run_dir / name) == read_rows(reference / name), name
-    assert comparable_summary(run_dir) == comparable_summary(reference)
-    snapshots = sorted(path.name for path in (reference / "curriculum").glob("*.npz"))
-    assert sorted(path.name for path in (run_dir / "curriculum").glob("*.npz")) == snapshots
-    for name in snapshots:
-        with np.load(run_dir / "curriculum" / name) as a, np.load(reference / "curriculum" / name) as b:
-            assert sorted(a.files) == sorted(b.files)
-            for key in a.files:
-                np.testing.assert_array_equal(a[key], b[key], err_msg=f"{name}:{key}")
 
 
 def leftovers(run_dir: Path) -> list[str]:

@@ -12,11 +12,13 @@ import re
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from fault_support import SMALL_RUN, assert_same_run, disk, leftovers, reference  # noqa: F401 - fixtures
+from fault_support import SMALL_RUN, disk, leftovers, reference  # noqa: F401 - fixtures
+from test_resume import assert_same_run
 
 from safe_curricula.cli import main
 from safe_curricula.curricula.gp import ExactGP
 from safe_curricula.experiment import checkpoint as ckpt
+from safe_curricula.experiment import snapshots
 from safe_curricula.experiment.io import CsvLog
 from safe_curricula.experiment.train import Trainer
 from safe_curricula.learners.base import ActorCriticLearner
@@ -87,6 +89,27 @@ def test_a_full_disk_at_a_csv_write(disk, reference, monkeypatch, capsys):
     assert re.fullmatch(rf"safe-curricula: error: cannot write '{run_dir}/\w+\.csv': No space left on device"
                         f"{re.escape(RESUME_HINT)}", message), message
     assert_stopped_cleanly(run_dir, checkpoint_iteration=2)
+    monkeypatch.undo()
+    disk.free()
+    resume_equals_reference(disk.path, reference)
+
+
+def test_a_full_disk_at_a_snapshot_tears_it_and_resume_cuts_the_torn_tail(disk, reference, monkeypatch, capsys):
+    append = snapshots.append
+
+    def fill_before_the_second(path, iteration, payload):
+        if snapshots.count(path):
+            disk.fill()
+        return append(path, iteration, payload)
+
+    monkeypatch.setattr(snapshots, "append", fill_before_the_second)
+    assert main([*SMALL_RUN, "--out", str(disk.path)]) == 2
+    run_dir = disk.path / reference.name
+    file = run_dir / snapshots.FILENAME
+    assert error_line(capsys) == (f"safe-curricula: error: cannot write '{file}': No space left on device{RESUME_HINT}")
+    assert_stopped_cleanly(run_dir, checkpoint_iteration=2)
+    [record] = snapshots.scan(file)
+    assert file.stat().st_size > record.end  # the second record reached into a page the disk did not have
     monkeypatch.undo()
     disk.free()
     resume_equals_reference(disk.path, reference)

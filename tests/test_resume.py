@@ -1,16 +1,25 @@
-"""A run interrupted and resumed equals the uninterrupted run, metric for metric."""
+"""A run interrupted and resumed equals the uninterrupted run, metric for metric and snapshot file byte for byte."""
 
 import csv
+import io
 import json
+import shutil
 
-import numpy as np
 import pytest
+from layout_support import to_legacy_layout
 
-from safe_curricula.errors import CheckpointError, UserError
-from safe_curricula.experiment.config import resolve_config
+from safe_curricula.cli import main
+from safe_curricula.errors import CheckpointError, SnapshotError, UserError
+from safe_curricula.experiment import snapshots
+from safe_curricula.experiment.config import resolve_config, write_config
+from safe_curricula.experiment.io import read_log
 from safe_curricula.experiment.train import Trainer, train
 
 NONDETERMINISTIC = {"wall_time", "steps_per_s"}
+LOGS = ("metrics.csv", "eval.csv", "eval_contexts.csv", "sweep.csv")
+#: what a finished run keeps (beside its git-ignored checkpoint/)
+FINISHED_FILES = ["config.yaml", "curriculum.snapshots", "eval.csv", "eval_contexts.csv.gz", "metrics.csv",
+                  "summary.json", "sweep.csv"]
 
 
 def small_config(curriculum="uniform"):
@@ -22,7 +31,8 @@ def small_config(curriculum="uniform"):
 
 
 def read_rows(path):
-    rows = list(csv.DictReader(path.open()))
+    """A CSV log's rows without wall-clock columns; a gzipped log (``<name>.gz``) is read as well."""
+    rows = list(csv.DictReader(io.StringIO(read_log(path).decode())))
     return [{k: v for k, v in row.items() if k not in NONDETERMINISTIC} for row in rows]
 
 
@@ -31,28 +41,71 @@ def comparable_summary(run_dir):
     return {k: v for k, v in summary.items() if k not in ("wall_time_s", "steps_per_s", "time_breakdown_s")}
 
 
-def test_interrupted_and_resumed_run_equals_the_uninterrupted_run(tmp_path):
+def assert_same_run(run_dir, reference):
+    """Logs and summary equal apart from wall-clock timings; snapshots and gzipped logs byte for byte."""
+    for name in LOGS:
+        assert read_rows(run_dir / name) == read_rows(reference / name), name
+    assert comparable_summary(run_dir) == comparable_summary(reference)
+    assert (run_dir / snapshots.FILENAME).read_bytes() == (reference / snapshots.FILENAME).read_bytes()
+    assert (run_dir / "eval_contexts.csv.gz").read_bytes() == (reference / "eval_contexts.csv.gz").read_bytes()
+    assert sorted(path.name for path in run_dir.iterdir()) == sorted(path.name for path in reference.iterdir())
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory):
+    run_dir, _ = train(small_config(), tmp_path_factory.mktemp("full"), progress=False)
+    return run_dir
+
+
+def interrupted_run(out):
+    """The run stopped after iteration 3: its checkpoint (and last snapshot) is from iteration 2."""
     cfg = small_config()
-    full_dir, _ = train(cfg, tmp_path / "full", progress=False)
-
-    parted = tmp_path / "parted"
-    run_dir = parted / cfg.run_name()
+    run_dir = out / cfg.run_name()
     run_dir.mkdir(parents=True)
-    trainer = Trainer(cfg, run_dir, progress=False)
-    # stop after iteration 3: the checkpoint is from iteration 2, so iteration 3's rows must be dropped
-    assert trainer.run(stop_after_iteration=3) is None
-    assert len(read_rows(run_dir / "metrics.csv")) == 3
-    (run_dir / "config.yaml").write_text((full_dir / "config.yaml").read_text())
-    resumed_dir, _ = train(cfg, parted, resume=True, progress=False)
+    assert Trainer(cfg, run_dir, progress=False).run(stop_after_iteration=3) is None
+    write_config(cfg, run_dir / "config.yaml")
+    assert len(read_rows(run_dir / "metrics.csv")) == 3 and snapshots.count(run_dir / snapshots.FILENAME) == 1
+    return run_dir
 
-    for name in ("metrics.csv", "eval.csv", "eval_contexts.csv", "sweep.csv"):
-        assert read_rows(resumed_dir / name) == read_rows(full_dir / name), name
-    assert comparable_summary(resumed_dir) == comparable_summary(full_dir)
-    for snapshot in sorted((full_dir / "curriculum").glob("*.npz")):
-        a, b = np.load(snapshot), np.load(resumed_dir / "curriculum" / snapshot.name)
-        assert sorted(a.files) == sorted(b.files)
-        for key in a.files:
-            np.testing.assert_array_equal(a[key], b[key])
+
+def test_a_finished_run_keeps_seven_files_and_its_checkpoint(full_run):
+    assert sorted(path.name for path in full_run.iterdir()) == sorted([*FINISHED_FILES, "checkpoint"])
+    assert list(snapshots.read_records(full_run / snapshots.FILENAME)) == [2, 4]
+
+
+def test_interrupted_and_resumed_run_equals_the_uninterrupted_run(tmp_path, full_run):
+    interrupted_run(tmp_path)
+    resumed_dir, _ = train(small_config(), tmp_path, resume=True, progress=False)
+    assert_same_run(resumed_dir, full_run)
+
+
+def test_resume_cuts_snapshots_after_the_checkpoint_and_a_torn_tail(tmp_path, full_run):
+    file = interrupted_run(tmp_path) / snapshots.FILENAME
+    snapshots.append(file, 4, b"written after the checkpoint, before a crash")
+    with file.open("ab") as handle:
+        handle.write(snapshots.MAGIC[:5])  # and the next append torn
+    resumed_dir, _ = train(small_config(), tmp_path, resume=True, progress=False)
+    assert_same_run(resumed_dir, full_run)
+
+
+@pytest.mark.parametrize("compact_first", [False, True], ids=["migrated-on-resume", "compacted-then-resumed"])
+def test_a_run_checkpointed_in_the_legacy_layout_resumes_bit_exactly(tmp_path, full_run, capsys, compact_first):
+    run_dir = interrupted_run(tmp_path)
+    to_legacy_layout(run_dir)
+    legacy = run_dir / snapshots.LEGACY_DIR
+    shutil.copy(legacy / "iteration-0002.npz", legacy / "iteration-0004.npz")  # saved, then a crash before its checkpoint
+    if compact_first:  # an unfinished run that nobody writes is compacted; its checkpoint still counts no records
+        assert main(["compact", str(tmp_path)]) == 0
+        assert "2 snapshots moved" in capsys.readouterr().out and not legacy.exists()
+    resumed_dir, _ = train(small_config(), tmp_path, resume=True, progress=False)
+    assert_same_run(resumed_dir, full_run)
+
+
+def test_a_snapshot_file_shorter_than_its_checkpoint_is_refused(tmp_path):
+    run_dir = interrupted_run(tmp_path)
+    (run_dir / snapshots.FILENAME).unlink()
+    with pytest.raises(SnapshotError, match="holds 0 snapshots, fewer than the 1 its checkpoint counts"):
+        train(small_config(), tmp_path, resume=True, progress=False)
 
 
 def test_finished_work_is_never_overwritten(tmp_path):
@@ -69,9 +122,6 @@ def test_corrupt_checkpoint_is_refused_with_a_clear_error(tmp_path):
     run_dir = tmp_path / cfg.run_name()
     run_dir.mkdir()
     Trainer(cfg, run_dir, progress=False).run(stop_after_iteration=2)
-    (run_dir / "config.yaml").write_text("")  # overwritten below by a valid one
-    from safe_curricula.experiment.config import write_config
-
     write_config(cfg, run_dir / "config.yaml")
     state = run_dir / "checkpoint" / "state.msgpack"
     data = bytearray(state.read_bytes())

@@ -8,7 +8,6 @@ bootstrapped at the cut, so the teacher never sees a cut episode (reference defe
 
 from __future__ import annotations
 
-import io
 import json
 import time
 from dataclasses import dataclass, field
@@ -24,10 +23,11 @@ from safe_curricula.curricula.registry import curriculum_revision
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import CheckpointError, ConfigError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
+from safe_curricula.experiment import snapshots
 from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for, write_config
 from safe_curricula.experiment.episodes import EpisodeTracker, episode_result
 from safe_curricula.experiment.evaluation import EvalResult, evaluate
-from safe_curricula.experiment.io import CsvLog, atomic_write_bytes, atomic_write_text, storage
+from safe_curricula.experiment.io import CsvLog, atomic_write_text, gzip_log, storage
 from safe_curricula.experiment.lock import FILENAME as LOCK_FILENAME
 from safe_curricula.experiment.lock import RunLock
 from safe_curricula.experiment.numerics import first_nonfinite_array, first_nonfinite_leaf, first_nonfinite_metric, stop_if
@@ -117,7 +117,9 @@ class Trainer:
         write_sweep(self.run_dir, self.cfg, self.spec, self.learner, self.learner_state, self.learner_cfg.gamma,
                     self.seeds["eval"])
         self.loop.timers["eval"] += time.perf_counter() - tick
-        return self._write_summary()
+        summary = self._write_summary()
+        gzip_log(self.eval_context_log.path)  # a finished run's largest log: nothing appends to it any more
+        return summary
 
     # ------------------------------------------------------------------ rollout
     def _epoch(self) -> None:
@@ -282,16 +284,15 @@ class Trainer:
             })
 
     def _save_snapshot(self, diagnostics: dict[str, Any]) -> None:
-        """Teacher diagnostics (particles, ...) and the training-episode trace since the last one."""
+        """Teacher diagnostics (particles, ...) and the training-episode trace since the last one,
+        appended to ``curriculum.snapshots`` (on disk before the checkpoint that counts it)."""
         tick = time.perf_counter()
         arrays = {f"trace_{name}": np.asarray([row[name] for row in self.loop.trace]) for name in TRACE_FIELDS}
         arrays["trace_context"] = np.asarray([row["context"] for row in self.loop.trace]).reshape(-1, self.spec.task.space.dim)
         for name, value in diagnostics.items():
             if isinstance(value, np.ndarray):
                 arrays[f"curriculum_{name}"] = value
-        buffer = io.BytesIO()
-        np.savez_compressed(buffer, **arrays)
-        atomic_write_bytes(self.run_dir / "curriculum" / f"iteration-{self.loop.iteration:04d}.npz", buffer.getvalue())
+        snapshots.append(self.run_dir / snapshots.FILENAME, self.loop.iteration, snapshots.encode(arrays))
         self.loop.trace = []
         self.loop.timers["io"] += time.perf_counter() - tick
 
@@ -308,7 +309,8 @@ class Trainer:
             "contexts": self.contexts,
             "obs": self.obs,
             "loop": loop,
-            "logs": {"metrics": self.metrics_log.rows, "eval": self.eval_log.rows, "eval_contexts": self.eval_context_log.rows},
+            "logs": {"metrics": self.metrics_log.rows, "eval": self.eval_log.rows, "eval_contexts": self.eval_context_log.rows,
+                     "snapshots": snapshots.count(self.run_dir / snapshots.FILENAME)},
         }
         ckpt.save_checkpoint(self.run_dir / "checkpoint", payload)
         self.loop.timers["io"] += time.perf_counter() - tick
@@ -330,6 +332,20 @@ class Trainer:
         self.metrics_log.truncate(payload["logs"]["metrics"])
         self.eval_log.truncate(payload["logs"]["eval"])
         self.eval_context_log.truncate(payload["logs"]["eval_contexts"])
+        self._restore_snapshots(payload["logs"].get("snapshots"))
+
+    def _restore_snapshots(self, recorded: int | None) -> None:
+        """Cut the snapshot file back to the checkpoint, as the CSV logs are cut.
+
+        A checkpoint of the legacy layout counts no records. Its run's ``.npz`` snapshots are moved
+        into the file first; those up to the checkpoint's iteration are the ones it counts, as
+        every snapshot is followed by a checkpoint in the same iteration.
+        """
+        path = self.run_dir / snapshots.FILENAME
+        snapshots.migrate(self.run_dir)
+        if recorded is None:
+            recorded = sum(1 for record in snapshots.scan(path) if record.iteration <= self.loop.iteration)
+        snapshots.truncate(path, recorded)
 
     # ------------------------------------------------------------------ outputs
     def _write_summary(self) -> dict[str, Any]:
@@ -428,7 +444,8 @@ def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
                               "delete the directory to restart (in a grid: --restart-lost)")
     for name in ("metrics.csv", "eval.csv", "eval_contexts.csv"):
         (run_dir / name).unlink(missing_ok=True)
-    for snapshot in (run_dir / "curriculum").glob("*.npz"):
+    (run_dir / snapshots.FILENAME).unlink(missing_ok=True)
+    for snapshot in snapshots.legacy_files(run_dir).values():
         snapshot.unlink()
 
 

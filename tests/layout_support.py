@@ -1,0 +1,30 @@
+"""Run directories in the legacy layout, made from runs the train loop writes now.
+
+Before ``curriculum.snapshots`` the loop wrote each snapshot's same ``.npz`` bytes to
+``curriculum/iteration-NNNN.npz``, kept ``eval_contexts.csv`` plain and checkpointed no snapshot
+count; :func:`to_legacy_layout` turns a run of today into exactly that.
+"""
+
+from __future__ import annotations
+
+import gzip
+from pathlib import Path
+
+from safe_curricula.experiment import checkpoint as ckpt
+from safe_curricula.experiment import snapshots
+
+
+def to_legacy_layout(run_dir: Path) -> None:
+    folder = run_dir / snapshots.LEGACY_DIR
+    folder.mkdir()
+    for iteration, payload in snapshots.read_records(run_dir / snapshots.FILENAME).items():
+        (folder / f"iteration-{iteration:04d}.npz").write_bytes(payload)
+    (run_dir / snapshots.FILENAME).unlink()
+    gzipped = run_dir / "eval_contexts.csv.gz"
+    if gzipped.exists():
+        (run_dir / "eval_contexts.csv").write_bytes(gzip.decompress(gzipped.read_bytes()))
+        gzipped.unlink()
+    if (run_dir / "checkpoint" / ckpt.FILENAME).exists():
+        payload = ckpt.load_checkpoint(run_dir / "checkpoint")
+        del payload["logs"]["snapshots"]
+        ckpt.save_checkpoint(run_dir / "checkpoint", payload)
