@@ -1,0 +1,86 @@
+"""``safe-curricula compact``: a legacy run becomes what the train loop writes now, once, and never under a live writer."""
+
+import re
+import shutil
+
+import pytest
+from layout_support import to_legacy_layout
+
+from safe_curricula.cli import main
+from safe_curricula.experiment import snapshots
+from safe_curricula.experiment.lock import RunLock
+
+CHECKPOINT = "checkpoint/state.msgpack"
+
+
+@pytest.fixture(scope="module")
+def trained(train_tiny):
+    """Two finished runs in today's layout (snapshots of iterations 1 and 2)."""
+    return [train_tiny(seed) for seed in (1, 2)]
+
+
+def legacy_study(runs, root):
+    """Copies of ``runs`` under ``root`` in the legacy layout (their checkpoints included)."""
+    copies = [shutil.copytree(run, root / run.name) for run in runs]
+    for copy in copies:
+        to_legacy_layout(copy)
+    return copies
+
+
+def contents(run_dir):
+    return {str(path.relative_to(run_dir)): path.read_bytes() for path in sorted(run_dir.rglob("*")) if path.is_file()}
+
+
+def test_compact_gives_the_files_the_train_loop_writes_now_and_a_second_pass_changes_nothing(tmp_path, trained, capsys):
+    study = tmp_path / "study"
+    copies = legacy_study(trained, study)
+    checkpoints = [contents(copy).pop(CHECKPOINT) for copy in copies]
+    assert len(contents(copies[0])) == 9  # 6 files, 2 snapshots, the checkpoint
+    assert main(["compact", str(study)]) == 0
+    out = capsys.readouterr().out
+    assert re.fullmatch(rf"{study}: 18 files, [\d.]+ MB -> 16 files, [\d.]+ MB; 4 snapshots moved into "
+                        r"curriculum.snapshots, 2 eval_contexts.csv gzipped\n", out), out
+    for copy, run, checkpoint in zip(copies, trained, checkpoints):
+        now, then = contents(copy), contents(run)
+        assert now.pop(CHECKPOINT) == checkpoint  # the legacy checkpoint is kept: a resume counts records by iteration
+        then.pop(CHECKPOINT)
+        assert now == then
+    compacted = [contents(copy) for copy in copies]
+    assert main(["compact", str(study)]) == 0
+    assert "0 snapshots moved into curriculum.snapshots, 0 eval_contexts.csv gzipped" in capsys.readouterr().out
+    assert [contents(copy) for copy in copies] == compacted
+
+
+def test_a_run_another_process_holds_is_left_alone_and_the_exit_status_is_1(tmp_path, trained, capsys):
+    busy, free = legacy_study(trained, tmp_path / "study")
+    before = contents(busy)
+    with RunLock(busy):
+        assert main(["compact", str(tmp_path / "study")]) == 1
+        assert contents(busy) == {**before, "run.lock": (busy / "run.lock").read_bytes()}
+    out, err = capsys.readouterr()
+    assert re.fullmatch(rf"safe-curricula: warning: run '{busy.name}' left as it is: run '{busy}' is being written "
+                        r"by pid \d+ on .*; wait for it to finish or stop it\n", err), err
+    assert "2 snapshots moved" in out and not (free / snapshots.LEGACY_DIR).exists()
+
+
+def test_a_damaged_snapshot_is_named_and_its_run_left_as_it_is(tmp_path, trained, capsys):
+    damaged, free = legacy_study(trained, tmp_path / "study")
+    (damaged / "curriculum" / "iteration-0002.npz").write_bytes(b"not a zip")
+    before = contents(damaged)
+    assert main(["compact", str(tmp_path / "study")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"safe-curricula: warning: run '{damaged.name}' left as it is: cannot read "
+                          "curriculum/iteration-0002.npz (") and len(err.splitlines()) == 1
+    assert contents(damaged) == before and not (free / snapshots.LEGACY_DIR).exists()
+
+
+def test_every_runs_directory_is_reported_and_a_bad_one_is_one_line(tmp_path, trained, capsys):
+    for name in ("a", "b"):
+        legacy_study(trained[:1], tmp_path / name)
+    assert main(["compact", str(tmp_path / "a"), str(tmp_path / "b")]) == 0
+    assert [line.split(":")[0] for line in capsys.readouterr().out.splitlines()] == [str(tmp_path / "a"), str(tmp_path / "b")]
+    assert main(["compact", str(tmp_path / "missing")]) == 2
+    assert capsys.readouterr().err == f"safe-curricula: error: runs directory '{tmp_path / 'missing'}' does not exist or is not a directory\n"
+    (tmp_path / "empty").mkdir()
+    assert main(["compact", str(tmp_path / "empty")]) == 2
+    assert "no run directories under" in capsys.readouterr().err
