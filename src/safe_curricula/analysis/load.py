@@ -41,6 +41,9 @@ CONFIG_KEYS = ("env", "curriculum", "learner", "seed")
 SCHEDULE_KEYS = ("total_steps", "steps_per_iteration", "eval_every")  # what the logged iterations must be
 RUN_MARKERS = ("config.yaml", "metrics.csv", "eval.csv", "summary.json")
 PAPER_EVAL_MODE = "stochastic"  # the paper evaluates with sampled actions (experiments.md §4)
+#: libyaml's safe loader when PyYAML has it: the pure-Python one takes 13 ms a config, and a
+#: report reads every run's config twice (choosing the methods, then loading the chosen runs).
+YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 class RunDataError(Exception):
@@ -275,7 +278,7 @@ def _read_text(path: Path) -> str:
 
 def _read_config(path: Path) -> dict[str, Any]:
     try:
-        config = yaml.safe_load(_read_text(path))
+        config = yaml.load(_read_text(path), Loader=YAML_LOADER)
     except yaml.YAMLError:
         raise RunDataError(f"{path.name} is malformed YAML") from None
     if not isinstance(config, dict) or any(key not in config for key in CONFIG_KEYS):
