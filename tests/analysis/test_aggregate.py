@@ -3,6 +3,7 @@
 import numpy as np
 import pandas as pd
 import pytest
+from rliable import library as rly
 from rliable import metrics as rly_metrics
 
 from safe_curricula.analysis.aggregate import (
@@ -25,6 +26,25 @@ def test_mean_and_standard_error():
 def test_fast_iqm_equals_rliable(n):
     scores = np.random.default_rng(n).normal(size=(n, 1))
     assert interquartile_mean(scores) == pytest.approx(rly_metrics.aggregate_iqm(scores), abs=1e-12)
+
+
+def rliable_iqm_with_ci(values, reps, seed):
+    """The interval as rliable 1.2 computes it (it resamples with numpy's global generator)."""
+    saved = np.random.get_state()
+    np.random.seed(seed)
+    point, interval = rly.get_interval_estimates({"m": np.asarray(values, dtype=float).reshape(-1, 1)},
+                                                 lambda x: np.array([interquartile_mean(x)]), reps=reps)
+    np.random.set_state(saved)
+    return float(point["m"][0]), *(float(bound) for bound in interval["m"][:, 0])
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 8, 9, 10, 17])
+def test_the_interval_is_rliables_to_the_last_bit_and_leaves_the_global_generator_alone(n):
+    values = np.random.default_rng(n).exponential(size=n)
+    expected = rliable_iqm_with_ci(values, 300, seed=n % 3)
+    state = np.random.get_state()
+    assert iqm_with_ci(values, 300, seed=n % 3) == expected
+    assert all(np.array_equal(a, b) for a, b in zip(np.random.get_state(), state))
 
 
 def test_iqm_ignores_an_outlier_seed_and_its_interval_is_sane():

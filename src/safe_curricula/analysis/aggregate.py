@@ -1,4 +1,4 @@
-"""Aggregates over seeds: median with min–max, mean ± standard error, and rliable's IQM with bootstrap CIs.
+"""Aggregates over seeds: median with min–max, mean ± standard error, and the IQM with rliable's bootstrap CIs.
 
 Few seeds and heavy-tailed outcomes (a run either solves the maze or not) make the mean
 fragile; the interquartile mean with a 95% stratified-bootstrap interval (Agarwal et al., 2021)
@@ -13,7 +13,6 @@ from typing import Sequence
 
 import numpy as np
 import pandas as pd
-from rliable import library as rly
 
 CONFIDENCE = 0.95
 BOOTSTRAP_REPS = 2000
@@ -44,28 +43,30 @@ def mean_and_se(values: Sequence[float]) -> tuple[float, float]:
 
 def interquartile_mean(scores: np.ndarray) -> float:
     """rliable's ``aggregate_iqm`` (scipy's 25% trimmed mean over all scores), without scipy's
-    per-call overhead, which dominates a bootstrap of thousands of tiny resamples."""
-    flat = np.sort(np.asarray(scores, dtype=float), axis=None)
-    cut = int(0.25 * flat.size)
-    return float(flat[cut:flat.size - cut].mean())
+    per-call overhead."""
+    return float(_trimmed_means(np.asarray(scores, dtype=float).reshape(1, -1))[0])
+
+
+def _trimmed_means(samples: np.ndarray) -> np.ndarray:
+    """The interquartile mean of every row of ``samples``."""
+    size = samples.shape[1]
+    cut = int(0.25 * size)
+    return np.sort(samples, axis=1)[:, cut:size - cut].mean(axis=1)
 
 
 def iqm_with_ci(values: Sequence[float], reps: int = BOOTSTRAP_REPS, seed: int = 0) -> tuple[float, float, float]:
-    """Interquartile mean and its stratified-bootstrap percentile interval.
+    """Interquartile mean and its stratified-bootstrap percentile interval, bit for bit as rliable 1.2
+    computes them with numpy's global generator seeded with ``seed`` (a test compares the two).
 
-    rliable 1.2 resamples with numpy's global generator and ignores its ``random_state``
-    argument, so the global generator is seeded here (and restored) to make reports repeatable.
+    rliable draws each of the ``reps`` resamples in a Python loop and takes 0.1 s a number, most
+    of a report's time; here the same draws come from one call on a generator of the same seed
+    (the global one is left alone), and all resamples are averaged at once.
     """
-    scores = {"method": np.asarray(values, dtype=float).reshape(-1, 1)}  # runs x tasks
-    saved = np.random.get_state()
-    np.random.seed(seed)
-    try:
-        point, interval = rly.get_interval_estimates(
-            scores, lambda x: np.array([interquartile_mean(x)]), reps=reps, confidence_interval_size=CONFIDENCE)
-    finally:
-        np.random.set_state(saved)
-    low, high = interval["method"][:, 0]
-    return float(point["method"][0]), float(low), float(high)
+    scores = np.asarray(values, dtype=float)
+    resamples = scores[np.random.RandomState(seed).choice(len(scores), (reps, len(scores)), replace=True)]
+    alpha = (1.0 - CONFIDENCE) / 2  # two-sided, as arch's percentile interval
+    low, high = np.percentile(_trimmed_means(resamples), [100 * alpha, 100 * (1.0 - alpha)])
+    return interquartile_mean(scores), float(low), float(high)
 
 
 def estimate(values: Sequence[float], reps: int = BOOTSTRAP_REPS, seed: int = 0) -> Estimate:
