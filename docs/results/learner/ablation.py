@@ -43,7 +43,7 @@ class Finished:
 
 
 def condition(config: dict) -> str:
-    return config.get("label") or f"{config['learner']} r{config.get('learner_revision', 0)} (no label)"
+    return config.get("label") or f"{config['learner']} r{config.get('learner_revision', 0)}"
 
 
 def _curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
