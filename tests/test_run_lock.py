@@ -8,7 +8,8 @@ import socket
 import subprocess
 
 import pytest
-from fault_support import SMALL_RUN, assert_same_run, reference  # noqa: F401 - a fixture
+from fault_support import SMALL_RUN, reference  # noqa: F401 - a fixture
+from test_resume import assert_same_run
 
 from safe_curricula.cli import main
 from safe_curricula.errors import RunLockedError
