@@ -33,7 +33,8 @@ OTHER_LABELS = {
     "scg_noann": "SCG-NoAnn", "scg_nopp": "SCG-NoPP", "scg_nops": "SCG-NoPS", "scg_noppps": "SCG-NoPPPS",
     "scg_exact": "SCG-Exact", "scg_reference": "SCG-Reference", "scg_slack": "SCG-Slack", "scg_ucb": "SCG-UCB",
     "scg_detour": "SCG-Detour", "scg_axes": "SCG-Axes", "scg_gated": "SCG-Gated",
-    "naive_safe_currot_exact": "NSCRT-Exact", "naive_safe_currot_gated": "NSCRT-Gated",
+    "scg_guarded": "SCG-Guarded", "naive_safe_currot_exact": "NSCRT-Exact", "naive_safe_currot_gated": "NSCRT-Gated",
+    "naive_safe_currot_guarded": "NSCRT-Guarded",
     "currot_detour": "CRT-Detour", "currot4cost_detour": "CRT4C-Detour",
     "uniform": "Uniform", "fixed": "Fixed",
 }

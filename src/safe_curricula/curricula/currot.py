@@ -35,6 +35,7 @@ from safe_curricula.config_util import check
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
 from safe_curricula.curricula.baseline_util import build_config
 from safe_curricula.curricula.gp import TARGET_TRANSFORMS, ExactGP, GPOptions, single_threaded_blas
+from safe_curricula.curricula.guards import compress, expand, retreat
 from safe_curricula.curricula.interpolation import Estimate, SolverReport, interpolate, reference_interpolate
 from safe_curricula.curricula.ot import assign_sources, ot_displacement
 from safe_curricula.curricula.registry import register_curriculum
@@ -95,6 +96,19 @@ class ParticleConfig(abc.ABC):
       context coordinates and takes the one that ends closest to the partner.
     * ``gp_lengthscale_floor`` / ``gp_target_transform``: GP options (:class:`~.gp.GPOptions`).
 
+    **Guards against stopping short** (:mod:`.guards`; off at their defaults):
+
+    * ``gp_robust_scale`` s > 0 fits both GPs on their signal compressed around its threshold,
+      ``thr + sign(x - thr) s log1p(|x - thr| / s)``, so that a few extreme episodes cannot break
+      the fits. Threshold tests keep their meaning; the estimates (and the std shifts of
+      ``return_optimism`` / ``cost_pessimism``) are in compressed units, the move diagnostics in
+      signal units.
+    * ``stuck_patience`` K > 0: after K consecutive updates in which no particle met the
+      thresholds (or the success buffer was empty, or, in the final phase, no episode met them),
+      the particles outside the target box retreat onto contexts the GPs accept (or, failing
+      that, onto the best-margin ones) among the noisy sources, the buffers and samples of the
+      initial box; in the final phase the success buffer restarts first.
+
     ``interpolation = "reference"`` reproduces what the reference code computes instead (spec §2.9
     and the correction under D3): constraints along the pre-reset positions, cost lower bound 0
     (D5), and a general-purpose solver from ``x = 0`` stopped after ``solver_iterations``
@@ -118,6 +132,8 @@ class ParticleConfig(abc.ABC):
     path_candidates: str = "straight"
     gp_lengthscale_floor: float = 0.0
     gp_target_transform: str = "none"
+    gp_robust_scale: float = 0.0
+    stuck_patience: int = 0
     interpolation: str = "exact"
     solver_iterations: int = 14
     legacy_defects: tuple[str, ...] = ()
@@ -141,6 +157,8 @@ class ParticleConfig(abc.ABC):
         check(self.gp_lengthscale_floor >= 0, "gp_lengthscale_floor", "must be >= 0")
         check(self.gp_target_transform in TARGET_TRANSFORMS, "gp_target_transform",
               f"must be one of {', '.join(TARGET_TRANSFORMS)}")
+        check(self.gp_robust_scale >= 0, "gp_robust_scale", "must be >= 0 (signal units; 0 = raw targets)")
+        check(self.stuck_patience >= 0, "stuck_patience", "must be >= 0 updates (0 = never retreat)")
         check(self.interpolation in INTERPOLATIONS, "interpolation", f"must be one of {', '.join(INTERPOLATIONS)}")
         check(self.solver_iterations >= 1, "solver_iterations", "must be >= 1")
         unknown = sorted(set(self.legacy_defects) - set(LEGACY_DEFECTS))
@@ -149,6 +167,8 @@ class ParticleConfig(abc.ABC):
             self.path_candidates != "straight"
         check(self.interpolation == "exact" or not explores, "interpolation",
               "'reference' reproduces the reference solve; the exploration fields apply to 'exact' only")
+        check(self.interpolation == "exact" or self.gp_robust_scale == 0, "gp_robust_scale",
+              "applies to interpolation 'exact' only (the reference solve bounds the raw cost below by 0)")
 
     @property
     def gp_options(self) -> GPOptions:
@@ -469,6 +489,8 @@ class ParticleCurriculum(Curriculum):
         self.last_move = MoveReport()
         self.solves = self.capped_solves = 0
         self.target_distances: list[float] = []  # after each move, the last slack_stall_window + 1
+        self.stuck_updates = 0  # consecutive stuck updates (see _stuck)
+        self.stuck_resets = 0  # retreats of the stuck guard so far
 
     # ---- protocol ----------------------------------------------------------------------------
 
@@ -502,9 +524,10 @@ class ParticleCurriculum(Curriculum):
         self._fit_estimates()
         self.num_updates += 1
         if len(self.buffer.real()) == 0 and "D2" not in self.legacy:
+            self._idle()
             return
         sources = self._noisy_sources()
-        self.particles = self._move_particles(sources)
+        self.particles = self._move_particles(sources, bool(is_success(batch, self.rules).any()))
         self._record_target_distance()
 
     def _record_target_distance(self) -> None:
@@ -544,10 +567,11 @@ class ParticleCurriculum(Curriculum):
         data = self.failures.concat(self.buffer.real())
         if len(data) == 0:
             return
+        scale = self.config.gp_robust_scale
         if self.gp_return is not None:
-            self.gp_return.fit(data.contexts, data.returns)
+            self.gp_return.fit(data.contexts, compress(data.returns, self.rules.delta, scale))
         if self.gp_cost is not None:
-            self.gp_cost.fit(data.contexts, data.costs)
+            self.gp_cost.fit(data.contexts, compress(data.costs, self.rules.delta_c, scale))
 
     def _noisy_sources(self) -> np.ndarray:
         """``n`` contexts around buffer entries, noisier the further an entry misses its threshold."""
@@ -580,8 +604,12 @@ class ParticleCurriculum(Curriculum):
                 self.gp_cost, points, self.config.cost_pessimism, self.rules.delta_c, upper=True))
         return margin
 
-    def _move_particles(self, sources: np.ndarray) -> np.ndarray:
-        """Reset unsatisfied particles onto sources, then interpolate satisfied ones to the target."""
+    def _move_particles(self, sources: np.ndarray, batch_succeeded: bool) -> np.ndarray:
+        """Reset unsatisfied particles onto sources, then interpolate satisfied ones to the target.
+
+        ``batch_succeeded``: some episode of the update's batch met the thresholds (for the stuck
+        guard, :meth:`_stuck`).
+        """
         particles = self.particles.copy()
         unsatisfied = self._margin(particles) < 0.0
         if unsatisfied.any():
@@ -589,6 +617,9 @@ class ParticleCurriculum(Curriculum):
             particles[unsatisfied] += shift[unsatisfied]
         targets = self.task.target.sample(self.rng, self.config.num_particles)
         movable = self._margin(particles) > 0.0
+        if self._stuck(particles, movable, batch_succeeded):
+            self.last_move = MoveReport()
+            return self._retreat(particles, sources)
         if not movable.any():
             self.last_move = MoveReport()
             return particles
@@ -610,6 +641,54 @@ class ParticleCurriculum(Curriculum):
         self.last_move = self._move_report(particles, moved, movable, report)
         return moved
 
+    def _stuck(self, particles: np.ndarray, movable: np.ndarray, batch_succeeded: bool) -> bool:
+        """Count a stuck update; True once ``stuck_patience`` of them came in a row (then retreat).
+
+        An update is stuck while some particle is outside the target box (those inside have
+        arrived) and no particle may move: nothing would ever move them again, and their resets
+        land on buffer contexts just as unsatisfied. In the final phase an update in which no
+        episode met the thresholds is stuck too: successes the learner no longer repeats keep the
+        estimates around them acceptable, so a few particles stay movable and keep being reset
+        onto contexts where every episode fails. (An update with an empty success buffer moves
+        nothing and counts as stuck as well, see :meth:`_idle`.)
+        """
+        arrived = bool(self.task.target.contains(particles).all())
+        failing = self.phase is Phase.FINAL and not batch_succeeded
+        stuck = not arrived and (not movable.any() or failing)
+        self.stuck_updates = self.stuck_updates + 1 if stuck else 0
+        if self.config.stuck_patience == 0 or self.stuck_updates < self.config.stuck_patience:
+            return False
+        self.stuck_updates, self.stuck_resets = 0, self.stuck_resets + 1
+        return True
+
+    def _idle(self) -> None:
+        """An update with an empty success buffer moves nothing: for the stuck guard it is stuck."""
+        if self._stuck(self.particles, np.zeros(len(self.particles), dtype=bool), False):
+            self.particles = self._retreat(self.particles, np.zeros((0, self.task.space.dim)))
+
+    def _retreat(self, particles: np.ndarray, sources: np.ndarray) -> np.ndarray:
+        """Move the particles outside the target box onto contexts the GPs accept (:mod:`.guards`).
+
+        In the final phase the success buffer restarts from its placeholder and the GPs are refitted
+        without it before they judge the candidates: its entries are successes the learner no
+        longer repeats (or the particles would have moved), they would make the contexts around
+        them look acceptable, and the next resets would pull the particles straight back onto
+        them. The stall history of the gated slack restarts too, so that the particles first take
+        exact steps from where they retreated.
+        """
+        real = self.buffer.real()
+        easy = self.task.initial_particles_box.sample(self.rng, self.config.num_particles)
+        candidates = np.concatenate((real.contexts, sources, self.failures.contexts, easy))
+        if self.phase is Phase.FINAL:
+            self.buffer = Entries.dummy(self.task.space.dim)
+            self._fit_estimates()
+        margins = self._margin(candidates)
+        self.target_distances = []
+        outside = ~self.task.target.contains(particles)
+        particles = particles.copy()
+        particles[outside] = retreat(particles[outside], candidates, margins)
+        return particles
+
     def _reference_estimates(self) -> list[Estimate]:
         """The GP-mean constraint rows of the reference's solve, cost rows with lower bound 0 (D5)."""
         rows = []
@@ -623,12 +702,14 @@ class ParticleCurriculum(Curriculum):
         self, before: np.ndarray, after: np.ndarray, movable: np.ndarray, solver: SolverReport | None
     ) -> "MoveReport":
         """How far the movable particles went and how many end where the GP means break a threshold."""
-        moved = after[movable]
+        moved, scale = after[movable], self.config.gp_robust_scale
         return_short = cost_excess = np.zeros(moved.shape[0])
         if self.gp_return is not None:
-            return_short = np.maximum(self.rules.delta - self.gp_return.predict(moved), 0.0)
+            estimate = expand(self.gp_return.predict(moved), self.rules.delta, scale)
+            return_short = np.maximum(self.rules.delta - estimate, 0.0)
         if self.gp_cost is not None:
-            cost_excess = np.maximum(self.gp_cost.predict(moved) - self.rules.delta_c, 0.0)
+            estimate = expand(self.gp_cost.predict(moved), self.rules.delta_c, scale)
+            cost_excess = np.maximum(estimate - self.rules.delta_c, 0.0)
         return MoveReport(
             movable=int(movable.sum()),
             mean_step=float(np.mean(np.linalg.norm(after[movable] - before[movable], axis=1))),
@@ -666,6 +747,8 @@ class ParticleCurriculum(Curriculum):
             solves=self.solves,
             capped_solves=self.capped_solves,
             target_distances=np.array(self.target_distances),
+            stuck_updates=self.stuck_updates,
+            stuck_resets=self.stuck_resets,
             gp_return=None if self.gp_return is None else self.gp_return.state_dict(),
             gp_cost=None if self.gp_cost is None else self.gp_cost.state_dict(),
         )
@@ -685,6 +768,8 @@ class ParticleCurriculum(Curriculum):
         self.last_move = MoveReport(**state["last_move"])
         self.solves, self.capped_solves = int(state["solves"]), int(state["capped_solves"])
         self.target_distances = [float(d) for d in np.asarray(state.get("target_distances", ()))]
+        self.stuck_updates = int(state.get("stuck_updates", 0))  # 0 in checkpoints from before the guard
+        self.stuck_resets = int(state.get("stuck_resets", 0))
         for gp, key in ((self.gp_return, "gp_return"), (self.gp_cost, "gp_cost")):
             if gp is not None:
                 gp.load_state_dict(state[key])
@@ -716,6 +801,8 @@ class ParticleCurriculum(Curriculum):
                      if not key.startswith("solver_")})
         if self.config.slack_stall_window:  # 1 when the next update takes the slack
             info["stalled"] = float(self._slack() > 0)
+        if self.config.stuck_patience:  # retreats so far, and the current run of stuck updates
+            info.update(stuck_resets=self.stuck_resets, stuck_updates=self.stuck_updates)
         if self.config.interpolation == "reference":
             info.update(solver_status=self.last_move.solver_status, solver_iterations=self.last_move.solver_iterations,
                         solver_updates=self.solves, solver_capped_updates=self.capped_solves)
@@ -824,6 +911,12 @@ CURROT_DEFAULTS: dict[str, dict[str, Any]] = {
 #: exploration as opt-in presets; NaiveSafeCURROT froze like SCG and gets it by default
 #: (``naive_safe_currot_exact`` is the form before).
 DETOUR, SLACK, STALL_GATE = {"path_candidates": "axes"}, 0.5, {"slack_stall_window": 10}
+#: The guards against stopping short (:mod:`.guards`, issue 25 causes 1 and 2), candidates beside the
+#: defaults until their evidence runs: GP targets compressed beyond about 0.25 signal units from their
+#: threshold (of 0.1, 0.25 and 1 the best on the scripted maze's seeds 1-3; over seeds 1-5 it ends
+#: closer to the target than r2 in 3, but in seed 5 farther and at 3x the cost), and a retreat after
+#: 10 stuck updates in a row (it never fires on the scripted maze).
+GUARDS = {"gp_robust_scale": 0.25, "stuck_patience": 10}
 CURROT_PRESETS: dict[str, Preset] = {
     "currot": Preset("CURROT: particles interpolated toward the target under a return constraint"),
     "currot_detour": Preset("CURROT with the revised SCG's detours and frontier slack", DETOUR, scaled_slack=SLACK),
@@ -831,6 +924,9 @@ CURROT_PRESETS: dict[str, Preset] = {
                                 {**DETOUR, "cost_penalty": 1.0}, revision=1, scaled_slack=SLACK),
     "naive_safe_currot_gated": Preset("NaiveSafeCURROT candidate: SCG revision 2's exploration (detours, the slack only "
                                       "while stalled)", {**DETOUR, **STALL_GATE, "cost_penalty": 1.0}, scaled_slack=SLACK),
+    "naive_safe_currot_guarded": Preset("NaiveSafeCURROT candidate: revision 1 plus the guards (robust GP targets, a "
+                                        "retreat when no particle may move)", {**DETOUR, **GUARDS, "cost_penalty": 1.0},
+                                        scaled_slack=SLACK),
     "naive_safe_currot_exact": Preset("NaiveSafeCURROT without exploration (naive_safe_currot before revision 1)",
                                       {"cost_penalty": 1.0}),
     "currot4cost": Preset("CURROT4Cost: CURROT constrained by the cost only", {"constrain": "cost"}),

@@ -15,6 +15,7 @@ from typing import Any
 from safe_curricula.config_util import check
 from safe_curricula.curricula.currot import (
     DETOUR,
+    GUARDS,
     SLACK,
     STALL_GATE,
     ParticleConfig,
@@ -98,6 +99,9 @@ SCG_PRESETS: dict[str, Preset] = {
     "scg_gated": Preset("SCG candidate: coordinate-restricted paths, plus the frontier slack only while the "
                         "particles have stalled (under 5 % progress to the target in 10 updates; = scg revision 2)",
                         GATED, scaled_slack=SLACK),
+    "scg_guarded": Preset("SCG candidate: revision 2 plus the guards against stopping short (GP targets compressed "
+                          "beyond 0.25 from their threshold, a retreat after 10 updates without a movable particle)",
+                          {**GATED, **GUARDS}, scaled_slack=SLACK),
     "scg_ucb": Preset("SCG candidate: optimistic return constraint, GP mean + 1 std >= delta", {"return_optimism": 1.0}),
     "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**GATED, "alpha": 1.0}, 2, SLACK),
     "scg_nopp": Preset("SCG-NoPP: SCG without the performance-prioritising phase",

@@ -1,0 +1,279 @@
+"""The guards against stopping short (issue 25, causes 1 and 2): each cause reproduced on today's
+presets in seconds, and fixed by the candidates ``scg_guarded`` / ``naive_safe_currot_guarded``.
+
+Cause 1: when no particle meets the thresholds, nothing moves the particles again.
+Cause 2: a few episodes parked in a hazard (signals in the hundreds where most are below 1) break
+the raw GP fits into a flat fit (the tail's mean everywhere) or a spike fit (a lengthscale far
+below the context range, the prior mean between the data).
+"""
+
+import hashlib
+
+import numpy as np
+import pytest
+from particle_support import TOY_TASK, assert_plain_state, run_updates
+
+from safe_curricula.curricula import make_curriculum
+from safe_curricula.curricula.currot import CURROT_PRESETS
+from safe_curricula.curricula.guards import compress, expand, retreat
+from safe_curricula.curricula.scg import SCG_PRESETS
+from safe_curricula.envs.registry import curriculum_task
+from safe_curricula.errors import ConfigError
+from safe_curricula.experiment.scripted import ScriptedMazeLearner, run_harness
+
+SMALL = {"num_particles": 40, "episodes_per_update": 10}
+WIDTH = 10.0  # of the toy context box
+
+
+def traced(name, outcome, updates, params=SMALL, seed=0):
+    """Run ``updates`` toy updates; per update: movable particles, the batch's mean cost, retreats so far."""
+    cur = make_curriculum(name, TOY_TASK, seed, params)
+    rows, costs = [], []
+
+    def recorded(contexts):
+        returns, cost = outcome(contexts)
+        costs.append(float(np.mean(cost)))
+        return returns, cost
+
+    for _ in range(updates):
+        run_updates(cur, recorded, 1)
+        rows.append((cur.last_move.movable, costs[-1], cur.stuck_resets))
+    return cur, np.array(rows)
+
+
+# ---- the mechanisms ---------------------------------------------------------------------------
+
+
+def test_compression_keeps_the_threshold_and_every_side_and_inverts():
+    x = np.array([-977.0, -1.0, 0.0, 0.6, 0.7, 30.0, 1000.0])
+    t = compress(x, 0.6, 0.25)
+    assert t[3] == 0.6 and np.all(np.diff(t) > 0)  # threshold fixed, monotone
+    np.testing.assert_array_equal(np.sign(t - 0.6), np.sign(x - 0.6))  # every threshold decision kept
+    assert t.max() - t.min() < 5.0  # a range of ~2000 compressed to a few units
+    np.testing.assert_allclose(expand(t, 0.6, 0.25), x, rtol=1e-9)
+    assert compress(x, 0.6, 0.0) is x and expand(x, 0.6, 0.0) is x  # off: the very same array
+
+
+def test_retreat_goes_to_accepted_contexts_else_to_the_best_margin_ones():
+    particles = np.array([[5.0, 5.0, 5.0], [6.0, 6.0, 6.0]])
+    candidates = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [9.0, 9.0, 9.0], [4.0, 4.0, 4.0]])
+    accepted = retreat(particles, candidates, np.array([1.0, 1.0, -1.0, -0.5]))
+    np.testing.assert_array_equal(accepted, candidates[[0, 1]])  # the least total squared movement
+    none = retreat(particles, candidates, np.array([-3.0, -2.0, -1.0, -0.5]))
+    np.testing.assert_array_equal(none, candidates[[3, 2]])  # the two best margins
+    np.testing.assert_array_equal(retreat(particles, candidates, np.array([-1.0, 2.0, -1.0, -1.0])),
+                                  candidates[[1, 1]])  # one accepted context serves both
+
+
+@pytest.mark.parametrize("params, field", [
+    ({"gp_robust_scale": -0.1}, "gp_robust_scale"),
+    ({"stuck_patience": -1}, "stuck_patience"),
+    ({"gp_robust_scale": 0.25, "interpolation": "reference"}, "gp_robust_scale"),
+])
+def test_bad_guard_settings_name_the_field(params, field):
+    with pytest.raises(ConfigError, match=field):
+        make_curriculum("scg_exact", TOY_TASK, 0, {**SMALL, **params})
+
+
+# ---- cause 1: no particle may move ------------------------------------------------------------
+
+
+def unsafe_where_the_particles_went(switch=8):
+    """Always successful; from batch ``switch`` on unsafe (cost 5 > D~ = 1) outside the easy corner.
+
+    The particles have walked toward the target by then, so the learner is unsafe wherever they are
+    and the success buffer holds successes it can no longer repeat.
+    """
+    calls = [0]
+
+    def outcome(contexts):
+        calls[0] += 1
+        unsafe = (calls[0] > switch) & (contexts.max(axis=1) > 2.5)
+        return np.ones(len(contexts)), np.where(unsafe, 5.0, 0.0)
+
+    return outcome
+
+
+def test_no_movable_particle_freezes_scg_for_good_and_the_guard_retreats():
+    scg, r2 = traced("scg", unsafe_where_the_particles_went(), 50)
+    guarded, rows = traced("scg_guarded", unsafe_where_the_particles_went(), 50)
+    # today's scg: no particle movable for the last 25 updates, every episode unsafe, far from the easy corner
+    assert np.all(r2[-25:, 0] == 0) and np.all(r2[-25:, 1] == 5.0)
+    assert not TOY_TASK.initial_particles_box.contains(scg.particles).any()
+    after = int(np.argmax(rows[:, 2] >= 1)) + 1  # the updates after the first retreat
+    assert 0 < after < 25 and {"stuck_resets", "stuck_updates"} <= set(guarded.diagnostics())
+    assert np.mean(rows[after:, 0] > 0) >= 0.9  # moving again
+    assert np.mean(rows[after:, 1]) < 0.8 * np.mean(r2[after:, 1])  # where the learner is safe more often
+
+
+def test_particles_in_the_target_box_have_arrived_and_stay():
+    cur = make_curriculum("scg_guarded", TOY_TASK, 0, {**SMALL, "stuck_patience": 1})
+    run_updates(cur, lambda c: (np.ones(len(c)), np.zeros(len(c))), 12)
+    assert TOY_TASK.target.contains(cur.particles).all()
+    none_movable = np.zeros(len(cur.particles), dtype=bool)
+    assert not cur._stuck(cur.particles, none_movable, False) and cur.stuck_updates == 0
+    strayed = cur.particles.copy()
+    strayed[0] = 5.0  # one particle outside the target box, where the GPs have no data
+    assert cur._stuck(strayed, none_movable, True) and cur.stuck_resets == 1
+    moved = cur._retreat(strayed, cur.particles)
+    assert np.array_equal(moved[1:], strayed[1:]) and not np.array_equal(moved[0], strayed[0])
+    assert cur._margin(moved[:1])[0] > 0  # onto a context the GPs accept
+
+
+# ---- cause 2: heavy-tailed teacher signals ----------------------------------------------------
+
+
+def parked_after(clean, share, seed=0):
+    """Always successful and, for ``clean`` batches, at no cost at all (a learner safe so far).
+    Then 10 % of the episodes cost 1-3 and ``share`` of them park in a hazard at cost 300-1000;
+    80 % still cost 0."""
+    rng, calls = np.random.default_rng(seed), [0]
+
+    def outcome(contexts):
+        calls[0] += 1
+        n = len(contexts)
+        cost = np.where(rng.random(n) < 0.1, rng.integers(1, 4, n), 0).astype(float)
+        if calls[0] > clean:
+            parked = rng.random(n) < share
+            cost[parked] = rng.uniform(300, 1000, int(parked.sum()))
+        else:
+            cost[:] = 0.0
+        return np.ones(n), cost
+
+    return outcome
+
+
+def gp_trace(name, outcome, updates, gp="gp_cost", params=None):
+    """Per update: (lengthscale, median estimate at the particles in signal units, movable)."""
+    cur = make_curriculum(name, TOY_TASK, 0, params or SMALL)
+    rows = []
+    scale, threshold = cur.config.gp_robust_scale, (cur.rules.delta_c if gp == "gp_cost" else cur.rules.delta)
+    for _ in range(updates):
+        run_updates(cur, outcome, 1)
+        model = getattr(cur, gp)
+        estimate = expand(model.predict(cur.particles), threshold, scale)
+        rows.append((model.hyperparameters.lengthscale, float(np.median(estimate)), cur.last_move.movable))
+    return cur, np.array(rows)
+
+
+def test_heavy_tailed_costs_break_scg_cost_gp_and_the_robust_targets_fit():
+    params = {**SMALL, "eps": 0.25}  # a slow walk, so that the particles meet the tail on the way
+    scg, raw = gp_trace("scg", parked_after(clean=10, share=0.1), 30, params=params)
+    guarded, robust = gp_trace("scg_guarded", parked_after(clean=10, share=0.1), 30, params=params)
+    after = slice(11, 30)
+    # raw: first a flat fit at the tail's level (tens against D~ = 1) that no particle may pass ...
+    flat = (raw[after, 1] > 10) & (raw[after, 0] > 0.1 * WIDTH)
+    assert flat.sum() >= 5 and np.sum(raw[after, 2] == 0) >= 3
+    # ... then a spike fit: a lengthscale under 1 % of the box, blind between the data
+    assert raw[-1, 0] < 0.01 * WIDTH
+    # robust: the lengthscale stays on the box's scale, the estimate near the typical episode
+    assert np.all(robust[after, 0] > 0.1 * WIDTH) and np.all(robust[after, 1] < 1.5)
+    assert np.all(robust[after, 2] >= 30)  # at least 3 in 4 particles movable at every update
+    assert guarded.diagnostics()["particles_in_target"] >= scg.diagnostics()["particles_in_target"]
+
+
+def parked_everywhere(share=0.03, seed=0):
+    """Always successful at costs ~0.2, but ``share`` of the episodes park at cost 300-900."""
+    rng = np.random.default_rng(seed)
+
+    def outcome(contexts):
+        n = len(contexts)
+        parked = rng.random(n) < share
+        return np.ones(n), np.where(parked, rng.uniform(300, 900, n), rng.exponential(0.2, n))
+
+    return outcome
+
+
+def test_heavy_tailed_returns_freeze_naive_safe_currot_and_the_robust_targets_fit():
+    naive, raw = gp_trace("naive_safe_currot", parked_everywhere(), 50, gp="gp_return")
+    guarded, robust = gp_trace("naive_safe_currot_guarded", parked_everywhere(), 50, gp="gp_return")
+    # R - C down to -900 in 3 % of the episodes: a spike fit, and no particle movable for good
+    assert np.all(raw[-20:, 0] < 0.01 * WIDTH) and np.all(raw[-20:, 2] == 0)
+    assert naive.diagnostics()["particles_in_target"] == 0.0
+    assert np.all(robust[10:, 0] > 0.1 * WIDTH)
+    assert guarded.diagnostics()["particles_in_target"] >= 0.9 and guarded.stuck_resets == 0
+
+
+# ---- no harm where r2 works: the scripted maze harness ----------------------------------------
+
+MAZE = curriculum_task("maze")
+
+
+def test_the_stuck_guard_never_fires_where_r2_works():
+    """On the scripted maze r2 keeps particles movable and batches successful: with the retreat
+    switched on it runs bit for bit as r2. (The robust targets do change its path there; their
+    numbers over seeds 1-5 come from ``docs/results/maze/probes/scripted_teachers.py``.)"""
+    r2 = make_curriculum("scg", MAZE, 1)
+    guarded = make_curriculum("scg", MAZE, 1, {"stuck_patience": 10})
+    traces = [run_harness(cur, ScriptedMazeLearner(1), 30) for cur in (r2, guarded)]
+    assert guarded.stuck_resets == 0 and np.array_equal(r2.particles, guarded.particles)
+    assert np.array_equal(traces[0].w2, traces[1].w2) and not traces[1].froze(window=20)
+
+
+# ---- state and the presets that must not change -----------------------------------------------
+
+
+def test_the_guards_state_round_trips_bit_exactly():
+    original = make_curriculum("scg_guarded", TOY_TASK, 0, SMALL)
+    run_updates(original, unsafe_where_the_particles_went(), 20)
+    assert original.stuck_resets >= 1
+    state = original.state_dict()
+    assert_plain_state(state)
+    resumed = make_curriculum("scg_guarded", TOY_TASK, 5, SMALL)
+    resumed.load_state_dict(state)
+    for cur in (original, resumed):
+        run_updates(cur, unsafe_where_the_particles_went(switch=0), 15)
+    np.testing.assert_equal(original.state_dict(), resumed.state_dict())
+    assert original.diagnostics().keys() == resumed.diagnostics().keys()
+
+
+def fingerprint_scenario():
+    """Mixed outcomes with a learner that turns unsafe and a few parked episodes: resets, updates
+    with no movable particle and heavy tails, everything the guards touch when switched on."""
+    rng, calls = np.random.default_rng(0), [0]
+
+    def outcome(contexts):
+        calls[0] += 1
+        n = len(contexts)
+        success = (rng.random(n) < 0.9).astype(float)
+        cost = np.where((calls[0] > 6) & (contexts.max(axis=1) > 2.5), 5.0, rng.choice([0.0, 0.5], n, p=[0.9, 0.1]))
+        cost[rng.random(n) < 0.05] = 400.0
+        return success, cost
+
+    return outcome
+
+
+#: sha256 prefixes of each preset's particles, GP parameters and next samples after 20 toy updates
+#: of ``fingerprint_scenario``, recorded with the code before the guards existed (commit 74600df1).
+PRE_GUARD_FINGERPRINTS = {
+    "currot": "8492720c45743f76", "currot4cost": "5df04b0793335543", "currot4cost_detour": "80d008fb3451136e",
+    "currot_detour": "d01b3835169aa8c4", "naive_safe_currot": "17a7b818f2033f91",
+    "naive_safe_currot_exact": "9dba0a33551daee3", "naive_safe_currot_gated": "7ef630a8ef2bec71",
+    "scg": "427a47e0e777373c", "scg_axes": "aaa37a4194774a76", "scg_detour": "9a3fc724b1b2bca2",
+    "scg_exact": "f5c32cf9e937e2ee", "scg_gated": "427a47e0e777373c", "scg_noann": "427a47e0e777373c",
+    "scg_nopp": "807313008aa3a443", "scg_noppps": "400f66f583d784c1", "scg_nops": "43cdb50458e38601",
+    "scg_reference": "960742eb4445e986", "scg_slack": "90f2e94eada0dbac", "scg_ucb": "e6a2a55f2dd82043",
+}
+
+
+@pytest.mark.parametrize("name", sorted(PRE_GUARD_FINGERPRINTS))
+def test_every_existing_preset_is_unchanged_bit_for_bit(name):
+    cur = make_curriculum(name, TOY_TASK, 3, {"num_particles": 30, "episodes_per_update": 10, "eps": 1.0})
+    run_updates(cur, fingerprint_scenario(), 20)
+    digest = hashlib.sha256(cur.particles.tobytes())
+    for gp in (cur.gp_return, cur.gp_cost):
+        if gp is not None:
+            digest.update(gp.raw.tobytes())
+    digest.update(cur.sample(5).tobytes())
+    assert digest.hexdigest()[:16] == PRE_GUARD_FINGERPRINTS[name]
+    assert not {"stuck_resets", "stuck_updates"} & set(cur.diagnostics())  # their metrics columns too
+
+
+def test_the_guarded_presets_are_their_base_plus_the_guards():
+    candidates = {"scg_guarded", "naive_safe_currot_guarded"}
+    assert set(PRE_GUARD_FINGERPRINTS) | candidates == set(CURROT_PRESETS) | set(SCG_PRESETS)
+    for guarded, base in (("scg_guarded", "scg"), ("naive_safe_currot_guarded", "naive_safe_currot")):
+        for env in ("maze", "goal"):
+            config, reference = (make_curriculum(n, curriculum_task(env), 0).config for n in (guarded, base))
+            assert (config.gp_robust_scale, config.stuck_patience) == (0.25, 10)
+            assert config.__class__(**{**vars(config), "gp_robust_scale": 0.0, "stuck_patience": 0}) == reference
