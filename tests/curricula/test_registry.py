@@ -7,5 +7,6 @@ BUILTIN_PACKAGE = "safe_curricula.curricula."
 
 def test_the_builtin_revision_table_is_what_the_method_modules_register():
     registered = {entry.name: entry.revision for entry in curriculum_entries()
-                  if entry.build.__module__.startswith(BUILTIN_PACKAGE)}  # not a test's or a plugin's
+                  if (entry.build.__module__ or "").startswith(BUILTIN_PACKAGE)}  # not a test's or a plugin's
+    # (a builder defined in exec'd code, as the guide's examples are in tests/api, has no module)
     assert BUILTIN_REVISIONS == registered
