@@ -18,7 +18,7 @@ from pathlib import Path
 
 from safe_curricula.errors import UserError
 from safe_curricula.experiment import snapshots
-from safe_curricula.experiment.io import gzip_log
+from safe_curricula.experiment.io import gzip_log, runs_below
 from safe_curricula.experiment.lock import RunLock
 
 EVAL_CONTEXTS = "eval_contexts.csv"
@@ -63,11 +63,7 @@ def compact_runs(root: Path) -> Compaction:
     as it is with a one-line reason in ``problems``.
     """
     root = Path(root)
-    if not root.is_dir():
-        raise UserError(f"runs directory '{root}' does not exist or is not a directory")
-    runs = sorted(path.parent for path in root.rglob("config.yaml"))
-    if not runs:
-        raise UserError(f"no run directories under '{root}' (a run directory holds config.yaml)")
+    runs = runs_below(root, "config.yaml", "run", "run directories")
     result = Compaction(root, Footprint.of(root), Footprint(0, 0))
     for run_dir in runs:
         try:

@@ -35,6 +35,21 @@ def storage(path: Path, action: str = "write") -> Iterator[None]:
         raise StorageError(path, exc, action) from exc
 
 
+def runs_below(root: Path, marker: str, kind: str, plural: str) -> list[Path]:
+    """The directories below ``root`` that hold ``marker`` (e.g. a run's ``config.yaml``), sorted.
+
+    A missing ``root`` or one without such a directory is a one-line :class:`UserError`, e.g.
+    "no finished runs under 'x' (a finished run directory holds summary.json)".
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise UserError(f"runs directory '{root}' does not exist or is not a directory")
+    found = sorted(path.parent for path in root.rglob(marker))
+    if not found:
+        raise UserError(f"no {plural} under '{root}' (a {kind} directory holds {marker})")
+    return found
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write via a temp file in the same directory and ``os.replace``: readers never see half a file.
 

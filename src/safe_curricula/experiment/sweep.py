@@ -24,7 +24,7 @@ from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for
 from safe_curricula.experiment.evaluation import evaluate
 from safe_curricula.experiment.integrity import log_problem, read_logged_iterations
-from safe_curricula.experiment.io import atomic_write_text
+from safe_curricula.experiment.io import atomic_write_text, runs_below
 from safe_curricula.experiment.lock import RunLock
 from safe_curricula.learners import learner_config, make_learner
 
@@ -75,12 +75,7 @@ def sweep_runs(root: Path, force: bool = False, progress: bool = True,
     """
     from tqdm import tqdm
 
-    root = Path(root)
-    if not root.is_dir():
-        raise UserError(f"runs directory '{root}' does not exist or is not a directory")
-    finished = sorted(path.parent for path in root.rglob("summary.json"))
-    if not finished:
-        raise UserError(f"no finished runs under '{root}' (a finished run directory holds summary.json)")
+    finished = runs_below(root, "summary.json", "finished run", "finished runs")
     todo = [run for run in finished if force or not (run / FILENAME).is_file()]
     written, problems = [], []
     for run_dir in tqdm(todo, desc="sweep", unit="run", disable=not progress):
