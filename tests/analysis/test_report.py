@@ -4,6 +4,7 @@ import csv
 import struct
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 import pytest
 from analysis_support import write_run
 from matplotlib.collections import LineCollection
@@ -114,6 +115,16 @@ def test_a_single_snapshot_shows_as_its_median_with_its_range(tmp_path):
         [bar] = [c for c in axes.collections if isinstance(c, LineCollection)]
         assert np.asarray(bar.get_segments()[0])[:, 1] == pytest.approx([low, high])
     assert png_size(plots.save(figure, tmp_path / "one.png")) == pixels(plots.context_traces_figsize(3))
+
+
+def test_the_maze_progression_of_a_single_snapshot_keeps_its_title_inside_the_figure():
+    """One map panel is narrower than the one-line title: the title would be cut at both ends."""
+    task = curriculum_task("maze")
+    figure = plots.maze_progression_figure([progression_row(task, (200,))], task)
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()
+    title = figure._suptitle.get_window_extent(canvas.get_renderer())
+    assert 0 <= title.x0 and title.x1 <= figure.bbox.width
 
 
 def test_snapshot_selection_favours_early_training():

@@ -121,6 +121,10 @@ def _boxes(axes: Axes, positions: np.ndarray, values: list[list[float]], colours
                      edgecolor="black", linewidth=0.5, zorder=3)
 
 
+#: inches: a maze progression of one or two snapshots is still as wide as its (two-line) title
+MIN_MAZE_WIDTH = 5.2
+
+
 def progression_figsize(num_rows: int, num_columns: int) -> tuple[float, float]:
     return PANEL * num_columns + 1.9, PANEL * num_rows + 0.7
 
@@ -130,7 +134,8 @@ def maze_progression_figure(rows: Sequence[ProgressionRow], task: CurriculumTask
     columns = max(len(row.snapshots) for row in rows)
     tolerance = Normalize(task.space.bounds.low[2], task.space.bounds.high[2])
     with rc_context({**STYLE, "axes.grid": False}):
-        figure = Figure(figsize=progression_figsize(len(rows), columns), layout="constrained")
+        width, height = progression_figsize(len(rows), columns)
+        figure = Figure(figsize=(max(width, MIN_MAZE_WIDTH), height), layout="constrained")
         grid = figure.subplots(len(rows), columns, squeeze=False)
         for row, panels in zip(rows, grid):
             for axes, snapshot in zip(panels, row.snapshots):
@@ -144,7 +149,9 @@ def maze_progression_figure(rows: Sequence[ProgressionRow], task: CurriculumTask
             for axes in panels[len(row.snapshots):]:
                 axes.set_axis_off()
         figure.colorbar(scatter, ax=grid, label="goal tolerance", shrink=min(0.6, 2.0 / len(rows)), aspect=25)
-        figure.suptitle("Curriculum progression on the Safety-Maze map (start: blue, lava: red, targets: green)",
+        # one or two map columns are narrower than the title: break it where it would be cut off
+        legend = "\n" if columns <= 2 else " "
+        figure.suptitle(f"Curriculum progression on the Safety-Maze map{legend}(start: blue, lava: red, targets: green)",
                         fontweight="bold")
     return figure
 
