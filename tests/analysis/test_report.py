@@ -4,9 +4,9 @@ import csv
 import struct
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 import pytest
 from analysis_support import write_run
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 
 from safe_curricula.analysis import plots
