@@ -8,6 +8,9 @@ DEMO_STEPS ?= 200000
 DEMO_CURRICULUM ?= scg
 # the test suite exercises the report, TensorBoard logs and the Ray backend, so it installs their extras
 EXTRAS ?= dev,analysis,tensorboard,ray
+# test files run in parallel, one pytest-xdist worker per core; a file stays on one worker, so its
+# module-scoped fixtures (tiny real runs) are built once. TEST_WORKERS=0 runs them in this process.
+TEST_WORKERS ?= auto
 
 .PHONY: install demo test bench clean
 
@@ -30,7 +33,7 @@ demo: $(STAMP)
 
 # pytest exit code 5 means "no tests collected": that is a failure, not a pass.
 test: $(STAMP)
-	@$(PY) -m pytest -q; status=$$?; \
+	@$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile; status=$$?; \
 	if [ $$status -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	exit $$status
 
