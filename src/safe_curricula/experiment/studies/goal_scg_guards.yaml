@@ -1,0 +1,6 @@
+description: "Safety-Goal, issue 25's evidence: SCG revision 2 against scg_guarded (robust GP targets and the retreat), with learner revision 1, seeds 1-5, 1.5M steps"
+env: goal
+seeds: [1, 2, 3, 4, 5]
+runs:
+  - {curriculum: scg, label: "SCG r2"}
+  - {curriculum: scg_guarded, label: "SCG-Guarded"}
