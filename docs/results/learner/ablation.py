@@ -2,7 +2,8 @@
 
 Usage:
     python docs/results/learner/ablation.py docs/results/goal/runs docs/results/learner/runs \
-        --env goal --curriculum default --figure docs/results/learner/goal-ablation.png
+        --env goal --curriculum default --figure docs/results/learner/goal-ablation.png \
+        --omnisafe docs/results/learner/omnisafe/runs/*
 
 A condition is a run's ``label`` (the ablation study names each); a run without one (the committed
 goal_main runs) is ``<learner> r<learner_revision>``. Only finished runs at the env's full budget
@@ -10,6 +11,12 @@ count. Per condition: final success, target cost (stochastic policy, 20 target c
 regret as median [min, max], and the seeds solved (zero target cost with success >= 0.95); then
 the same per seed, and a figure of the evaluation success and target cost over training, one
 column per seed, one line per condition.
+
+``--omnisafe`` adds finished runs of the OmniSafe probe (``omnisafe/run_omnisafe.py``) as the
+condition "OmniSafe PPOLag, 1 env". The probe logs training episodes per evaluation window (25
+epochs, 125k steps), not per iteration, so its CV regret is the window means of the discounted
+training cost times the 10k-step iterations in each window: the same total when episodes are
+spread evenly over a window.
 """
 
 from __future__ import annotations
@@ -25,6 +32,8 @@ import numpy as np
 import yaml
 
 SOLVED_SUCCESS = 0.95
+OMNISAFE = "OmniSafe PPOLag, 1 env"
+ITERATION_STEPS = 10_000  # env steps of one iteration of our loop on Goal (CV regret sums over them)
 
 
 @dataclass(frozen=True)
@@ -46,8 +55,11 @@ def condition(config: dict) -> str:
     return config.get("label") or f"{config['learner']} r{config.get('learner_revision', 0)}"
 
 
-def _curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    rows = [row for row in csv.DictReader((run_dir / "eval.csv").open()) if row["mode"] == "stochastic"]
+def _stochastic_rows(run_dir: Path) -> list[dict[str, str]]:
+    return [row for row in csv.DictReader((run_dir / "eval.csv").open()) if row["mode"] == "stochastic"]
+
+
+def _curve(rows: list[dict[str, str]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return tuple(np.array([float(row[key]) for row in rows]) for key in ("env_steps", "success", "cost"))
 
 
@@ -61,7 +73,23 @@ def finished_runs(roots: list[Path], env: str, curriculum: str) -> list[Finished
             continue
         final = summary["final_eval"]["stochastic"]
         runs.append(Finished(condition(config), int(config["seed"]), final["success"], final["cost"],
-                             summary["cv_regret"], summary["wall_time_s"], _curve(run_dir)))
+                             summary["cv_regret"], summary["wall_time_s"], _curve(_stochastic_rows(run_dir))))
+    return runs
+
+
+def omnisafe_runs(run_dirs: list[Path]) -> list[Finished]:
+    """Finished OmniSafe probe runs (those with a ``summary.json``), regret as the module docstring says."""
+    runs = []
+    for run_dir in sorted(run_dirs):
+        if not (run_dir / "summary.json").exists():
+            continue
+        summary = json.loads((run_dir / "summary.json").read_text())
+        rows = _stochastic_rows(run_dir)
+        steps = np.array([float(row["env_steps"]) for row in rows])
+        window_cost = np.array([float(row["train_discounted_cost"] or "nan") for row in rows])
+        regret = float(np.nansum(window_cost[1:] * np.diff(steps) / ITERATION_STEPS))
+        runs.append(Finished(OMNISAFE, int(summary["seed"]), summary["final_success"], summary["final_cost"],
+                             regret, summary["wall_time_s"], _curve(rows)))
     return runs
 
 
@@ -121,8 +149,9 @@ def main() -> None:
     parser.add_argument("--env", default="goal")
     parser.add_argument("--curriculum", default="default")
     parser.add_argument("--figure", type=Path, help="where to write the learning curves (PNG)")
+    parser.add_argument("--omnisafe", type=Path, nargs="*", default=[], help="OmniSafe probe run directories")
     args = parser.parse_args()
-    runs = finished_runs(args.roots, args.env, args.curriculum)
+    runs = finished_runs(args.roots, args.env, args.curriculum) + omnisafe_runs(args.omnisafe)
     if not runs:
         raise SystemExit(f"no finished {args.env} / {args.curriculum} run under {', '.join(map(str, args.roots))}")
     print(tables(runs))
