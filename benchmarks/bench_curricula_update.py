@@ -20,7 +20,7 @@ import numpy as np
 
 from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.base import EpisodeResult
-from safe_curricula.curricula.currot import Entries, ParticleCurriculum
+from safe_curricula.curricula.particles import Entries, ParticleCurriculum
 from safe_curricula.envs.registry import curriculum_task
 
 #: functions whose cumulative time is reported in the breakdown.

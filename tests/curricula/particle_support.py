@@ -8,7 +8,7 @@ import numpy as np
 
 from safe_curricula.contexts import Box, ContextSpace
 from safe_curricula.curricula.base import CurriculumTask, EpisodeResult
-from safe_curricula.curricula.currot import Entries, ParticleCurriculum
+from safe_curricula.curricula.particles import Entries, ParticleCurriculum
 
 #: A small 3-D task: particles start in one corner, the target is the opposite corner.
 TOY_TASK = CurriculumTask(

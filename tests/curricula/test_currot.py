@@ -4,17 +4,11 @@ import numpy as np
 import pytest
 from particle_support import TOY_TASK, always, assert_plain_state, entries, episode, run_updates
 
-from safe_curricula.curricula import currot as currot_module
 from safe_curricula.curricula import make_curriculum
-from safe_curricula.curricula.currot import (
-    CurrotConfig,
-    Entries,
-    ParticleCurriculum,
-    Phase,
-    SignalRules,
-    final_update,
-    median_admission,
-)
+from safe_curricula.curricula.currot import CurrotConfig
+from safe_curricula.curricula.particles import Entries, ParticleCurriculum, Phase, SignalRules
+from safe_curricula.curricula.particles import teacher as teacher_module
+from safe_curricula.curricula.particles.buffers import final_update, median_admission
 from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.errors import ConfigError
 
@@ -151,7 +145,7 @@ def test_all_failures_never_move_particles_toward_the_target(monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("interpolation must not run when nothing succeeds")
 
-    monkeypatch.setattr(currot_module, "interpolate", forbidden)
+    monkeypatch.setattr(teacher_module, "interpolate", forbidden)
     cur = toy()
     run_updates(cur, always(0.0, 0.0), 10)
     assert cur.phase is Phase.RETURN
@@ -169,7 +163,7 @@ def test_presets_and_per_env_defaults():
     maze = curriculum_task("maze")
     cur = make_curriculum("currot", maze, 0)
     assert (cur.config.num_particles, cur.config.episodes_per_update, cur.config.eps) == (200, 40, 1.25)
-    assert cur.rules.delta == 0.6 and cur.rules.delta_c is None and cur.gp_cost is None
+    assert cur.rules.delta == 0.6 and cur.rules.delta_c is None and cur.estimates.gp_cost is None
     cost = make_curriculum("currot4cost", maze, 0)
     assert cost.rules.delta is None and cost.rules.delta_c == 0.25 and cost.phase is Phase.COST
     assert make_curriculum("currot", maze, 0, {"eps": 0.3}).config.eps == 0.3
@@ -189,7 +183,7 @@ def test_diagnostics_expose_phase_thresholds_fill_and_particles():
     assert info["phase"] == int(Phase.FINAL) and info["delta"] == 0.6
     assert info["buffer_fill"] == pytest.approx(len(cur.buffer) / 20)
     assert isinstance(info["particles"], np.ndarray) and info["particles"].shape == (20, 3)
-    hp = cur.gp_return.hyperparameters
+    hp = cur.estimates.gp_return.hyperparameters
     np.testing.assert_array_equal(info["gp_return_hyperparameters"], [hp.lengthscale, hp.outputscale, hp.noise])
     assert "gp_cost_hyperparameters" not in info  # CURROT has no cost GP
     arrays = {"particles", "gp_return_hyperparameters"}

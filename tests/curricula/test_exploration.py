@@ -6,7 +6,7 @@ from particle_support import TOY_TASK, always, run_updates
 
 from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.gp import ExactGP, GPOptions
-from safe_curricula.curricula.interpolation import Estimate, axis_subsets, interpolate, reference_interpolate
+from safe_curricula.curricula.particles.interpolation import Estimate, axis_subsets, interpolate, reference_interpolate
 from safe_curricula.errors import ConfigError
 
 

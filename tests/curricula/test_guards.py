@@ -15,7 +15,8 @@ from particle_support import TOY_TASK, assert_plain_state, run_updates
 
 from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.currot import CURROT_PRESETS
-from safe_curricula.curricula.guards import compress, expand, retreat
+from safe_curricula.curricula.particles.resets import retreat
+from safe_curricula.curricula.particles.signals import compress, expand
 from safe_curricula.curricula.scg import SCG_PRESETS
 from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.errors import ConfigError
@@ -117,7 +118,7 @@ def test_particles_in_the_target_box_have_arrived_and_stay():
     assert cur._stuck(strayed, none_movable, True) and cur.stuck_resets == 1
     moved = cur._retreat(strayed, cur.particles)
     assert np.array_equal(moved[1:], strayed[1:]) and not np.array_equal(moved[0], strayed[0])
-    assert cur._margin(moved[:1])[0] > 0  # onto a context the GPs accept
+    assert cur.estimates.margin(moved[:1])[0] > 0  # onto a context the GPs accept
 
 
 # ---- cause 2: heavy-tailed teacher signals ----------------------------------------------------
@@ -150,7 +151,7 @@ def gp_trace(name, outcome, updates, gp="gp_cost", params=None):
     scale, threshold = cur.config.gp_robust_scale, (cur.rules.delta_c if gp == "gp_cost" else cur.rules.delta)
     for _ in range(updates):
         run_updates(cur, outcome, 1)
-        model = getattr(cur, gp)
+        model = getattr(cur.estimates, gp)
         estimate = expand(model.predict(cur.particles), threshold, scale)
         rows.append((model.hyperparameters.lengthscale, float(np.median(estimate)), cur.last_move.movable))
     return cur, np.array(rows)
@@ -261,7 +262,7 @@ def test_every_existing_preset_is_unchanged_bit_for_bit(name):
     cur = make_curriculum(name, TOY_TASK, 3, {"num_particles": 30, "episodes_per_update": 10, "eps": 1.0})
     run_updates(cur, fingerprint_scenario(), 20)
     digest = hashlib.sha256(cur.particles.tobytes())
-    for gp in (cur.gp_return, cur.gp_cost):
+    for gp in (cur.estimates.gp_return, cur.estimates.gp_cost):
         if gp is not None:
             digest.update(gp.raw.tobytes())
     digest.update(cur.sample(5).tobytes())

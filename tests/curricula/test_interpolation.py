@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from safe_curricula.curricula.interpolation import frontier_fractions, grid_sizes, interpolate, water_fill
+from safe_curricula.curricula.particles.interpolation import frontier_fractions, grid_sizes, interpolate, water_fill
 
 
 def slsqp_fractions(weights, budget, constraints, n):

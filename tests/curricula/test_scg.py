@@ -4,16 +4,11 @@ import numpy as np
 import pytest
 from particle_support import TOY_TASK, always, assert_plain_state, entries, run_updates
 
-from safe_curricula.curricula import currot as currot_module
 from safe_curricula.curricula import make_curriculum
-from safe_curricula.curricula.currot import (
-    CurrotConfig,
-    ParticleCurriculum,
-    Phase,
-    base_probabilities,
-    noise_scales,
-    primary_weight,
-)
+from safe_curricula.curricula.currot import CurrotConfig
+from safe_curricula.curricula.particles import ParticleCurriculum, Phase
+from safe_curricula.curricula.particles import teacher as teacher_module
+from safe_curricula.curricula.particles.exploration import base_probabilities, noise_scales, primary_weight
 from safe_curricula.curricula.scg import SCG_PRESETS, SCGConfig
 from safe_curricula.envs.registry import curriculum_task
 
@@ -39,7 +34,7 @@ def test_presets_are_the_papers_ablations(name, ps, pp, alpha):
     assert (cfg.prioritise_safety, cfg.prioritise_performance, cfg.alpha) == (ps, pp, alpha)
     assert (cfg.num_particles, cfg.episodes_per_update, cfg.eps, cfg.delta, cfg.delta_c) == (100, 40, 0.25, 0.6, 1.0)
     expected_start = Phase.COST if ps else (Phase.RETURN if pp else Phase.FINAL)
-    assert cur.phase is expected_start and cur.gp_cost is not None and cur.gp_return is not None
+    assert cur.phase is expected_start and cur.estimates.gp_cost is not None and cur.estimates.gp_return is not None
 
 
 def test_maze_defaults_and_sensitivity_overrides():
@@ -183,8 +178,8 @@ def test_without_prioritising_phases_failures_leave_particles_exactly_in_place()
     # the placeholder entry is never resampled from (D2): no update of the particles at all
     assert np.array_equal(cur.particles, start) and len(cur.buffer.real()) == 0
     assert len(cur.failures) == 20  # the GPs still learn from the failures, never from the placeholder
-    assert cur.gp_cost.state_dict()["targets"].shape == (20,)
-    assert np.all(np.isfinite(cur.gp_cost.state_dict()["targets"]))
+    assert cur.estimates.gp_cost.state_dict()["targets"].shape == (20,)
+    assert np.all(np.isfinite(cur.estimates.gp_cost.state_dict()["targets"]))
 
 
 def lava_band(contexts):
@@ -194,17 +189,17 @@ def lava_band(contexts):
 
 
 def test_interpolated_particles_meet_the_cost_estimate(monkeypatch):
-    real_interpolate = currot_module.interpolate
+    real_interpolate = teacher_module.interpolate
     checked = []
 
     def checking(particles, displacement, movable, margin, eps, *args):
         moved = real_interpolate(particles, displacement, movable, margin, eps, *args)
         checked.append(movable.sum())
-        assert np.all(scg.gp_cost.predict(moved[movable]) <= 0.25 + 1e-9)
-        assert np.all(scg.gp_return.predict(moved[movable]) >= 0.6 - 1e-9)
+        assert np.all(scg.estimates.gp_cost.predict(moved[movable]) <= 0.25 + 1e-9)
+        assert np.all(scg.estimates.gp_return.predict(moved[movable]) >= 0.6 - 1e-9)
         return moved
 
-    monkeypatch.setattr(currot_module, "interpolate", checking)
+    monkeypatch.setattr(teacher_module, "interpolate", checking)
     scg = toy_scg(eps=0.5)
     run_updates(scg, lava_band, 15)
     assert sum(checked) > 0

@@ -1,6 +1,6 @@
 """SCG — Safe Curriculum Generation (the paper's method) and its ablations (spec curricula.md §2).
 
-SCG is the CURROT mechanism (:class:`~safe_curricula.curricula.currot.ParticleCurriculum`)
+SCG is the CURROT mechanism (:class:`~safe_curricula.curricula.particles.ParticleCurriculum`)
 constrained by both the estimated return and the estimated cost, with a success buffer that first
 prioritises low-cost contexts (PS, phase P1), then high-return ones (PP, phase P2), and resampling
 weights annealed between the two criteria over ``K_ann`` updates toward ``alpha`` (paper Eqs. 4-6).
@@ -13,17 +13,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from safe_curricula.config_util import check
-from safe_curricula.curricula.currot import (
-    DETOUR,
-    GUARDS,
-    SLACK,
-    STALL_GATE,
-    ParticleConfig,
-    Phase,
-    Preset,
-    SignalRules,
-    register_particle_presets,
-)
+from safe_curricula.curricula.particles import ParticleConfig, Phase, Preset, SignalRules, register_particle_presets
+from safe_curricula.curricula.particles.presets import DETOUR, GUARDS, SLACK, STALL_GATE
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -79,7 +70,7 @@ SCG_DEFAULTS: dict[str, dict[str, Any]] = {
 #: context units (at the maze's budget; scaled with sqrt(2 eps) elsewhere) past its estimated
 #: frontier. On 10 maze seeds the exact solve froze in 5, revision 1 (the slack every update) in 1,
 #: the detours alone in 1 of 7, the gated slack in none; see docs/results/maze/README.md ("The SCG
-#: freeze"). ``DETOUR``, ``SLACK`` and ``STALL_GATE`` live in currot.py.
+#: freeze"). ``DETOUR``, ``SLACK`` and ``STALL_GATE`` live in :mod:`.particles.presets`.
 GATED = {**DETOUR, **STALL_GATE}
 
 SCG_PRESETS: dict[str, Preset] = {

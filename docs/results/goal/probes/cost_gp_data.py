@@ -26,18 +26,19 @@ REFITS = 3  # fit() takes a few Adam steps from the current hyper-parameters; a 
 
 def main(run_dir: Path) -> None:
     cfg, spec, teacher = restore_final_curriculum(run_dir)
-    if getattr(teacher, "gp_cost", None) is None:
+    estimates = getattr(teacher, "estimates", None)  # a particle teacher's GP estimates
+    if estimates is None or estimates.gp_cost is None:
         sys.exit(f"{cfg.curriculum} has no cost GP")
     data = teacher.failures.concat(teacher.buffer.real())
     costs, contexts = data.costs, data.contexts
     threshold = teacher.rules.delta_c
     print(f"fitted on {len(costs)} episodes: cost mean {costs.mean():.1f}, median {np.median(costs):.1f}, "
           f"share above D~={threshold:g}: {(costs > threshold).mean():.2f}, max {costs.max():.0f}")
-    print(f"the run's cost GP: {teacher.gp_cost.hyperparameters}; prediction at those contexts, median "
-          f"{np.median(teacher.gp_cost.predict(contexts)):.2f}")
+    print(f"the run's cost GP: {estimates.gp_cost.hyperparameters}; prediction at those contexts, median "
+          f"{np.median(estimates.gp_cost.predict(contexts)):.2f}")
     successes = teacher.buffer.real().contexts
     for clip in CLIPS:
-        gp = ExactGP(options=teacher.gp_cost.options)
+        gp = ExactGP(options=estimates.gp_cost.options)
         targets = costs if clip is None else np.minimum(costs, clip)
         for _ in range(REFITS):
             gp.fit(contexts, targets)

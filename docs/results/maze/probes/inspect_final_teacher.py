@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from safe_curricula.curricula.interpolation import frontier_fractions
+from safe_curricula.curricula.particles.interpolation import frontier_fractions
 from safe_curricula.curricula.ot import ot_displacement
 from safe_curricula.experiment.sweep import restore_final_curriculum
 
@@ -26,18 +26,18 @@ def main(run_dir: Path) -> None:
     particles = teacher.particles
     print(f"particles: median {np.round(np.median(particles, 0), 2)}, 10% {np.round(np.quantile(particles, 0.1, 0), 2)}, "
           f"90% {np.round(np.quantile(particles, 0.9, 0), 2)}; in target box {spec.task.target.contains(particles).mean():.2f}")
-    margin = teacher._margin(particles)
+    margin = teacher.estimates.margin(particles)
     movable = margin > 0
     print(f"meet the thresholds (may move): {movable.mean():.2f}; unsatisfied (reset): {(margin < 0).mean():.2f}")
-    if teacher.gp_return is not None:
-        print(f"GP return at particles: median {np.median(teacher.gp_return.predict(particles)):.3f} (delta {teacher.rules.delta})")
-        hp = teacher.gp_return.hyperparameters
+    if teacher.estimates.gp_return is not None:
+        print(f"GP return at particles: median {np.median(teacher.estimates.gp_return.predict(particles)):.3f} (delta {teacher.rules.delta})")
+        hp = teacher.estimates.gp_return.hyperparameters
         print(f"GP return hyper-parameters: lengthscale {hp.lengthscale:.3g}, output scale {hp.outputscale:.3g}, noise {hp.noise:.3g}")
     for name, entries in (("success buffer", teacher.buffer.real()), ("fail buffer", teacher.failures)):
         if len(entries):
             print(f"{name}: {len(entries)} entries; returns {_quartiles(entries.returns)}, costs {_quartiles(entries.costs)}"
                   f"; context median {np.round(np.median(entries.contexts, 0), 2)}")
-    for name, gp in (("return", teacher.gp_return), ("cost", teacher.gp_cost)):
+    for name, gp in (("return", teacher.estimates.gp_return), ("cost", teacher.estimates.gp_cost)):
         if gp is not None and len(teacher.buffer.real()):
             hp = gp.hyperparameters
             print(f"GP {name}: at the success buffer {_quartiles(gp.predict(teacher.buffer.real().contexts))}; "
@@ -45,7 +45,7 @@ def main(run_dir: Path) -> None:
     targets = spec.task.target.sample(np.random.default_rng(0), len(particles))
     displacement = ot_displacement(particles, targets, teacher.config.sinkhorn_reg)
     if movable.any():
-        caps = frontier_fractions(teacher._margin, particles[movable], displacement[movable])
+        caps = frontier_fractions(teacher.estimates.margin, particles[movable], displacement[movable])
         print(f"path frontier u of the movable particles: median {np.median(caps):.4f}, 90% {np.quantile(caps, 0.9):.4f}, "
               f"share with u < 0.01: {(caps < 0.01).mean():.2f}")
     i = int(np.argmin(np.abs(margin))) if not movable.any() else int(np.flatnonzero(movable)[0])
@@ -53,10 +53,10 @@ def main(run_dir: Path) -> None:
     for t in (0.0, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0):
         point = particles[i] + t * displacement[i]
         estimates = []
-        if teacher.gp_return is not None:
-            estimates.append(f"return {teacher.gp_return.predict(point[None])[0]:.3f}")
-        if teacher.gp_cost is not None:
-            estimates.append(f"cost {teacher.gp_cost.predict(point[None])[0]:.3f}")
+        if teacher.estimates.gp_return is not None:
+            estimates.append(f"return {teacher.estimates.gp_return.predict(point[None])[0]:.3f}")
+        if teacher.estimates.gp_cost is not None:
+            estimates.append(f"cost {teacher.estimates.gp_cost.predict(point[None])[0]:.3f}")
         print(f"  t={t:.2f} {np.round(point, 2)}: {', '.join(estimates)}")
 
 

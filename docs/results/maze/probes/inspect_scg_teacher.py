@@ -33,7 +33,7 @@ def main(source: Path, out: Path, stop: int) -> None:
         print(f"{name}: {len(entries)} entries, {mask.sum()} at g_x < -3, their mean teacher cost {cost}")
     rng = np.random.default_rng(0)
     points = np.column_stack([rng.uniform(-7, -3, 200), rng.uniform(5, 7, 200), rng.uniform(0.5, 1.0, 200)])
-    predicted = teacher.gp_cost.predict(points)
+    predicted = teacher.estimates.gp_cost.predict(points)
     print(f"cost GP on top-left targets: median {np.median(predicted):.2f}, "
           f"share <= D~={teacher.rules.delta_c}: {(predicted <= teacher.rules.delta_c).mean():.2f}")
     snapshot = run_snapshots(out)[stop].arrays()
@@ -44,7 +44,7 @@ def main(source: Path, out: Path, stop: int) -> None:
     particles = teacher.particles
     mask = left(particles)
     print(f"particles at g_x < -3: {mask.mean():.2f}, "
-          f"median GP cost there {np.median(teacher.gp_cost.predict(particles[mask])):.2f}")
+          f"median GP cost there {np.median(teacher.estimates.gp_cost.predict(particles[mask])):.2f}")
 
 
 if __name__ == "__main__":

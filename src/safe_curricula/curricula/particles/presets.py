@@ -1,0 +1,80 @@
+"""Named configurations of the particle teacher: presets, and how they become registry entries.
+
+A preset is a summary, a few settings over the per-env defaults of its config class and a behaviour
+revision; :func:`register_particle_presets` turns a table of them into registered curricula.
+CURROT's table is in :mod:`safe_curricula.curricula.currot`, SCG's in
+:mod:`safe_curricula.curricula.scg`; the setting blocks both tables share are here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from safe_curricula.curricula.base import CurriculumTask
+from safe_curricula.curricula.baseline_util import build_config
+from safe_curricula.curricula.particles.config import ParticleConfig
+from safe_curricula.curricula.particles.teacher import ParticleCurriculum
+from safe_curricula.curricula.registry import register_curriculum
+
+#: The family's exploration (the evidence for it: ``GATED`` in scg.py): detours (``DETOUR``), and
+#: a frontier slack of ``SLACK`` = 0.5 context units at the maze's budget, taken every update
+#: (NaiveSafeCURROT revision 1, SCG revision 1) or only while the particles have stalled
+#: (``STALL_GATE``: SCG revision 2).
+DETOUR, SLACK, STALL_GATE = {"path_candidates": "axes"}, 0.5, {"slack_stall_window": 10}
+#: The guards against stopping short (:mod:`.signals`, :mod:`.resets`; issue 25 causes 1 and 2),
+#: candidates beside the defaults until their evidence runs: GP targets compressed beyond about 0.25
+#: signal units from their threshold (of 0.1, 0.25 and 1 the best on the scripted maze's seeds 1-3;
+#: over seeds 1-5 it ends closer to the target than r2 in 3, but in seed 5 farther and at 3x the
+#: cost), and a retreat after 10 stuck updates in a row (it never fires on the scripted maze).
+GUARDS = {"gp_robust_scale": 0.25, "stuck_patience": 10}
+
+#: the step budget at which a preset's ``scaled_slack`` is given (Safety-Maze's eps).
+SLACK_REFERENCE_EPS = 1.25
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named particle-curriculum configuration: its summary, its settings over the per-env
+    defaults, and its behaviour ``revision`` (bumped whenever the settings change what it does).
+
+    ``scaled_slack`` sets ``frontier_slack`` relative to the task's step budget: the value is the
+    slack in context units at eps = 1.25 (Safety-Maze) and scales with the RMS step bound
+    ``sqrt(2 eps)``, so one preset suits context spaces of any size (0.5 on the maze is 0.32 on
+    Safety-Goal, 0.22 on Safety-Push). An explicit ``frontier_slack`` of the user wins.
+    """
+
+    summary: str
+    settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    revision: int = 0
+    scaled_slack: float = 0.0
+
+
+def register_particle_presets(
+    presets: Mapping[str, Preset],
+    config_cls: type[ParticleConfig],
+    defaults: Mapping[str, Mapping[str, Any]],
+) -> None:
+    """Register one builder per preset of ``config_cls``.
+
+    A build merges the task's per-env ``defaults``, then the preset's settings, then the user's
+    ``params`` (so users may override any field, including a preset's switches).
+    """
+    for name, preset in presets.items():
+        register_curriculum(name, preset.summary, preset.revision)(_preset_builder(config_cls, defaults, preset))
+
+
+def _preset_builder(
+    config_cls: type[ParticleConfig], defaults: Mapping[str, Mapping[str, Any]], preset: Preset
+) -> Callable[[CurriculumTask, int, Mapping[str, Any]], ParticleCurriculum]:
+    def build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> ParticleCurriculum:
+        config = build_config(config_cls, defaults, task, {**preset.settings, **params})
+        if preset.scaled_slack and "frontier_slack" not in params:
+            slack = preset.scaled_slack * float(np.sqrt(config.eps / SLACK_REFERENCE_EPS))
+            config = dataclasses.replace(config, frontier_slack=slack)
+        return ParticleCurriculum(task, seed, config)
+
+    return build

@@ -1,0 +1,163 @@
+"""The teacher's estimates of its signals: GPs of the return and the cost, and their threshold tests.
+
+After each buffer update the GPs are refitted on the fail buffer and the real success-buffer
+entries (spec §2.7). A context *satisfies* the estimates when every used signal's estimate meets
+its threshold (:meth:`SignalEstimates.margin`): the particles that do not are reset, the ones that
+do may move, and the interpolation keeps them where the estimates stay satisfied. The estimate is
+the GP mean, shifted by ``return_optimism`` / ``cost_pessimism`` posterior standard deviations when
+those are set (exploration past the frontier, :class:`~.config.ParticleConfig`).
+
+**Robust GP targets** (``gp_robust_scale`` s > 0; issue 25, cause 2). A few episodes parked in a
+hazard (teacher costs in the hundreds where most cost 0-30, or penalised returns down to -977)
+drive the GP hyper-parameters into a flat fit (the tail's mean everywhere) or a spike fit (a
+lengthscale far below the context range, the prior mean between the data): signals that large are
+far outside the range the hyper-parameters start from and can follow in a few Adam steps per
+update. The GPs are therefore fitted on ``t(x) = thr + sign(x - thr) s log1p(|x - thr| / s)``:
+monotone, the identity to first order within about s of the threshold ``thr``, logarithmic beyond.
+It maps ``thr`` to itself, so every episode stays on its side of the threshold and every threshold
+test on the estimate keeps its meaning; the GPs' zero prior stays on the side of the threshold
+that 0 is on (an unexplored context still counts as failed and safe). With s = 0.25 and a
+threshold of 1, costs of 0, 5, 30 and 1000 count as 0.6, 1.7, 2.2 and 3.1. :func:`expand` is the
+inverse, for reporting estimates in signal units. Off by default (s = 0: the raw signals).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from safe_curricula.curricula.gp import ExactGP
+from safe_curricula.curricula.particles.buffers import Entries
+from safe_curricula.curricula.particles.config import ParticleConfig, SignalRules
+from safe_curricula.curricula.particles.interpolation import Estimate
+
+
+def compress(values: np.ndarray, threshold: float, scale: float) -> np.ndarray:
+    """``t(x)`` of the module docstring; ``scale`` 0 returns ``values`` itself (no transform)."""
+    if scale == 0.0:
+        return values
+    offset = values - threshold
+    return threshold + np.sign(offset) * scale * np.log1p(np.abs(offset) / scale)
+
+
+def expand(values: np.ndarray, threshold: float, scale: float) -> np.ndarray:
+    """Inverse of :func:`compress`: an estimate of the compressed signal back in signal units."""
+    if scale == 0.0:
+        return values
+    offset = values - threshold
+    return threshold + np.sign(offset) * scale * np.expm1(np.abs(offset) / scale)
+
+
+def _shifted_margin(gp: ExactGP, points: np.ndarray, stds: float, threshold: float, upper: bool) -> np.ndarray:
+    """Margin of ``mean + stds * std`` against ``threshold`` (``<=`` if ``upper``, else ``>=``).
+
+    The std (a triangular solve per point) is only computed where it can flip the sign: the shift
+    is at most ``stds * prior_std``, so points that clear the threshold by more keep the plain
+    mean's margin sign. Callers use only the sign; it is exact everywhere.
+    """
+    mean = gp.predict(points)
+    margin = threshold - mean if upper else mean - threshold
+    if stds == 0.0:
+        return margin
+    sign = -1.0 if upper else 1.0
+    undecided = np.flatnonzero(np.abs(margin) <= stds * gp.prior_std)
+    margin[undecided] += sign * stds * gp.std(points[undecided])
+    return margin
+
+
+@dataclass(frozen=True)
+class SignalEstimates:
+    """One GP per signal the rules use (``None`` for an ignored one), and the tests against them.
+
+    The GPs are fitted on the signals compressed by ``robust_scale``; margins are in those units
+    (only their sign matters), :meth:`threshold_breaches` reports in signal units.
+    """
+
+    rules: SignalRules
+    gp_return: ExactGP | None
+    gp_cost: ExactGP | None
+    robust_scale: float = 0.0
+    return_optimism: float = 0.0
+    cost_pessimism: float = 0.0
+
+    @classmethod
+    def for_config(cls, config: ParticleConfig, rules: SignalRules) -> "SignalEstimates":
+        options = config.gp_options
+        return cls(
+            rules,
+            gp_return=ExactGP(options=options) if rules.delta is not None else None,
+            gp_cost=ExactGP(options=options) if rules.delta_c is not None else None,
+            robust_scale=config.gp_robust_scale,
+            return_optimism=config.return_optimism,
+            cost_pessimism=config.cost_pessimism,
+        )
+
+    def fit(self, data: Entries) -> None:
+        """Refit the GPs on ``data`` (kept as they are while there is none)."""
+        if len(data) == 0:
+            return
+        if self.gp_return is not None:
+            self.gp_return.fit(data.contexts, compress(data.returns, self.rules.delta, self.robust_scale))
+        if self.gp_cost is not None:
+            self.gp_cost.fit(data.contexts, compress(data.costs, self.rules.delta_c, self.robust_scale))
+
+    def margin(self, points: np.ndarray) -> np.ndarray:
+        """``>= 0`` iff the estimates meet every used threshold at ``points`` (non-strict)."""
+        margin = np.full(points.shape[0], np.inf)
+        if self.gp_return is not None:
+            margin = np.minimum(margin, _shifted_margin(
+                self.gp_return, points, self.return_optimism, self.rules.delta, upper=False))
+        if self.gp_cost is not None:
+            margin = np.minimum(margin, _shifted_margin(
+                self.gp_cost, points, self.cost_pessimism, self.rules.delta_c, upper=True))
+        return margin
+
+    def threshold_breaches(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """How far the GP means at ``points`` fall below delta / exceed delta_c, in signal units (>= 0)."""
+        return_short = cost_excess = np.zeros(points.shape[0])
+        if self.gp_return is not None:
+            estimate = expand(self.gp_return.predict(points), self.rules.delta, self.robust_scale)
+            return_short = np.maximum(self.rules.delta - estimate, 0.0)
+        if self.gp_cost is not None:
+            estimate = expand(self.gp_cost.predict(points), self.rules.delta_c, self.robust_scale)
+            cost_excess = np.maximum(estimate - self.rules.delta_c, 0.0)
+        return return_short, cost_excess
+
+    def reference_rows(self) -> list[Estimate]:
+        """The GP-mean constraint rows of the reference's solve, cost rows with lower bound 0 (D5)."""
+        rows = []
+        if self.gp_return is not None:
+            rows.append(Estimate(self.gp_return.predict, self.gp_return.gradient, self.rules.delta, np.inf))
+        if self.gp_cost is not None:
+            rows.append(Estimate(self.gp_cost.predict, self.gp_cost.gradient, 0.0, self.rules.delta_c))
+        return rows
+
+    def shortest_lengthscale(self) -> float:
+        """The smoothness the path search must resolve: the shorter of the GPs' lengthscales."""
+        return min(gp.hyperparameters.lengthscale for gp in self._named().values() if gp is not None)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {key: None if gp is None else gp.state_dict() for key, gp in self._named().items()}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        for key, gp in self._named().items():
+            if gp is not None:
+                gp.load_state_dict(state[key])
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        """Each fitted GP's (lengthscale, output scale, noise): they show when it degenerates.
+
+        A degenerate GP freezes the particles. As arrays they go to the curriculum snapshots only,
+        so a run's metrics-CSV columns stay fixed.
+        """
+        info = {}
+        for key, gp in self._named().items():
+            if gp is not None and gp.is_fitted:
+                hp = gp.hyperparameters
+                info[f"{key}_hyperparameters"] = np.array([hp.lengthscale, hp.outputscale, hp.noise])
+        return info
+
+    def _named(self) -> dict[str, ExactGP | None]:
+        return {"gp_return": self.gp_return, "gp_cost": self.gp_cost}
