@@ -3,7 +3,7 @@
 Used for the Safety-Maze study's findings (see ../README.md):
 
     python docs/results/maze/probes/inspect_scg_teacher.py \
-        docs/results/maze/runs/maze-scg-ppo_lag-s2-738017ce /tmp/scg-s2 150
+        docs/results/maze/runs/maze-scg-ppo_lag-s2-738017ce runs/inspect-scg-s2 150
 
 It checks that the re-run reproduces the committed metrics row for row, then reports, for the
 top-left targets (g_x < -3, the ones the lava corridor leads to): how many success-buffer and
