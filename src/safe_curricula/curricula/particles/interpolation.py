@@ -162,12 +162,12 @@ def choose_directions(
     """
     n, dim = particles.shape
     masks = axis_subsets(dim)
-    remaining = np.empty((masks.shape[0], n))
-    for row, mask in enumerate(masks):
-        candidate = displacement * mask[None, :]
-        caps = frontier_fractions(margin, particles, candidate, None, np.inf, grid_size, bisection_steps, max_spacing)
-        remaining[row] = np.sum((displacement - caps[:, None] * candidate) ** 2, axis=1)
-    best = np.argmin(remaining, axis=0)
+    candidates = (masks[:, None, :] * displacement[None, :, :]).reshape(-1, dim)  # mask-major
+    starts = np.tile(particles, (masks.shape[0], 1))
+    # all candidates' paths in one scan: each path's frontier depends on that path alone
+    caps = frontier_fractions(margin, starts, candidates, None, np.inf, grid_size, bisection_steps, max_spacing)
+    remaining = np.sum((np.tile(displacement, (masks.shape[0], 1)) - caps[:, None] * candidates) ** 2, axis=1)
+    best = np.argmin(remaining.reshape(masks.shape[0], n), axis=0)
     return displacement * masks[best]
 
 

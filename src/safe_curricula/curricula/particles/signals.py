@@ -28,7 +28,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from safe_curricula.curricula.gp import ExactGP
+from safe_curricula.curricula.gp import ExactGP, squared_distances
 from safe_curricula.curricula.particles.buffers import Entries
 from safe_curricula.curricula.particles.config import ParticleConfig, SignalRules
 from safe_curricula.curricula.particles.interpolation import Estimate
@@ -50,20 +50,23 @@ def expand(values: np.ndarray, threshold: float, scale: float) -> np.ndarray:
     return threshold + np.sign(offset) * scale * np.expm1(np.abs(offset) / scale)
 
 
-def _shifted_margin(gp: ExactGP, points: np.ndarray, stds: float, threshold: float, upper: bool) -> np.ndarray:
+def _shifted_margin(
+    gp: ExactGP, points: np.ndarray, sq_dist: np.ndarray | None, stds: float, threshold: float, upper: bool
+) -> np.ndarray:
     """Margin of ``mean + stds * std`` against ``threshold`` (``<=`` if ``upper``, else ``>=``).
 
     The std (a triangular solve per point) is only computed where it can flip the sign: the shift
     is at most ``stds * prior_std``, so points that clear the threshold by more keep the plain
-    mean's margin sign. Callers use only the sign; it is exact everywhere.
+    mean's margin sign. Callers use only the sign; it is exact everywhere. ``sq_dist``: see
+    :meth:`ExactGP.predict`.
     """
-    mean = gp.predict(points)
+    mean = gp.predict(points, sq_dist)
     margin = threshold - mean if upper else mean - threshold
     if stds == 0.0:
         return margin
     sign = -1.0 if upper else 1.0
     undecided = np.flatnonzero(np.abs(margin) <= stds * gp.prior_std)
-    margin[undecided] += sign * stds * gp.std(points[undecided])
+    margin[undecided] += sign * stds * gp.std(points[undecided], None if sq_dist is None else sq_dist[undecided])
     return margin
 
 
@@ -106,13 +109,25 @@ class SignalEstimates:
     def margin(self, points: np.ndarray) -> np.ndarray:
         """``>= 0`` iff the estimates meet every used threshold at ``points`` (non-strict)."""
         margin = np.full(points.shape[0], np.inf)
+        sq_dist = self._shared_squared_distances(points)
         if self.gp_return is not None:
             margin = np.minimum(margin, _shifted_margin(
-                self.gp_return, points, self.return_optimism, self.rules.delta, upper=False))
+                self.gp_return, points, sq_dist, self.return_optimism, self.rules.delta, upper=False))
         if self.gp_cost is not None:
             margin = np.minimum(margin, _shifted_margin(
-                self.gp_cost, points, self.cost_pessimism, self.rules.delta_c, upper=True))
+                self.gp_cost, points, sq_dist, self.cost_pessimism, self.rules.delta_c, upper=True))
         return margin
+
+    def _shared_squared_distances(self, points: np.ndarray) -> np.ndarray | None:
+        """Distances from ``points`` to the training contexts when both GPs were fitted on the same ones.
+
+        :meth:`fit` gives both the same contexts, so the margin computes the distances once (the
+        interpolation asks for thousands of margins per update). ``None``: each GP computes its own.
+        """
+        gps = [gp for gp in (self.gp_return, self.gp_cost) if gp is not None and gp.is_fitted]
+        if len(gps) < 2 or not np.array_equal(gps[0].inputs, gps[1].inputs):
+            return None
+        return squared_distances(np.atleast_2d(points), gps[0].inputs)
 
     def threshold_breaches(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """How far the GP means at ``points`` fall below delta / exceed delta_c, in signal units (>= 0)."""
