@@ -1,11 +1,15 @@
-"""Time one particle-curriculum update (SCG, Safety-Maze settings: 200 particles, 3-D contexts).
+"""Time particle-curriculum updates (Safety-Maze settings: 200 particles, 3-D contexts).
 
-Not a test. The curriculum is first driven to its steady state — full success buffer (200) and full
-fail buffer (200), so both GPs train on 400 points, final phase, every particle movable — and then
-the same update (same state, same batch) is timed repeatedly after restoring the state. A profile
-of one update shows where the time goes.
+Not a test. Each curriculum is first driven to its steady state — full success buffer (200) and
+full fail buffer (200), so both GPs train on 400 points, final phase — and then timed over
+``--updates`` consecutive updates, each on a fresh batch of the same outcome model. Consecutive
+updates (not one update repeated) so that a teacher whose cost varies between updates (e.g.
+``gp_refit_every`` > 1) is timed as it runs: the median is the typical update, the mean the
+amortised one. Several curricula are timed in the same run, one after the other, so their figures
+are comparable on a shared machine. A profile of the first curriculum's updates shows where the
+time goes.
 
-    python benchmarks/bench_curricula_update.py [--curriculum scg] [--repeats 30] [--num-particles 200]
+    python benchmarks/bench_curricula_update.py [--curricula scg,scg_guarded] [--updates 30] [--num-particles 200]
 """
 
 from __future__ import annotations
@@ -23,17 +27,17 @@ from safe_curricula.curricula.base import EpisodeResult
 from safe_curricula.curricula.particles import Entries, ParticleCurriculum
 from safe_curricula.envs.registry import curriculum_task
 
-#: functions whose cumulative time is reported in the breakdown.
+#: (file name, function) pairs whose cumulative time is reported in the breakdown.
 STAGES = {
-    "ExactGP.fit (every GP: 5 Adam steps + conditioning)": "fit",
-    "  of which Cholesky factorisations": "_cholesky",
-    "  of which triangular inverses (for K^-1)": "_triangular_inverse",
-    "  of which kernel matrices (exp)": "unit_kernel",
-    "ExactGP.predict (thresholds + path frontiers)": "predict",
-    "interpolate (frontier search + water-filling)": "interpolate",
-    "ot_displacement (reset + target matching)": "ot_displacement",
-    "assign_sources (P3 buffer assignment)": "assign_sources",
-    "_noisy_sources": "_noisy_sources",
+    "ExactGP.fit (every GP: Adam steps + conditioning)": ("gp.py", "fit"),
+    "  of which Cholesky factorisations": ("gp.py", "_cholesky"),
+    "  of which triangular inverses (for K^-1)": ("gp.py", "_triangular_inverse"),
+    "  of which kernel matrices (exp)": ("gp.py", "unit_kernel"),
+    "ExactGP.predict (thresholds + path frontiers)": ("gp.py", "predict"),
+    "interpolate (frontier search + water-filling)": ("interpolation.py", "interpolate"),
+    "ot_displacement (reset + target matching)": ("ot.py", "ot_displacement"),
+    "assign_sources (P3 buffer assignment)": ("ot.py", "assign_sources"),
+    "_noisy_sources": ("teacher.py", "_noisy_sources"),
 }
 
 
@@ -49,68 +53,78 @@ def episode(context: np.ndarray, ret: float, cost: float) -> EpisodeResult:
                          learner_return=0.0, learner_cost=0.0, length=1)
 
 
-def steady_state(name: str, seed: int, params: dict) -> tuple[ParticleCurriculum, Entries]:
+def steady_state(name: str, seed: int, params: dict) -> tuple[ParticleCurriculum, np.random.Generator]:
     cur = make_curriculum(name, curriculum_task("maze"), seed, params)
     rng = np.random.default_rng(seed)
-    batch_size = cur.config.episodes_per_update
     while len(cur.buffer) < cur.config.num_particles or len(cur.failures) < cur.config.num_particles:
-        contexts = cur.sample(batch_size)
-        for c, r, k in zip(contexts, *outcome(contexts, rng)):
-            cur.observe(episode(c, r, k))
-    contexts = cur.sample(batch_size)
+        next_batch(cur, rng, observe=True)
+    return cur, rng
+
+
+def next_batch(cur: ParticleCurriculum, rng: np.random.Generator, observe: bool = False) -> Entries:
+    """One update's worth of episodes from the outcome model (observed one by one if ``observe``)."""
+    contexts = cur.sample(cur.config.episodes_per_update)
     returns, costs = outcome(contexts, rng)
-    return cur, Entries(contexts, returns, costs)
+    if observe:
+        for c, r, k in zip(contexts, returns, costs):
+            cur.observe(episode(c, r, k))
+    return Entries(contexts, returns, costs)
 
 
-def time_updates(cur: ParticleCurriculum, batch: Entries, repeats: int) -> tuple[np.ndarray, np.ndarray]:
-    """Wall-clock and process CPU times (ms); CPU time is less distorted by other load on the machine."""
-    state = cur.state_dict()
+def time_updates(cur: ParticleCurriculum, rng: np.random.Generator, updates: int) -> tuple[np.ndarray, np.ndarray]:
+    """Wall-clock and process CPU times (ms) of consecutive updates; CPU time is less distorted by
+    other load on the machine."""
     wall, cpu = [], []
-    for _ in range(repeats):
-        cur.load_state_dict(state)
+    for _ in range(updates):
+        batch = next_batch(cur, rng)
         start_wall, start_cpu = time.perf_counter(), time.process_time()
         cur.update(batch)
         wall.append(time.perf_counter() - start_wall)
         cpu.append(time.process_time() - start_cpu)
-    cur.load_state_dict(state)
     return np.array(wall) * 1e3, np.array(cpu) * 1e3
 
 
-def breakdown(cur: ParticleCurriculum, batch: Entries, repeats: int) -> dict[str, float]:
-    state = cur.state_dict()
+def breakdown(cur: ParticleCurriculum, rng: np.random.Generator, updates: int) -> dict[str, float]:
     profile = cProfile.Profile()
-    for _ in range(repeats):
-        cur.load_state_dict(state)
+    for _ in range(updates):
+        batch = next_batch(cur, rng)
         profile.runcall(cur.update, batch)
     stats = pstats.Stats(profile).stats  # type: ignore[attr-defined]
-    per_function: dict[str, float] = {}
-    for (_, _, func), (_, _, _, cumulative, _) in stats.items():
-        per_function[func] = per_function.get(func, 0.0) + cumulative
-    total = per_function.get("update", 0.0)
-    rows = {label: 1e3 * per_function.get(func, 0.0) / repeats for label, func in STAGES.items()}
-    rows["total (profiled, includes profiler overhead)"] = 1e3 * total / repeats
+    per_function: dict[tuple[str, str], float] = {}
+    for (path, _, func), (_, _, _, cumulative, _) in stats.items():
+        key = (os.path.basename(path), func)
+        per_function[key] = per_function.get(key, 0.0) + cumulative
+    total = per_function.get(("teacher.py", "update"), 0.0)
+    rows = {label: 1e3 * per_function.get(key, 0.0) / updates for label, key in STAGES.items()}
+    rows["total (profiled, includes profiler overhead)"] = 1e3 * total / updates
     return rows
+
+
+def describe(times: np.ndarray) -> str:
+    return (f"median {np.median(times):.1f} ms, mean {np.mean(times):.1f} "
+            f"(min {np.min(times):.1f}, p90 {np.percentile(times, 90):.1f})")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--curriculum", default="scg")
-    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--curricula", default="scg", help="comma-separated particle curricula, timed in turn")
+    parser.add_argument("--updates", type=int, default=30)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--num-particles", type=int, default=200, help="100 = the Car tasks' setting")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core, as the target says
-    cur, batch = steady_state(args.curriculum, args.seed, {"num_particles": args.num_particles})
-    diag = cur.diagnostics()
-    print(f"{args.curriculum}: {cur.config.num_particles} particles, phase {diag['phase']}, "
-          f"buffer {diag['buffer_size']}, fail buffer {diag['fail_buffer_size']}")
-    wall, cpu = time_updates(cur, batch, args.repeats)
-    print(f"update over {args.repeats} repeats: wall median {np.median(wall):.1f} ms "
-          f"(min {np.min(wall):.1f}, p10 {np.percentile(wall, 10):.1f}, p90 {np.percentile(wall, 90):.1f}), "
-          f"CPU median {np.median(cpu):.1f} ms; load average {os.getloadavg()[0]:.2f}")
-    for label, ms in breakdown(cur, batch, max(3, args.repeats // 5)).items():
-        print(f"  {label:<48s} {ms:7.1f} ms")
+    names = [name.strip() for name in args.curricula.split(",") if name.strip()]
+    for index, name in enumerate(names):
+        cur, rng = steady_state(name, args.seed, {"num_particles": args.num_particles})
+        diag = cur.diagnostics()
+        wall, cpu = time_updates(cur, rng, args.updates)
+        print(f"{name}: {cur.config.num_particles} particles, phase {diag['phase']}, buffer {diag['buffer_size']}, "
+              f"fail buffer {diag['fail_buffer_size']}; {args.updates} consecutive updates: CPU {describe(cpu)}; "
+              f"wall {describe(wall)}; load average {os.getloadavg()[0]:.2f}")
+        if index == 0:
+            for label, ms in breakdown(cur, rng, max(3, args.updates // 5)).items():
+                print(f"  {label:<48s} {ms:7.1f} ms")
 
 
 if __name__ == "__main__":
