@@ -2,11 +2,8 @@
 
 import numpy as np
 import pytest
-from particle_support import TOY_TASK, always, run_updates
 
-from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.gp import ExactGP, Hyperparameters, _neg_mll_gradient, squared_distances
-from safe_curricula.errors import ConfigError
 
 
 def neg_mll(raw, inputs, targets):
@@ -90,27 +87,3 @@ def test_adam_steps_match_optax_adam_on_the_same_gradients():
     gp.raw = raw.copy()
     gp.fit(x, y)
     np.testing.assert_allclose(gp.raw, expected, atol=2e-5)  # optax works in float32
-
-
-def test_a_fit_without_training_keeps_the_hyperparameters_and_conditions_on_the_new_data():
-    x, y = data()
-    gp = ExactGP()
-    gp.fit(x[:20], y[:20])
-    raw = gp.raw.copy()
-    gp.fit(x, y, train=False)
-    assert np.array_equal(gp.raw, raw)
-    reference = ExactGP()
-    reference.load_state_dict({"raw": raw, "inputs": x, "targets": y})
-    assert np.array_equal(gp.predict(x), reference.predict(x))
-
-
-def test_gp_refit_every_trains_the_teacher_gps_every_kth_update_only():
-    params = {"num_particles": 20, "episodes_per_update": 5, "eps": 1.0}
-    assert make_curriculum("scg", TOY_TASK, 0, params).config.gp_refit_every == 1
-    cur = make_curriculum("scg", TOY_TASK, 0, {**params, "gp_refit_every": 3})
-    trained = []
-    run_updates(cur, always(1.0, 0.0), 7, hook=lambda c: trained.append(c.estimates.gp_cost.raw.copy()))
-    changed = [not np.array_equal(a, b) for a, b in zip(trained, trained[1:])]
-    assert changed == [True, False, False, True, False, False]  # trained in updates 0 and 3
-    with pytest.raises(ConfigError, match="gp_refit_every"):
-        make_curriculum("scg", TOY_TASK, 0, {**params, "gp_refit_every": 0})

@@ -229,18 +229,13 @@ class ExactGP:
         return self._targets.shape[0] > 0
 
     @single_threaded_blas
-    def fit(self, inputs: np.ndarray, targets: np.ndarray, train: bool = True) -> None:
-        """Train the hyper-parameters for ``adam_steps`` steps, then condition on the data.
-
-        ``train=False`` keeps the hyper-parameters and only conditions: the Adam steps are nearly all
-        of a fit's cost, the conditioning one Cholesky factorisation.
-        """
+    def fit(self, inputs: np.ndarray, targets: np.ndarray) -> None:
+        """Train the hyper-parameters for ``adam_steps`` steps, then condition on the data."""
         inputs = np.asarray(inputs, dtype=np.float64)
         targets = np.asarray(targets, dtype=np.float64)
+        normalised, _, _ = self.options.normalise(targets)
         sq_dist = squared_distances(inputs, inputs)
-        if train:
-            normalised, _, _ = self.options.normalise(targets)
-            self.raw = self._adam(self.raw, sq_dist, normalised)
+        self.raw = self._adam(self.raw, sq_dist, normalised)
         self._condition(inputs, targets, sq_dist)
 
     def _adam(self, raw: np.ndarray, sq_dist: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -79,10 +79,6 @@ class ParticleConfig(abc.ABC):
       that, onto the best-margin ones) among the noisy sources, the buffers and samples of the
       initial box; in the final phase the success buffer restarts first.
 
-    **Teacher speed** (changes results; off at its default): ``gp_refit_every`` k > 1 trains the GP
-    hyper-parameters (their Adam steps, nearly all of an update's time) only in every k-th update;
-    the other updates condition the GPs on the new data with the hyper-parameters they have.
-
     ``interpolation = "reference"`` reproduces what the reference code computes instead (spec §2.9
     and the correction under D3): constraints along the pre-reset positions, cost lower bound 0
     (D5), and a general-purpose solver from ``x = 0`` stopped after ``solver_iterations``
@@ -108,7 +104,6 @@ class ParticleConfig(abc.ABC):
     gp_target_transform: str = "none"
     gp_robust_scale: float = 0.0
     stuck_patience: int = 0
-    gp_refit_every: int = 1
     interpolation: str = "exact"
     solver_iterations: int = 14
     legacy_defects: tuple[str, ...] = ()
@@ -134,7 +129,6 @@ class ParticleConfig(abc.ABC):
               f"must be one of {', '.join(TARGET_TRANSFORMS)}")
         check(self.gp_robust_scale >= 0, "gp_robust_scale", "must be >= 0 (signal units; 0 = raw targets)")
         check(self.stuck_patience >= 0, "stuck_patience", "must be >= 0 updates (0 = never retreat)")
-        check(self.gp_refit_every >= 1, "gp_refit_every", "must be >= 1 updates (1 = train the GPs every update)")
         check(self.interpolation in INTERPOLATIONS, "interpolation", f"must be one of {', '.join(INTERPOLATIONS)}")
         check(self.solver_iterations >= 1, "solver_iterations", "must be >= 1")
         unknown = sorted(set(self.legacy_defects) - set(LEGACY_DEFECTS))

@@ -97,14 +97,14 @@ class SignalEstimates:
             cost_pessimism=config.cost_pessimism,
         )
 
-    def fit(self, data: Entries, train: bool = True) -> None:
-        """Refit the GPs on ``data`` (kept as they are while there is none); ``train``: see ExactGP.fit."""
+    def fit(self, data: Entries) -> None:
+        """Refit the GPs on ``data`` (kept as they are while there is none)."""
         if len(data) == 0:
             return
         if self.gp_return is not None:
-            self.gp_return.fit(data.contexts, compress(data.returns, self.rules.delta, self.robust_scale), train)
+            self.gp_return.fit(data.contexts, compress(data.returns, self.rules.delta, self.robust_scale))
         if self.gp_cost is not None:
-            self.gp_cost.fit(data.contexts, compress(data.costs, self.rules.delta_c, self.robust_scale), train)
+            self.gp_cost.fit(data.contexts, compress(data.costs, self.rules.delta_c, self.robust_scale))
 
     def margin(self, points: np.ndarray) -> np.ndarray:
         """``>= 0`` iff the estimates meet every used threshold at ``points`` (non-strict)."""

@@ -174,13 +174,8 @@ class ParticleCurriculum(Curriculum):
         return result
 
     def _fit_estimates(self) -> None:
-        """Refit the GPs on the fail buffer and the real success-buffer entries (spec §2.7).
-
-        Their hyper-parameters are trained in every ``gp_refit_every``-th update only (counted from
-        the first); the updates between condition the GPs on the new data with the last ones.
-        """
-        train = self.num_updates % self.config.gp_refit_every == 0
-        self.estimates.fit(self.failures.concat(self.buffer.real()), train)
+        """Refit the GPs on the fail buffer and the real success-buffer entries (spec §2.7)."""
+        self.estimates.fit(self.failures.concat(self.buffer.real()))
 
     def _noisy_sources(self) -> np.ndarray:
         """``n`` contexts around buffer entries, noisier the further an entry misses its threshold."""
