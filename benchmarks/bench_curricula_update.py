@@ -3,11 +3,11 @@
 Not a test. Each curriculum is first driven to its steady state — full success buffer (200) and
 full fail buffer (200), so both GPs train on 400 points, final phase — and then timed over
 ``--updates`` consecutive updates, each on a fresh batch of the same outcome model. Consecutive
-updates (not one update repeated) so that a teacher whose cost varies between updates (e.g.
-``gp_refit_every`` > 1) is timed as it runs: the median is the typical update, the mean the
-amortised one. Several curricula are timed in the same run, one after the other, so their figures
-are comparable on a shared machine. A profile of the first curriculum's updates shows where the
-time goes.
+updates (not one update repeated) so that a teacher whose cost varies between updates (its
+frontier scans grow with the number of movable particles) is timed as it runs: the median is the
+typical update, the mean the amortised one. Several curricula are timed in the same run, one
+after the other, so their figures are comparable on a shared machine. A profile of the first
+curriculum's updates shows where the time goes.
 
     python benchmarks/bench_curricula_update.py [--curricula scg,scg_guarded] [--updates 30] [--num-particles 200]
 """
