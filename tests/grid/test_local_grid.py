@@ -37,6 +37,9 @@ def test_grid_runs_every_job_records_crashes_and_skips_finished_runs(tiny_study,
     finished = (out / good / "summary.json").stat().st_mtime_ns
     again = run_grid([study.runs[0]], out, progress=False)
     assert again.attempts[good] == 0 and (out / good / "summary.json").stat().st_mtime_ns == finished
+    # a grid of one run into the directory keeps the other run's entry, as the last driver left it
+    recorded = json.loads((out / "grid.json").read_text())
+    assert recorded[broken.run_name()]["status"] == "failed" and "corrupt" in recorded[broken.run_name()]["error"]
 
 
 def wait_for(predicate, timeout):
@@ -151,3 +154,20 @@ def test_a_worker_taking_over_a_dead_writers_lock_tells_the_driver(tiny_study, t
     assert result["ok"] and not (run_dir / "run.lock").exists(), result
     assert result["warnings"] == [f"run '{run_dir}': taking over the lock left by pid {dead.pid} on "
                                   f"{socket.gethostname()} since then, which no longer runs"]
+
+
+def test_grid_json_keeps_other_selections_up_to_date_from_their_run_directories(tmp_path):
+    out = tmp_path / "runs"
+    for name in ("finished", "stopped", "failed"):
+        (out / name).mkdir(parents=True)
+    (out / "finished" / "summary.json").write_text("{}")
+    previous = {"finished": {"status": "running", "attempts": 1, "label": "a"},
+                "stopped": {"status": "running", "attempts": 1, "label": "b"},
+                "failed": {"status": "failed", "attempts": 2, "label": "c", "error": "boom"},
+                "deleted": {"status": "complete", "attempts": 1, "label": "d"}}
+    (out / "grid.json").write_text(json.dumps(previous))
+    GridState(out, {}).save()
+    recorded = json.loads((out / "grid.json").read_text())
+    assert {name: entry["status"] for name, entry in recorded.items()} == {
+        "finished": "complete", "stopped": "pending", "failed": "failed"}  # a deleted run directory drops out
+    assert recorded["failed"]["error"] == "boom" and recorded["stopped"]["attempts"] == 1

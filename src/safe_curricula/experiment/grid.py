@@ -147,7 +147,35 @@ class GridState:
                           **({"error": self.errors[name]} if name in self.errors else {}),
                           **({"holder": self.elsewhere[name]} if self.status[name] == "elsewhere" else {})}
                    for name, cfg in self.jobs.items()}
-        atomic_write_text(self.out / "grid.json", json.dumps(payload, indent=2) + "\n")
+        atomic_write_text(self.out / "grid.json", json.dumps({**self._other_selections(), **payload}, indent=2) + "\n")
+
+    def _other_selections(self) -> dict[str, dict]:
+        """The entries ``grid.json`` holds for runs outside this driver's jobs, brought up to date.
+
+        A grid run on some seeds or curricula of a study (``--seeds 1,3``) into a directory that holds
+        the others must not drop them from the file. Their run directories decide: finished is
+        ``complete``, held by a live process ``elsewhere``; a stale ``running`` becomes ``pending``,
+        and any other status (``failed`` with its error) stays as the last driver left it.
+        """
+        try:
+            previous = json.loads((self.out / "grid.json").read_text())
+        except (OSError, ValueError):
+            return {}
+        kept: dict[str, dict] = {}
+        for name, entry in previous.items() if isinstance(previous, dict) else ():
+            if name in self.jobs or not isinstance(entry, dict) or not (self.out / name).is_dir():
+                continue
+            entry = {key: value for key, value in entry.items() if key != "holder"}
+            holder = None if self.is_complete(name) else live_holder(self.out / name)
+            if self.is_complete(name):
+                entry["status"] = "complete"
+                entry.pop("error", None)
+            elif holder is not None:
+                entry.update(status="elsewhere", holder=locked_message(self.out / name, holder))
+            elif entry.get("status") in ("running", "elsewhere"):
+                entry["status"] = "pending"
+            kept[name] = entry
+        return kept
 
 
 def last_env_steps(metrics: Path) -> int:
