@@ -171,3 +171,16 @@ def test_grid_json_keeps_other_selections_up_to_date_from_their_run_directories(
     assert {name: entry["status"] for name, entry in recorded.items()} == {
         "finished": "complete", "stopped": "pending", "failed": "failed"}  # a deleted run directory drops out
     assert recorded["failed"]["error"] == "boom" and recorded["stopped"]["attempts"] == 1
+
+
+def test_grid_json_names_runs_relative_to_its_directory(tiny_study, tmp_path):
+    from safe_curricula.experiment.lock import RunLock
+
+    study = load_study(str(tiny_study("rel", ["default"], total_steps=1600)))
+    out = tmp_path / "runs"
+    name = study.runs[0].run_name()
+    (out / name).mkdir(parents=True)
+    with RunLock(out / name):  # the run is written "elsewhere" (here: by this process)
+        GridState(out.resolve(), {name: study.runs[0]}).save()
+        holder = json.loads((out / "grid.json").read_text())[name]["holder"]
+    assert holder.startswith(f"run '{name}' is being written by pid ") and str(tmp_path) not in holder

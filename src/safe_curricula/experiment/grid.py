@@ -145,9 +145,19 @@ class GridState:
         self.refresh_others()
         payload = {name: {"status": self.status[name], "attempts": self.attempts[name], "label": cfg.label or cfg.curriculum,
                           **({"error": self.errors[name]} if name in self.errors else {}),
-                          **({"holder": self.elsewhere[name]} if self.status[name] == "elsewhere" else {})}
+                          **({"holder": self._relative(self.elsewhere[name])} if self.status[name] == "elsewhere" else {})}
                    for name, cfg in self.jobs.items()}
         atomic_write_text(self.out / "grid.json", json.dumps({**self._other_selections(), **payload}, indent=2) + "\n")
+
+    def _relative(self, message: str) -> str:
+        """``message`` with the output directory's path taken out of it.
+
+        grid.json sits in that directory, so run names alone are enough there, and a committed
+        study's file then names no machine path.
+        """
+        for prefix in {str(self.out.resolve()), str(self.out)}:
+            message = message.replace(prefix + os.sep, "")
+        return message
 
     def _other_selections(self) -> dict[str, dict]:
         """The entries ``grid.json`` holds for runs outside this driver's jobs, brought up to date.
@@ -171,7 +181,7 @@ class GridState:
                 entry["status"] = "complete"
                 entry.pop("error", None)
             elif holder is not None:
-                entry.update(status="elsewhere", holder=locked_message(self.out / name, holder))
+                entry.update(status="elsewhere", holder=self._relative(locked_message(self.out / name, holder)))
             elif entry.get("status") in ("running", "elsewhere"):
                 entry["status"] = "pending"
             kept[name] = entry
