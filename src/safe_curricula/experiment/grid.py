@@ -176,12 +176,11 @@ class GridState:
             if name in self.jobs or not isinstance(entry, dict) or not (self.out / name).is_dir():
                 continue
             entry = {key: value for key, value in entry.items() if key != "holder"}
-            holder = None if self.is_complete(name) else live_holder(self.out / name)
             if self.is_complete(name):
                 entry["status"] = "complete"
                 entry.pop("error", None)
-            elif holder is not None:
-                entry.update(status="elsewhere", holder=self._relative(locked_message(self.out / name, holder)))
+            elif (holder := live_holder(self.out / name)) is not None:
+                entry.update(status="elsewhere", holder=locked_message(Path(name), holder))
             elif entry.get("status") in ("running", "elsewhere"):
                 entry["status"] = "pending"
             kept[name] = entry
