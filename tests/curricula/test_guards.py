@@ -271,9 +271,10 @@ def test_every_existing_preset_is_unchanged_bit_for_bit(name):
 
 
 def test_the_guarded_presets_are_their_base_plus_the_guards():
-    candidates = {"scg_guarded", "naive_safe_currot_guarded"}
-    assert set(PRE_GUARD_FINGERPRINTS) | candidates == set(CURROT_PRESETS) | set(SCG_PRESETS)
-    for guarded, base in (("scg_guarded", "scg"), ("naive_safe_currot_guarded", "naive_safe_currot")):
+    pairs = {"scg_guarded": "scg", "naive_safe_currot_guarded": "naive_safe_currot", "currot_guarded": "currot",
+             "currot4cost_guarded": "currot4cost"}
+    assert set(PRE_GUARD_FINGERPRINTS) | set(pairs) == set(CURROT_PRESETS) | set(SCG_PRESETS)
+    for guarded, base in pairs.items():
         for env in ("maze", "goal"):
             config, reference = (make_curriculum(n, curriculum_task(env), 0).config for n in (guarded, base))
             assert (config.gp_robust_scale, config.stuck_patience) == (0.25, 10)

@@ -36,6 +36,7 @@ OTHER_LABELS = {
     "scg_guarded": "SCG-Guarded", "naive_safe_currot_exact": "NSCRT-Exact", "naive_safe_currot_gated": "NSCRT-Gated",
     "naive_safe_currot_guarded": "NSCRT-Guarded",
     "currot_detour": "CRT-Detour", "currot4cost_detour": "CRT4C-Detour",
+    "currot_guarded": "CRT-Guarded", "currot4cost_guarded": "CRT4C-Guarded",
     "uniform": "Uniform", "fixed": "Fixed",
 }
 #: a preset's behaviour revision: runs of different revisions are different methods, labelled "rN".

@@ -55,11 +55,14 @@ CURROT_DEFAULTS: dict[str, dict[str, Any]] = {
 }
 
 #: CURROT and CURROT4Cost never froze on Safety-Maze, so they stay exact (revision 0) and get the
-#: family's exploration (``DETOUR``, ``SLACK``) as opt-in presets; NaiveSafeCURROT froze like SCG and
-#: gets it by default (revision 1; ``naive_safe_currot_exact`` is the form before).
+#: family's exploration (``DETOUR``, ``SLACK``) and the guards against stopping short (``GUARDS``) as
+#: opt-in presets; NaiveSafeCURROT froze like SCG and gets the exploration by default (revision 1;
+#: ``naive_safe_currot_exact`` is the form before, ``naive_safe_currot_guarded`` adds the guards).
 CURROT_PRESETS: dict[str, Preset] = {
     "currot": Preset("CURROT: particles interpolated toward the target under a return constraint"),
     "currot_detour": Preset("CURROT with the revised SCG's detours and frontier slack", DETOUR, scaled_slack=SLACK),
+    "currot_guarded": Preset("CURROT plus the guards against stopping short (robust GP targets, a retreat when no "
+                             "particle may move)", GUARDS),
     "naive_safe_currot": Preset("NaiveSafeCURROT: CURROT on the penalised return R - C, with SCG's detours and slack",
                                 {**DETOUR, "cost_penalty": 1.0}, revision=1, scaled_slack=SLACK),
     "naive_safe_currot_gated": Preset("NaiveSafeCURROT candidate: SCG revision 2's exploration (detours, the slack only "
@@ -72,6 +75,8 @@ CURROT_PRESETS: dict[str, Preset] = {
     "currot4cost": Preset("CURROT4Cost: CURROT constrained by the cost only", {"constrain": "cost"}),
     "currot4cost_detour": Preset("CURROT4Cost with the revised SCG's detours and frontier slack",
                                  {**DETOUR, "constrain": "cost"}, scaled_slack=SLACK),
+    "currot4cost_guarded": Preset("CURROT4Cost plus the guards against stopping short (robust GP targets, a retreat "
+                                  "when no particle may move)", {**GUARDS, "constrain": "cost"}),
 }
 
 

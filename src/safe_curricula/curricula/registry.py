@@ -26,7 +26,8 @@ _REGISTRY: dict[str, CurriculumEntry] = {}
 #: readers of runs (the report's labels) need only this, and importing the methods costs seconds
 #: (JAX, POT, scikit-learn). The modules register the same numbers; a test keeps the two equal.
 BUILTIN_REVISIONS: dict[str, int] = {
-    "alp_gmm": 0, "currot": 0, "currot4cost": 0, "currot4cost_detour": 0, "currot_detour": 0, "default": 0,
+    "alp_gmm": 0, "currot": 0, "currot4cost": 0, "currot4cost_detour": 0, "currot4cost_guarded": 0,
+    "currot_detour": 0, "currot_guarded": 0, "default": 0,
     "fixed": 0, "goal_gan": 0, "naive_safe_currot": 1, "naive_safe_currot_exact": 0, "naive_safe_currot_gated": 0,
     "naive_safe_currot_guarded": 0, "plr": 0, "scg": 2, "scg_axes": 0, "scg_detour": 0, "scg_exact": 0,
     "scg_gated": 0, "scg_guarded": 0, "scg_noann": 2, "scg_nopp": 2, "scg_noppps": 2, "scg_nops": 2,
