@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from safe_curricula.curricula.gp import ExactGP, Hyperparameters, _neg_mll_gradient, squared_distances
+from safe_curricula.curricula.gp import ExactGP, GPOptions, Hyperparameters, _neg_mll_gradient, squared_distances
 
 
 def neg_mll(raw, inputs, targets):
@@ -87,3 +87,30 @@ def test_adam_steps_match_optax_adam_on_the_same_gradients():
     gp.raw = raw.copy()
     gp.fit(x, y)
     np.testing.assert_allclose(gp.raw, expected, atol=2e-5)  # optax works in float32
+
+
+def test_fit_points_takes_the_steps_on_a_strided_subset_and_conditions_on_all():
+    x, y = data(n=40)
+    limited = ExactGP(options=GPOptions(fit_points=10))
+    limited.fit(x, y)
+    subset = np.unique(np.linspace(0, 39, 10).round().astype(int))
+    on_subset = ExactGP()
+    on_subset.fit(x[subset], y[subset])
+    assert np.array_equal(limited.raw, on_subset.raw)  # the same Adam steps, on those 10 points
+    conditioned = ExactGP()
+    conditioned.raw = limited.raw.copy()
+    conditioned._condition(x, y, squared_distances(x, x))
+    query = np.random.default_rng(2).uniform(-2, 2, size=(15, 3))
+    assert np.array_equal(limited.predict(query), conditioned.predict(query))  # posterior on all 40
+    assert not np.array_equal(limited.predict(query), on_subset.predict(query))
+
+
+def test_fit_points_at_or_above_the_data_size_changes_nothing():
+    x, y = data(n=30)
+    reference, roomy = ExactGP(), ExactGP(options=GPOptions(fit_points=30))
+    for _ in range(2):
+        reference.fit(x, y)
+        roomy.fit(x, y)
+    assert np.array_equal(reference.raw, roomy.raw)
+    with pytest.raises(ValueError, match="fit_points"):
+        GPOptions(fit_points=-1)

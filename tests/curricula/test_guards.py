@@ -70,6 +70,7 @@ def test_retreat_goes_to_accepted_contexts_else_to_the_best_margin_ones():
     ({"gp_robust_scale": -0.1}, "gp_robust_scale"),
     ({"stuck_patience": -1}, "stuck_patience"),
     ({"gp_robust_scale": 0.25, "interpolation": "reference"}, "gp_robust_scale"),
+    ({"gp_fit_points": -5}, "gp_fit_points"),
 ])
 def test_bad_guard_settings_name_the_field(params, field):
     with pytest.raises(ConfigError, match=field):

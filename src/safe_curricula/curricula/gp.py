@@ -93,14 +93,21 @@ class GPOptions:
     ``lengthscale_floor`` > 0 parameterises ``l = floor + softplus(raw)`` so the fitted estimate
     cannot become narrower than the floor. ``target_transform``: ``"center"`` subtracts the data
     mean (a constant prior mean), ``"standardise"`` also divides by the data's standard deviation.
+    ``fit_points`` > 0 takes the hyper-parameter steps on at most that many of the training points,
+    evenly strided through them (deterministic, and spread over every buffer the data joins); the
+    posterior still conditions on all of them. Each step costs O(n^3), so at 400 points a limit of
+    200 makes the steps about 5x cheaper (a speed revision: it changes the fitted parameters).
     """
 
     lengthscale_floor: float = 0.0
     target_transform: str = "none"
+    fit_points: int = 0
 
     def __post_init__(self) -> None:
         if self.lengthscale_floor < 0:
             raise ValueError("lengthscale_floor must be >= 0")
+        if self.fit_points < 0:
+            raise ValueError("fit_points must be >= 0")
         if self.target_transform not in TARGET_TRANSFORMS:
             raise ValueError(f"target_transform must be one of {', '.join(TARGET_TRANSFORMS)}")
 
@@ -235,8 +242,19 @@ class ExactGP:
         targets = np.asarray(targets, dtype=np.float64)
         normalised, _, _ = self.options.normalise(targets)
         sq_dist = squared_distances(inputs, inputs)
-        self.raw = self._adam(self.raw, sq_dist, normalised)
+        subset = self._fit_subset(len(targets))
+        if subset is None:
+            self.raw = self._adam(self.raw, sq_dist, normalised)
+        else:
+            self.raw = self._adam(self.raw, sq_dist[np.ix_(subset, subset)], normalised[subset])
         self._condition(inputs, targets, sq_dist)
+
+    def _fit_subset(self, n: int) -> np.ndarray | None:
+        """Indices of the points the hyper-parameter steps use (``None``: all of them)."""
+        limit = self.options.fit_points
+        if limit == 0 or n <= limit:
+            return None
+        return np.unique(np.linspace(0, n - 1, limit).round().astype(int))
 
     def _adam(self, raw: np.ndarray, sq_dist: np.ndarray, y: np.ndarray) -> np.ndarray:
         beta1, beta2, eps = 0.9, 0.999, 1e-8

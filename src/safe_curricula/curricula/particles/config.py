@@ -63,7 +63,7 @@ class ParticleConfig(abc.ABC):
       is the exact one until it stops moving.
     * ``path_candidates``: ``"axes"`` also tries the OT step restricted to each subset of the
       context coordinates and takes the one that ends closest to the partner.
-    * ``gp_lengthscale_floor`` / ``gp_target_transform``: GP options
+    * ``gp_lengthscale_floor`` / ``gp_target_transform`` / ``gp_fit_points``: GP options
       (:class:`~safe_curricula.curricula.gp.GPOptions`).
 
     **Guards against stopping short** (:mod:`.signals` and :mod:`.resets`; off at their defaults):
@@ -102,6 +102,7 @@ class ParticleConfig(abc.ABC):
     path_candidates: str = "straight"
     gp_lengthscale_floor: float = 0.0
     gp_target_transform: str = "none"
+    gp_fit_points: int = 0
     gp_robust_scale: float = 0.0
     stuck_patience: int = 0
     interpolation: str = "exact"
@@ -127,6 +128,7 @@ class ParticleConfig(abc.ABC):
         check(self.gp_lengthscale_floor >= 0, "gp_lengthscale_floor", "must be >= 0")
         check(self.gp_target_transform in TARGET_TRANSFORMS, "gp_target_transform",
               f"must be one of {', '.join(TARGET_TRANSFORMS)}")
+        check(self.gp_fit_points >= 0, "gp_fit_points", "must be >= 0 (0 = every training point)")
         check(self.gp_robust_scale >= 0, "gp_robust_scale", "must be >= 0 (signal units; 0 = raw targets)")
         check(self.stuck_patience >= 0, "stuck_patience", "must be >= 0 updates (0 = never retreat)")
         check(self.interpolation in INTERPOLATIONS, "interpolation", f"must be one of {', '.join(INTERPOLATIONS)}")
@@ -142,7 +144,7 @@ class ParticleConfig(abc.ABC):
 
     @property
     def gp_options(self) -> GPOptions:
-        return GPOptions(self.gp_lengthscale_floor, self.gp_target_transform)
+        return GPOptions(self.gp_lengthscale_floor, self.gp_target_transform, self.gp_fit_points)
 
     @abc.abstractmethod
     def rules(self) -> "SignalRules":
