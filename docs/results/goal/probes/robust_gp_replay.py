@@ -82,20 +82,23 @@ def signals(run_dir: Path) -> tuple[list[tuple[str, np.ndarray, float, bool]], n
 
 
 def replay(signal: np.ndarray, contexts: np.ndarray, threshold: float, upper: bool, box: np.ndarray,
-           batch: int, window: int, scale: float) -> dict[str, Score]:
+           batch: int, window: int, scale: float) -> tuple[dict[str, Score], float]:
+    """Each variant's score, and the next-batch accuracy of the window's majority side (the baseline)."""
     gps = {"raw": ExactGP(), f"compressed (s={scale:g})": ExactGP()}
     scores = {name: Score() for name in gps}
     side = (lambda v: v <= threshold) if upper else (lambda v: v >= threshold)  # noqa: E731
+    majority = []
     for end in range(batch, len(signal) - batch + 1, batch):
         start = max(0, end - window)
         x, y = contexts[start:end], signal[start:end]
         nxt = slice(end, end + batch)
         truth = side(signal[nxt])
+        majority.append(np.mean(truth == (side(y).mean() >= 0.5)))
         for name, gp in gps.items():
             gp.fit(x, y if name == "raw" else compress(y, threshold, scale))
             # compress maps the threshold to itself, so both variants' means are tested against it alike
             scores[name].add(gp, float(np.mean(side(gp.predict(contexts[nxt])) == truth)), box)
-    return scores
+    return scores, float(np.mean(majority))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -106,16 +109,9 @@ def main(argv: list[str] | None = None) -> int:
     for run in args.runs:
         used, contexts, box, batch, window = signals(run)
         for name, signal, threshold, upper in used:
-            scores = replay(signal, contexts, threshold, upper, box, batch, window, args.scale)
-            majority = []
-            for end in range(batch, len(signal) - batch + 1, batch):
-                past = signal[max(0, end - window):end]
-                past_side = (past <= threshold) if upper else (past >= threshold)
-                future = signal[end:end + batch]
-                future_side = (future <= threshold) if upper else (future >= threshold)
-                majority.append(np.mean(future_side == (past_side.mean() >= 0.5)))
+            scores, majority = replay(signal, contexts, threshold, upper, box, batch, window, args.scale)
             print(f"{run.name} {name} GP ({len(signal)} episodes, min {signal.min():.0f}, max {signal.max():.0f}; "
-                  f"majority guess {np.mean(majority):.2f})")
+                  f"majority guess {majority:.2f})")
             for variant, score in scores.items():
                 print(f"    {variant:18s} {score.line()}")
     return 0
