@@ -159,17 +159,27 @@ def flax_dense_layers(tree: dict) -> list[dict]:
     return [mlp[f"Dense_{i}"] for i in range(len(mlp))]
 
 
-def copy_weights(learner: PPOLagrangian, params: jnp.ndarray, algo: PPOLag) -> None:
+def networks(learner: PPOLagrangian, params: jnp.ndarray, algo: PPOLag) -> dict[str, tuple[dict, torch.nn.Module]]:
+    """Each network as (our parameter tree, OmniSafe's module holding its linear layers)."""
     actor_flat, reward_flat, cost_flat = learner._split(params)
-    actor = learner._unravel_actor(actor_flat)
-    pairs = [(actor, algo._actor_critic.actor.mean), (learner._unravel_critic(reward_flat), algo._actor_critic.reward_critic),
-             (learner._unravel_critic(cost_flat), algo._actor_critic.cost_critic)]
+    return {"actor": (learner._unravel_actor(actor_flat), algo._actor_critic.actor.mean),
+            "reward critic": (learner._unravel_critic(reward_flat), algo._actor_critic.reward_critic),
+            "cost critic": (learner._unravel_critic(cost_flat), algo._actor_critic.cost_critic)}
+
+
+def layer_pairs(tree: dict, module: torch.nn.Module) -> list[tuple[dict, torch.nn.Linear]]:
+    return list(zip(flax_dense_layers(tree), linears(module), strict=True))
+
+
+def copy_weights(learner: PPOLagrangian, params: jnp.ndarray, algo: PPOLag) -> None:
+    nets = networks(learner, params, algo)
     with torch.no_grad():
-        for tree, module in pairs:
-            for dense, linear in zip(flax_dense_layers(tree), linears(module), strict=True):
+        for tree, module in nets.values():
+            for dense, linear in layer_pairs(tree, module):
                 linear.weight.copy_(torch.from_numpy(np.array(dense["kernel"]).T))
                 linear.bias.copy_(torch.from_numpy(np.array(dense["bias"])))
-        algo._actor_critic.actor.log_std.copy_(torch.from_numpy(np.array(actor["params"]["log_std"])))
+        log_std = nets["actor"][0]["params"]["log_std"]
+        algo._actor_critic.actor.log_std.copy_(torch.from_numpy(np.array(log_std)))
 
 
 def fill_omnisafe_buffer(algo: PPOLag, data: dict, boot: list) -> None:
@@ -187,20 +197,17 @@ def fill_omnisafe_buffer(algo: PPOLag, data: dict, boot: list) -> None:
 
 def compare(learner: PPOLagrangian, params: jnp.ndarray, algo: PPOLag) -> dict[str, float]:
     """Largest difference per network, relative to the largest weight of that network."""
-    actor_flat, reward_flat, cost_flat = learner._split(params)
     out = {}
-    trees = {"actor": (learner._unravel_actor(actor_flat), algo._actor_critic.actor.mean),
-             "reward critic": (learner._unravel_critic(reward_flat), algo._actor_critic.reward_critic),
-             "cost critic": (learner._unravel_critic(cost_flat), algo._actor_critic.cost_critic)}
-    for name, (tree, module) in trees.items():
+    nets = networks(learner, params, algo)
+    for name, (tree, module) in nets.items():
         diffs, scale = [], 0.0
-        for dense, linear in zip(flax_dense_layers(tree), linears(module), strict=True):
+        for dense, linear in layer_pairs(tree, module):
             for ours, theirs in ((np.asarray(dense["kernel"]).T, linear.weight), (np.asarray(dense["bias"]), linear.bias)):
                 theirs = theirs.detach().numpy()
                 diffs.append(np.abs(ours - theirs).max())
                 scale = max(scale, np.abs(theirs).max())
         out[name] = float(max(diffs) / scale)
-    ours_log_std = np.asarray(learner._unravel_actor(actor_flat)["params"]["log_std"])
+    ours_log_std = np.asarray(nets["actor"][0]["params"]["log_std"])
     out["log_std"] = float(np.abs(ours_log_std - algo._actor_critic.actor.log_std.detach().numpy()).max())
     return out
 
