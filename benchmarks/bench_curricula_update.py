@@ -10,6 +10,7 @@ after the other, so their figures are comparable on a shared machine. A profile 
 curriculum's updates shows where the time goes.
 
     python benchmarks/bench_curricula_update.py [--curricula scg,scg_guarded] [--updates 30] [--num-particles 200]
+        [--set gp_fit_points=100 ...]   # config overrides, applied to every curriculum timed
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import pstats
 import time
 
 import numpy as np
+import yaml
 
 from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.base import EpisodeResult
@@ -105,18 +107,31 @@ def describe(times: np.ndarray) -> str:
             f"(min {np.min(times):.1f}, p90 {np.percentile(times, 90):.1f})")
 
 
+def parse_overrides(pairs: list[str]) -> dict:
+    overrides = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--set {pair!r}: expected KEY=VALUE")
+        overrides[key.strip()] = yaml.safe_load(value)
+    return overrides
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--curricula", default="scg", help="comma-separated particle curricula, timed in turn")
     parser.add_argument("--updates", type=int, default=30)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--num-particles", type=int, default=200, help="100 = the Car tasks' setting")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a curriculum config override (YAML value), e.g. gp_fit_points=100; repeatable")
     args = parser.parse_args()
+    overrides = parse_overrides(args.set)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core, as the target says
     names = [name.strip() for name in args.curricula.split(",") if name.strip()]
     for index, name in enumerate(names):
-        cur, rng = steady_state(name, args.seed, {"num_particles": args.num_particles})
+        cur, rng = steady_state(name, args.seed, {"num_particles": args.num_particles, **overrides})
         diag = cur.diagnostics()
         wall, cpu = time_updates(cur, rng, args.updates)
         print(f"{name}: {cur.config.num_particles} particles, phase {diag['phase']}, buffer {diag['buffer_size']}, "
