@@ -272,11 +272,13 @@ def test_every_existing_preset_is_unchanged_bit_for_bit(name):
 
 
 def test_the_guarded_presets_are_their_base_plus_the_guards():
-    pairs = {"scg_guarded": "scg", "naive_safe_currot_guarded": "naive_safe_currot", "currot_guarded": "currot",
-             "currot4cost_guarded": "currot4cost"}
+    """SCG's candidate also takes the speed candidate (GP hyper-parameter steps on 100 points)."""
+    pairs = {"scg_guarded": ("scg", 100), "naive_safe_currot_guarded": ("naive_safe_currot", 0),
+             "currot_guarded": ("currot", 0), "currot4cost_guarded": ("currot4cost", 0)}
     assert set(PRE_GUARD_FINGERPRINTS) | set(pairs) == set(CURROT_PRESETS) | set(SCG_PRESETS)
-    for guarded, base in pairs.items():
+    for guarded, (base, fit_points) in pairs.items():
         for env in ("maze", "goal"):
             config, reference = (make_curriculum(n, curriculum_task(env), 0).config for n in (guarded, base))
-            assert (config.gp_robust_scale, config.stuck_patience) == (0.25, 10)
-            assert config.__class__(**{**vars(config), "gp_robust_scale": 0.0, "stuck_patience": 0}) == reference
+            assert (config.gp_robust_scale, config.stuck_patience, config.gp_fit_points) == (0.25, 10, fit_points)
+            unguarded = {"gp_robust_scale": 0.0, "stuck_patience": 0, "gp_fit_points": 0}
+            assert config.__class__(**{**vars(config), **unguarded}) == reference

@@ -14,7 +14,7 @@ from typing import Any
 
 from safe_curricula.config_util import check
 from safe_curricula.curricula.particles import ParticleConfig, Phase, Preset, SignalRules, register_particle_presets
-from safe_curricula.curricula.particles.presets import DETOUR, GUARDS, SLACK, STALL_GATE
+from safe_curricula.curricula.particles.presets import DETOUR, FAST_FIT, GUARDS, SLACK, STALL_GATE
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,8 +91,9 @@ SCG_PRESETS: dict[str, Preset] = {
                         "particles have stalled (under 5 % progress to the target in 10 updates; = scg revision 2)",
                         GATED, scaled_slack=SLACK),
     "scg_guarded": Preset("SCG candidate: revision 2 plus the guards against stopping short (GP targets compressed "
-                          "beyond 0.25 from their threshold, a retreat after 10 updates without a movable particle)",
-                          {**GATED, **GUARDS}, scaled_slack=SLACK),
+                          "beyond 0.25 from their threshold, a retreat after 10 updates without a movable particle) "
+                          "and GP hyper-parameter steps on 100 points",
+                          {**GATED, **GUARDS, **FAST_FIT}, scaled_slack=SLACK),
     "scg_ucb": Preset("SCG candidate: optimistic return constraint, GP mean + 1 std >= delta", {"return_optimism": 1.0}),
     "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**GATED, "alpha": 1.0}, 2, SLACK),
     "scg_nopp": Preset("SCG-NoPP: SCG without the performance-prioritising phase",

@@ -31,6 +31,12 @@ DETOUR, SLACK, STALL_GATE = {"path_candidates": "axes"}, 0.5, {"slack_stall_wind
 #: over seeds 1-5 it ends closer to the target than r2 in 3, but in seed 5 farther and at 3x the
 #: cost), and a retreat after 10 stuck updates in a row (it never fires on the scripted maze).
 GUARDS = {"gp_robust_scale": 0.25, "stuck_patience": 10}
+#: The teacher's speed candidate (issue 25 item 3): GP hyper-parameter steps on 100 of the up to
+#: 400 training points (the posterior still conditions on all). Each step is O(n^3), so this takes
+#: the steady-state Safety-Maze update (200 particles) from about 150 ms to about 45 ms of CPU
+#: (benchmarks/bench_curricula_update.py, on a loaded core); it changes the fitted parameters, so
+#: it runs in the evidence study with the guards rather than as a silent speed-up.
+FAST_FIT = {"gp_fit_points": 100}
 
 #: the step budget at which a preset's ``scaled_slack`` is given (Safety-Maze's eps).
 SLACK_REFERENCE_EPS = 1.25
