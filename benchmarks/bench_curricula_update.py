@@ -22,12 +22,13 @@ import pstats
 import time
 
 import numpy as np
-import yaml
 
 from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.base import EpisodeResult
 from safe_curricula.curricula.particles import Entries, ParticleCurriculum
 from safe_curricula.envs.registry import curriculum_task
+from safe_curricula.errors import UserError
+from safe_curricula.experiment.config import parse_overrides
 
 #: (file name, function) pairs whose cumulative time is reported in the breakdown.
 STAGES = {
@@ -107,16 +108,6 @@ def describe(times: np.ndarray) -> str:
             f"(min {np.min(times):.1f}, p90 {np.percentile(times, 90):.1f})")
 
 
-def parse_overrides(pairs: list[str]) -> dict:
-    overrides = {}
-    for pair in pairs:
-        key, sep, value = pair.partition("=")
-        if not sep or not key:
-            raise SystemExit(f"--set {pair!r}: expected KEY=VALUE")
-        overrides[key.strip()] = yaml.safe_load(value)
-    return overrides
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--curricula", default="scg", help="comma-separated particle curricula, timed in turn")
@@ -126,7 +117,10 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a curriculum config override (YAML value), e.g. gp_fit_points=100; repeatable")
     args = parser.parse_args()
-    overrides = parse_overrides(args.set)
+    try:
+        overrides = parse_overrides(args.set)  # the CLI's key=value parser (YAML values)
+    except UserError as exc:
+        raise SystemExit(f"--set: {exc}") from None
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core, as the target says
     names = [name.strip() for name in args.curricula.split(",") if name.strip()]
