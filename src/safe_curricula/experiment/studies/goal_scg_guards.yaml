@@ -1,4 +1,4 @@
-description: "Safety-Goal, issue 25's evidence: SCG revision 2 against scg_guarded (robust GP targets and the retreat), with learner revision 1, seeds 1-5, 1.5M steps"
+description: "Safety-Goal, issue 25's evidence: SCG revision 2 against scg_guarded (robust GP targets, the retreat, GP fits on 100 points), with learner revision 1, seeds 1-5, 1.5M steps"
 env: goal
 seeds: [1, 2, 3, 4, 5]
 runs:
