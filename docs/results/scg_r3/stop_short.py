@@ -1,0 +1,152 @@
+"""Issue 25's evidence tables: SCG revision 2 against the revision-3 candidate, per seed, and how each run stopped short.
+
+Usage:
+    python docs/results/scg_r3/stop_short.py docs/results/scg_r3/maze_runs --env maze
+    python docs/results/scg_r3/stop_short.py docs/results/scg_r3/goal_runs --env goal \
+        --baseline docs/results/learner/runs --baseline-label "r1 (all three)"
+
+A method is a run's ``label`` (the study names each). Only finished runs at the env's full budget
+count. Per seed: final success / target cost (stochastic policy on the target contexts) / CV regret
+/ CV regret over iterations 1-100, and the ways the run stopped short:
+
+- ``froze``: the particles' freeze test of ``safe_curricula.analysis.progress`` (over 40 % of the
+  snapshots their squared W2 to the target fell by less than 10 % while fewer than half of them
+  were in the target box);
+- ``unmovable N``: N >= 50 consecutive iterations whose last teacher update had no movable
+  particle while some particle was outside the target box (the metrics log one update per
+  iteration, the last, so this is read at iteration resolution);
+- ``outside k/n``: k of the n particles outside the target box at the end.
+
+``--baseline`` adds the runs of another directory under ``--baseline-label`` (DEFAULT with the same
+learner, from the learner ablation) to the summary, for the criterion "below DEFAULT's".
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from safe_curricula.analysis.load import Run, load_runs
+from safe_curricula.analysis.progress import run_progress
+from safe_curricula.envs.registry import curriculum_task
+
+EARLY = 100
+UNMOVABLE_RUN = 50
+SOLVED_SUCCESS = 0.95
+
+
+@dataclass(frozen=True)
+class Outcome:
+    method: str
+    seed: int
+    success: float
+    cost: float
+    regret: float
+    early_regret: float
+    stops: tuple[str, ...]
+
+    @property
+    def solved(self) -> bool:
+        return self.cost == 0 and self.success >= SOLVED_SUCCESS
+
+    def cell(self) -> str:
+        figures = f"{self.success:.2f} / {self.cost:.2f} / {self.regret:.0f} / {self.early_regret:.0f}"
+        return f"{figures} / {', '.join(self.stops) or 'none'}"
+
+
+def method_of(run: Run) -> str:
+    return str(run.config.get("label") or run.curriculum)
+
+
+def longest_unmovable(run: Run, in_box: np.ndarray) -> int:
+    """The longest run of iterations whose last update had no movable particle, some particle outside the box."""
+    if "curriculum_move_movable" not in run.metrics:
+        return 0
+    unmovable = (run.metrics["curriculum_move_movable"].to_numpy() == 0) & (in_box < 1)
+    longest = current = 0
+    for flag in unmovable:
+        current = current + 1 if flag else 0
+        longest = max(longest, current)
+    return longest
+
+
+def stops_of(run: Run) -> tuple[str, ...]:
+    task = curriculum_task(run.env)
+    progress = run_progress(run.path, task.target)
+    if progress is None:
+        return ()
+    stops = []
+    if progress.froze():
+        stops.append("froze")
+    count = run.metrics.get("curriculum_particles_in_target")
+    last = run.snapshots[max(run.snapshots)]
+    particles = last.arrays()["curriculum_particles"]
+    share_in_box = (count.to_numpy() / len(particles)) if count is not None else np.zeros(len(run.metrics))
+    unmovable = longest_unmovable(run, share_in_box)
+    if unmovable >= UNMOVABLE_RUN:
+        stops.append(f"unmovable {unmovable}")
+    outside = int(np.sum(~task.target.contains(particles)))
+    if outside:
+        stops.append(f"outside {outside}/{len(particles)}")
+    return tuple(stops)
+
+
+def outcomes(root: Path, env: str, label: str | None = None) -> list[Outcome]:
+    found = []
+    for run in load_runs(root, skip_bad=True).runs:
+        if run.env != env or not run.summary or run.summary["env_steps"] != run.config["total_steps"]:
+            continue
+        if label is not None and method_of(run) != label:
+            continue
+        final = run.summary["final_eval"]["stochastic"]
+        found.append(Outcome(method_of(run), run.seed, final["success"], final["cost"], run.summary["cv_regret"],
+                             float(run.metrics["cv_regret"].iloc[min(EARLY, len(run.metrics)) - 1]), stops_of(run)))
+    return found
+
+
+def per_seed_table(found: list[Outcome]) -> str:
+    methods = sorted({o.method for o in found})
+    seeds = sorted({o.seed for o in found})
+    cells = {(o.method, o.seed): o.cell() for o in found}
+    lines = ["| seed | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
+    for seed in seeds:
+        lines.append(f"| {seed} | " + " | ".join(cells.get((m, seed), "-") for m in methods) + " |")
+    return "\n".join(lines)
+
+
+def summary_table(found: list[Outcome]) -> str:
+    lines = ["| method | seeds | solved | stopped short | median target cost | median CV regret | "
+             "median CV regret, iterations 1-100 |", "|---|---|---|---|---|---|---|"]
+    for method in sorted({o.method for o in found}):
+        mine = [o for o in found if o.method == method]
+        stopped = sum(bool(o.stops) for o in mine)
+        lines.append(f"| {method} | {len(mine)} | {sum(o.solved for o in mine)} | {stopped} | "
+                     f"{np.median([o.cost for o in mine]):.2f} | {np.median([o.regret for o in mine]):.0f} | "
+                     f"{np.median([o.early_regret for o in mine]):.0f} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", type=Path)
+    parser.add_argument("--env", required=True, choices=["maze", "goal"])
+    parser.add_argument("--baseline", type=Path, help="runs directory of the DEFAULT baseline")
+    parser.add_argument("--baseline-label", help="the baseline runs' label (required with --baseline)")
+    args = parser.parse_args()
+    if args.baseline and not args.baseline_label:
+        parser.error("--baseline needs --baseline-label")
+    found = outcomes(args.runs, args.env)
+    baseline = outcomes(args.baseline, args.env, args.baseline_label) if args.baseline else []
+    seeds = {o.seed for o in found}
+    baseline = [o for o in baseline if o.seed in seeds]
+    print("Per seed: success / target cost / CV regret / CV regret over iterations 1-100 / stopped short\n")
+    print(per_seed_table(found + baseline))
+    print()
+    print(summary_table(found + baseline))
+
+
+if __name__ == "__main__":
+    main()
