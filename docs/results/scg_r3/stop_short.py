@@ -61,13 +61,14 @@ def method_of(run: Run) -> str:
     return str(run.config.get("label") or run.curriculum)
 
 
-def longest_unmovable(run: Run, in_box: np.ndarray) -> int:
+def longest_unmovable(run: Run) -> int:
     """The longest run of iterations whose last update had no movable particle, some particle outside the box."""
-    if "curriculum_move_movable" not in run.metrics:
+    columns = ("curriculum_move_movable", "curriculum_particles_in_target")  # the latter a share of the particles
+    if not all(column in run.metrics for column in columns):
         return 0
-    unmovable = (run.metrics["curriculum_move_movable"].to_numpy() == 0) & (in_box < 1)
+    movable, share_in_box = (run.metrics[column].to_numpy() for column in columns)
     longest = current = 0
-    for flag in unmovable:
+    for flag in (movable == 0) & (share_in_box < 1):
         current = current + 1 if flag else 0
         longest = max(longest, current)
     return longest
@@ -81,13 +82,10 @@ def stops_of(run: Run) -> tuple[str, ...]:
     stops = []
     if progress.froze():
         stops.append("froze")
-    count = run.metrics.get("curriculum_particles_in_target")
-    last = run.snapshots[max(run.snapshots)]
-    particles = last.arrays()["curriculum_particles"]
-    share_in_box = (count.to_numpy() / len(particles)) if count is not None else np.zeros(len(run.metrics))
-    unmovable = longest_unmovable(run, share_in_box)
+    unmovable = longest_unmovable(run)
     if unmovable >= UNMOVABLE_RUN:
         stops.append(f"unmovable {unmovable}")
+    particles = run.snapshots[max(run.snapshots)].arrays()["curriculum_particles"]
     outside = int(np.sum(~task.target.contains(particles)))
     if outside:
         stops.append(f"outside {outside}/{len(particles)}")
