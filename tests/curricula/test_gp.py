@@ -114,3 +114,23 @@ def test_fit_points_at_or_above_the_data_size_changes_nothing():
     assert np.array_equal(reference.raw, roomy.raw)
     with pytest.raises(ValueError, match="fit_points"):
         GPOptions(fit_points=-1)
+
+
+def test_fit_targets_set_the_hyperparameters_and_the_posterior_is_of_the_targets():
+    x, y = data(n=40)
+    squashed = np.tanh(y)  # any other signal: here a compressed copy
+    split = ExactGP()
+    split.fit(x, y, fit_targets=squashed)
+    on_squashed = ExactGP()
+    on_squashed.fit(x, squashed)
+    assert np.array_equal(split.raw, on_squashed.raw)  # the steps saw only the compressed copy
+    conditioned = ExactGP()
+    conditioned.raw = split.raw.copy()
+    conditioned._condition(x, y, squared_distances(x, x))
+    query = np.random.default_rng(3).uniform(-2, 2, size=(15, 3))
+    assert np.array_equal(split.predict(query), conditioned.predict(query))  # the mean is of y
+    same = ExactGP()
+    same.fit(x, y, fit_targets=y)
+    plain = ExactGP()
+    plain.fit(x, y)
+    assert np.array_equal(same.raw, plain.raw) and np.array_equal(same.predict(query), plain.predict(query))

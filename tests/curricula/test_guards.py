@@ -71,6 +71,8 @@ def test_retreat_goes_to_accepted_contexts_else_to_the_best_margin_ones():
     ({"stuck_patience": -1}, "stuck_patience"),
     ({"gp_robust_scale": 0.25, "interpolation": "reference"}, "gp_robust_scale"),
     ({"gp_fit_points": -5}, "gp_fit_points"),
+    ({"gp_robust_scale": 0.25, "gp_robust_mode": "median"}, "gp_robust_mode"),
+    ({"gp_robust_scale": 0.25, "gp_robust_mode": "hyperparameters", "cost_pessimism": 1.0}, "gp_robust_mode"),
 ])
 def test_bad_guard_settings_name_the_field(params, field):
     with pytest.raises(ConfigError, match=field):
@@ -149,7 +151,8 @@ def gp_trace(name, outcome, updates, gp="gp_cost", params=None):
     """Per update: (lengthscale, median estimate at the particles in signal units, movable)."""
     cur = make_curriculum(name, TOY_TASK, 0, params or SMALL)
     rows = []
-    scale, threshold = cur.config.gp_robust_scale, (cur.rules.delta_c if gp == "gp_cost" else cur.rules.delta)
+    threshold = cur.rules.delta_c if gp == "gp_cost" else cur.rules.delta
+    scale = cur.config.gp_robust_scale if cur.config.gp_robust_mode == "targets" else 0.0
     for _ in range(updates):
         run_updates(cur, outcome, 1)
         model = getattr(cur.estimates, gp)
@@ -172,6 +175,32 @@ def test_heavy_tailed_costs_break_scg_cost_gp_and_the_robust_targets_fit():
     assert np.all(robust[after, 0] > 0.1 * WIDTH) and np.all(robust[after, 1] < 1.5)
     assert np.all(robust[after, 2] >= 30)  # at least 3 in 4 particles movable at every update
     assert guarded.diagnostics()["particles_in_target"] >= scg.diagnostics()["particles_in_target"]
+
+
+def test_the_mean_guards_fit_the_heavy_tail_too():
+    """The compression feeding only the hyper-parameter steps keeps them on the box's scale as well."""
+    _, rows = gp_trace("scg_guarded_mean", parked_after(clean=10, share=0.1), 30, params={**SMALL, "eps": 0.25})
+    assert np.all(rows[5:, 0] > 0.1 * WIDTH) and np.sum(rows[:, 2] > 0) >= 25
+
+
+def unsafe_everywhere(share=0.25, cost=30.0, seed=0):
+    """Always successful, but a quarter of the episodes cost 30: mean cost 7.5 against D~ = 1."""
+    rng = np.random.default_rng(seed)
+    return lambda contexts: (np.ones(len(contexts)), np.where(rng.random(len(contexts)) < share, cost, 0.0))
+
+
+def test_compressed_targets_let_an_unsafe_learner_through_and_the_mean_guards_do_not():
+    """SCG's cost constraint is on the mean cost. Fitted on compressed costs, the GP estimates the
+    mean of the compressed cost instead, and a learner that is unsafe everywhere passes as safe."""
+    rows = {name: gp_trace(name, unsafe_everywhere(), 30) for name in ("scg_gated", "scg_guarded", "scg_guarded_mean")}
+    (raw, raw_rows), (compressed, compressed_rows), (mean, mean_rows) = rows.values()
+    # raw costs: a spike fit, blind between the data, walks the particles into the target box
+    assert raw_rows[5:, 0].min() < 0.01 * WIDTH and raw.diagnostics()["particles_in_target"] == 1.0
+    # compressed targets: a smooth fit, but its estimate sits at the threshold, and so do they
+    assert np.median(compressed_rows[-10:, 1]) < 1.2 and compressed.diagnostics()["particles_in_target"] == 1.0
+    # the mean guards: a smooth fit of the mean cost, well above D~; no particle advances
+    assert np.all(mean_rows[5:, 0] > 0.1 * WIDTH) and np.median(mean_rows[-10:, 1]) > 5.0
+    assert mean.diagnostics()["particles_in_target"] == 0.0
 
 
 def parked_everywhere(share=0.03, seed=0):
@@ -273,12 +302,14 @@ def test_every_existing_preset_is_unchanged_bit_for_bit(name):
 
 def test_the_guarded_presets_are_their_base_plus_the_guards():
     """SCG's candidate also takes the speed candidate (GP hyper-parameter steps on 100 points)."""
-    pairs = {"scg_guarded": ("scg", 100), "naive_safe_currot_guarded": ("naive_safe_currot", 0),
+    pairs = {"scg_guarded": ("scg", 100), "scg_guarded_mean": ("scg", 100),
+             "naive_safe_currot_guarded": ("naive_safe_currot", 0),
              "currot_guarded": ("currot", 0), "currot4cost_guarded": ("currot4cost", 0)}
     assert set(PRE_GUARD_FINGERPRINTS) | set(pairs) == set(CURROT_PRESETS) | set(SCG_PRESETS)
     for guarded, (base, fit_points) in pairs.items():
         for env in ("maze", "goal"):
             config, reference = (make_curriculum(n, curriculum_task(env), 0).config for n in (guarded, base))
             assert (config.gp_robust_scale, config.stuck_patience, config.gp_fit_points) == (0.25, 10, fit_points)
-            unguarded = {"gp_robust_scale": 0.0, "stuck_patience": 0, "gp_fit_points": 0}
+            assert config.gp_robust_mode == ("hyperparameters" if guarded.endswith("_mean") else "targets")
+            unguarded = {"gp_robust_scale": 0.0, "stuck_patience": 0, "gp_fit_points": 0, "gp_robust_mode": "targets"}
             assert config.__class__(**{**vars(config), **unguarded}) == reference

@@ -45,7 +45,8 @@ def test_maze_defaults_and_sensitivity_overrides():
     tuned = make_curriculum("scg", PUSH_TASK, 0, {"alpha": 0.5, "cost_annealing_steps": 20, "delta_c": 2.0})
     assert (tuned.rules.alpha, tuned.rules.cost_annealing_steps, tuned.rules.delta_c) == (0.5, 20, 2.0)
     assert set(SCG_PRESETS) == {"scg", "scg_exact", "scg_reference", "scg_slack", "scg_detour", "scg_ucb", "scg_axes",
-                                "scg_gated", "scg_guarded", "scg_nops", "scg_nopp", "scg_noppps", "scg_noann"}
+                                "scg_gated", "scg_guarded", "scg_guarded_mean",
+                                "scg_nops", "scg_nopp", "scg_noppps", "scg_noann"}
     assert make_curriculum("scg", curriculum_task("maze"), 0).config == make_curriculum("scg_gated", curriculum_task("maze"), 0).config  # the maze candidate
 
 

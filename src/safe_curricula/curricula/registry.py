@@ -30,7 +30,8 @@ BUILTIN_REVISIONS: dict[str, int] = {
     "currot_detour": 0, "currot_guarded": 0, "default": 0,
     "fixed": 0, "goal_gan": 0, "naive_safe_currot": 1, "naive_safe_currot_exact": 0, "naive_safe_currot_gated": 0,
     "naive_safe_currot_guarded": 0, "plr": 0, "scg": 2, "scg_axes": 0, "scg_detour": 0, "scg_exact": 0,
-    "scg_gated": 0, "scg_guarded": 0, "scg_noann": 2, "scg_nopp": 2, "scg_noppps": 2, "scg_nops": 2,
+    "scg_gated": 0, "scg_guarded": 0, "scg_guarded_mean": 0,
+    "scg_noann": 2, "scg_nopp": 2, "scg_noppps": 2, "scg_nops": 2,
     "scg_reference": 0, "scg_slack": 0, "scg_ucb": 0, "spdl": 0, "uniform": 0,
 }
 #: installed packages name modules here whose import registers their curricula (``register_curriculum``)

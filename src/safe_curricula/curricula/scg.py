@@ -14,7 +14,7 @@ from typing import Any
 
 from safe_curricula.config_util import check
 from safe_curricula.curricula.particles import ParticleConfig, Phase, Preset, SignalRules, register_particle_presets
-from safe_curricula.curricula.particles.presets import DETOUR, FAST_FIT, GUARDS, SLACK, STALL_GATE
+from safe_curricula.curricula.particles.presets import DETOUR, FAST_FIT, GUARDS, MEAN_GUARDS, SLACK, STALL_GATE
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -94,6 +94,9 @@ SCG_PRESETS: dict[str, Preset] = {
                           "beyond 0.25 from their threshold, a retreat after 10 updates without a movable particle) "
                           "and GP hyper-parameter steps on 100 points",
                           {**GATED, **GUARDS, **FAST_FIT}, scaled_slack=SLACK),
+    "scg_guarded_mean": Preset("SCG candidate: scg_guarded with the compression feeding only the GP hyper-parameter "
+                               "steps, so that every estimate stays a mean of the raw signal",
+                               {**GATED, **MEAN_GUARDS, **FAST_FIT}, scaled_slack=SLACK),
     "scg_ucb": Preset("SCG candidate: optimistic return constraint, GP mean + 1 std >= delta", {"return_optimism": 1.0}),
     "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**GATED, "alpha": 1.0}, 2, SLACK),
     "scg_nopp": Preset("SCG-NoPP: SCG without the performance-prioritising phase",

@@ -30,6 +30,8 @@ class Phase(enum.IntEnum):
 LEGACY_DEFECTS = ("D1", "D2", "D4")
 PATH_CANDIDATES = ("straight", "axes")
 INTERPOLATIONS = ("exact", "reference")
+#: what the robust GP targets of ``gp_robust_scale`` feed (:mod:`.signals`).
+ROBUST_MODES = ("targets", "hyperparameters")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -68,11 +70,14 @@ class ParticleConfig(abc.ABC):
 
     **Guards against stopping short** (:mod:`.signals` and :mod:`.resets`; off at their defaults):
 
-    * ``gp_robust_scale`` s > 0 fits both GPs on their signal compressed around its threshold,
+    * ``gp_robust_scale`` s > 0 compresses each signal around its threshold,
       ``thr + sign(x - thr) s log1p(|x - thr| / s)``, so that a few extreme episodes cannot break
-      the fits. Threshold tests keep their meaning; the estimates (and the std shifts of
-      ``return_optimism`` / ``cost_pessimism``) are in compressed units, the move diagnostics in
-      signal units.
+      the GP fits. ``gp_robust_mode`` says what sees the compressed signal: ``"targets"`` (the
+      whole GP: the estimate is the mean of the compressed signal, which tolerates a share of
+      expensive episodes the raw mean would not; estimates and the std shifts of
+      ``return_optimism`` / ``cost_pessimism`` are in compressed units) or ``"hyperparameters"``
+      (only the hyper-parameter steps; the posterior mean is of the signal itself, so every
+      threshold test is the raw one's; no std shifts).
     * ``stuck_patience`` K > 0: after K consecutive updates in which no particle met the
       thresholds (or the success buffer was empty, or, in the final phase, no episode met them),
       the particles outside the target box retreat onto contexts the GPs accept (or, failing
@@ -104,6 +109,7 @@ class ParticleConfig(abc.ABC):
     gp_target_transform: str = "none"
     gp_fit_points: int = 0
     gp_robust_scale: float = 0.0
+    gp_robust_mode: str = "targets"
     stuck_patience: int = 0
     interpolation: str = "exact"
     solver_iterations: int = 14
@@ -130,6 +136,10 @@ class ParticleConfig(abc.ABC):
               f"must be one of {', '.join(TARGET_TRANSFORMS)}")
         check(self.gp_fit_points >= 0, "gp_fit_points", "must be >= 0 (0 = every training point)")
         check(self.gp_robust_scale >= 0, "gp_robust_scale", "must be >= 0 (signal units; 0 = raw targets)")
+        check(self.gp_robust_mode in ROBUST_MODES, "gp_robust_mode", f"must be one of {', '.join(ROBUST_MODES)}")
+        check(self.gp_robust_mode == "targets" or self.gp_robust_scale == 0 or
+              (self.return_optimism, self.cost_pessimism) == (0.0, 0.0), "gp_robust_mode",
+              "'hyperparameters' gives no posterior std in signal units: keep return_optimism and cost_pessimism at 0")
         check(self.stuck_patience >= 0, "stuck_patience", "must be >= 0 updates (0 = never retreat)")
         check(self.interpolation in INTERPOLATIONS, "interpolation", f"must be one of {', '.join(INTERPOLATIONS)}")
         check(self.solver_iterations >= 1, "solver_iterations", "must be >= 1")

@@ -31,6 +31,10 @@ DETOUR, SLACK, STALL_GATE = {"path_candidates": "axes"}, 0.5, {"slack_stall_wind
 #: over seeds 1-5 it ends closer to the target than r2 in 3, but in seed 5 farther and at 3x the
 #: cost), and a retreat after 10 stuck updates in a row (it never fires on the scripted maze).
 GUARDS = {"gp_robust_scale": 0.25, "stuck_patience": 10}
+#: The same guards with the compression feeding only the GP hyper-parameter steps, so that the
+#: estimates stay means of the raw signals (:mod:`.signals`): compressed targets turned out to make
+#: the mean-cost constraint tolerate a share of expensive episodes the raw mean does not.
+MEAN_GUARDS = {**GUARDS, "gp_robust_mode": "hyperparameters"}
 #: The teacher's speed candidate (issue 25 item 3): GP hyper-parameter steps on 100 of the up to
 #: 400 training points (the posterior still conditions on all). Each step is O(n^3), so this takes
 #: the steady-state Safety-Maze update (200 particles) from about 150 ms to about 45 ms of CPU

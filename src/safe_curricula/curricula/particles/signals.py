@@ -12,13 +12,21 @@ hazard (teacher costs in the hundreds where most cost 0-30, or penalised returns
 drive the GP hyper-parameters into a flat fit (the tail's mean everywhere) or a spike fit (a
 lengthscale far below the context range, the prior mean between the data): signals that large are
 far outside the range the hyper-parameters start from and can follow in a few Adam steps per
-update. The GPs are therefore fitted on ``t(x) = thr + sign(x - thr) s log1p(|x - thr| / s)``:
-monotone, the identity to first order within about s of the threshold ``thr``, logarithmic beyond.
-It maps ``thr`` to itself, so every episode stays on its side of the threshold and every threshold
-test on the estimate keeps its meaning; the GPs' zero prior stays on the side of the threshold
-that 0 is on (an unexplored context still counts as failed and safe). With s = 0.25 and a
-threshold of 1, costs of 0, 5, 30 and 1000 count as 0.6, 1.7, 2.2 and 3.1. :func:`expand` is the
-inverse, for reporting estimates in signal units. Off by default (s = 0: the raw signals).
+update. The compressed signal ``t(x) = thr + sign(x - thr) s log1p(|x - thr| / s)`` is monotone,
+the identity to first order within about s of the threshold ``thr``, logarithmic beyond, and maps
+``thr`` to itself (with s = 0.25 and a threshold of 1, costs of 0, 5, 30 and 1000 count as 0.6,
+1.7, 2.2 and 3.1). What sees it is ``gp_robust_mode``:
+
+* ``"targets"``: the whole GP. Every single episode stays on its side of the threshold, but the
+  estimate becomes the mean of ``t(x)``, and the mean of a concave compression tolerates expensive
+  episodes: with the values above, a context where a quarter of the episodes cost 30 and the rest
+  0 (mean cost 7.6) counts as safe against D~ = 1; the raw mean tolerates a share of 1/30.
+  :func:`expand` maps such estimates back to signal units for reporting.
+* ``"hyperparameters"``: only the hyper-parameter steps; the posterior then conditions on the
+  signal itself (:meth:`ExactGP.fit`'s ``fit_targets``). The extremes cannot set the smoothness,
+  and the estimate is the raw signal's mean, so every threshold test means what it did.
+
+Off by default (s = 0: the raw signals).
 """
 
 from __future__ import annotations
@@ -74,14 +82,16 @@ def _shifted_margin(
 class SignalEstimates:
     """One GP per signal the rules use (``None`` for an ignored one), and the tests against them.
 
-    The GPs are fitted on the signals compressed by ``robust_scale``; margins are in those units
-    (only their sign matters), :meth:`threshold_breaches` reports in signal units.
+    With ``robust_scale`` > 0 the GPs are fitted as ``robust_mode`` says (module docstring); margins
+    are in the units the GPs estimate (only their sign matters), :meth:`threshold_breaches` reports
+    in signal units.
     """
 
     rules: SignalRules
     gp_return: ExactGP | None
     gp_cost: ExactGP | None
     robust_scale: float = 0.0
+    robust_mode: str = "targets"
     return_optimism: float = 0.0
     cost_pessimism: float = 0.0
 
@@ -93,6 +103,7 @@ class SignalEstimates:
             gp_return=ExactGP(options=options) if rules.delta is not None else None,
             gp_cost=ExactGP(options=options) if rules.delta_c is not None else None,
             robust_scale=config.gp_robust_scale,
+            robust_mode=config.gp_robust_mode,
             return_optimism=config.return_optimism,
             cost_pessimism=config.cost_pessimism,
         )
@@ -102,9 +113,20 @@ class SignalEstimates:
         if len(data) == 0:
             return
         if self.gp_return is not None:
-            self.gp_return.fit(data.contexts, compress(data.returns, self.rules.delta, self.robust_scale))
+            self._fit(self.gp_return, data.contexts, data.returns, self.rules.delta)
         if self.gp_cost is not None:
-            self.gp_cost.fit(data.contexts, compress(data.costs, self.rules.delta_c, self.robust_scale))
+            self._fit(self.gp_cost, data.contexts, data.costs, self.rules.delta_c)
+
+    def _fit(self, gp: ExactGP, contexts: np.ndarray, signal: np.ndarray, threshold: float) -> None:
+        robust = compress(signal, threshold, self.robust_scale)
+        if self.robust_mode == "hyperparameters":
+            gp.fit(contexts, signal, fit_targets=robust)
+        else:
+            gp.fit(contexts, robust)
+
+    def _in_signal_units(self, estimate: np.ndarray, threshold: float) -> np.ndarray:
+        """A GP mean in signal units: only ``"targets"`` mode estimates the compressed signal."""
+        return expand(estimate, threshold, self.robust_scale if self.robust_mode == "targets" else 0.0)
 
     def margin(self, points: np.ndarray) -> np.ndarray:
         """``>= 0`` iff the estimates meet every used threshold at ``points`` (non-strict)."""
@@ -133,10 +155,10 @@ class SignalEstimates:
         """How far the GP means at ``points`` fall below delta / exceed delta_c, in signal units (>= 0)."""
         return_short = cost_excess = np.zeros(points.shape[0])
         if self.gp_return is not None:
-            estimate = expand(self.gp_return.predict(points), self.rules.delta, self.robust_scale)
+            estimate = self._in_signal_units(self.gp_return.predict(points), self.rules.delta)
             return_short = np.maximum(self.rules.delta - estimate, 0.0)
         if self.gp_cost is not None:
-            estimate = expand(self.gp_cost.predict(points), self.rules.delta_c, self.robust_scale)
+            estimate = self._in_signal_units(self.gp_cost.predict(points), self.rules.delta_c)
             cost_excess = np.maximum(estimate - self.rules.delta_c, 0.0)
         return return_short, cost_excess
 
