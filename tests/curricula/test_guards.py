@@ -152,11 +152,10 @@ def gp_trace(name, outcome, updates, gp="gp_cost", params=None):
     cur = make_curriculum(name, TOY_TASK, 0, params or SMALL)
     rows = []
     threshold = cur.rules.delta_c if gp == "gp_cost" else cur.rules.delta
-    scale = cur.config.gp_robust_scale if cur.config.gp_robust_mode == "targets" else 0.0
     for _ in range(updates):
         run_updates(cur, outcome, 1)
         model = getattr(cur.estimates, gp)
-        estimate = expand(model.predict(cur.particles), threshold, scale)
+        estimate = cur.estimates.in_signal_units(model.predict(cur.particles), threshold)
         rows.append((model.hyperparameters.lengthscale, float(np.median(estimate)), cur.last_move.movable))
     return cur, np.array(rows)
 

@@ -124,7 +124,7 @@ class SignalEstimates:
         else:
             gp.fit(contexts, robust)
 
-    def _in_signal_units(self, estimate: np.ndarray, threshold: float) -> np.ndarray:
+    def in_signal_units(self, estimate: np.ndarray, threshold: float) -> np.ndarray:
         """A GP mean in signal units: only ``"targets"`` mode estimates the compressed signal."""
         return expand(estimate, threshold, self.robust_scale if self.robust_mode == "targets" else 0.0)
 
@@ -155,10 +155,10 @@ class SignalEstimates:
         """How far the GP means at ``points`` fall below delta / exceed delta_c, in signal units (>= 0)."""
         return_short = cost_excess = np.zeros(points.shape[0])
         if self.gp_return is not None:
-            estimate = self._in_signal_units(self.gp_return.predict(points), self.rules.delta)
+            estimate = self.in_signal_units(self.gp_return.predict(points), self.rules.delta)
             return_short = np.maximum(self.rules.delta - estimate, 0.0)
         if self.gp_cost is not None:
-            estimate = self._in_signal_units(self.gp_cost.predict(points), self.rules.delta_c)
+            estimate = self.in_signal_units(self.gp_cost.predict(points), self.rules.delta_c)
             cost_excess = np.maximum(estimate - self.rules.delta_c, 0.0)
         return return_short, cost_excess
 
