@@ -43,7 +43,8 @@ def regrets(curriculum: str, seeds: list[int]) -> list[float]:
 
 def test_the_conflict_comparison_pairs_scg_and_currot_by_seed():
     seeds = [1, 2, 3]
-    result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--seeds", "1,2,3")
+    # the study ran SCG revision 2, labelled "SCG r2" since revision 3 became the default
+    result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--seeds", "1,2,3", "--merge", "SCG r2=SCG")
     assert result.returncode == 0, result.stderr[-2000:]
     rows = [line for line in result.stdout.splitlines() if line.startswith("| goal |")]
     assert len(rows) == 2 and rows[0] == rows[1]
@@ -59,7 +60,7 @@ def test_the_conflict_comparison_pairs_scg_and_currot_by_seed():
 def test_the_conflict_comparison_needs_two_known_labels():
     result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG")
     assert result.returncode == 2 and "--methods: give exactly two labels, got 1" in result.stderr
-    result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG,Nope")
+    result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG,Nope", "--merge", "SCG r2=SCG")
     assert result.returncode == 2 and "no method labelled 'Nope'" in result.stderr
 
 

@@ -1,5 +1,6 @@
-"""The guards against stopping short (issue 25, causes 1 and 2): each cause reproduced on today's
-presets in seconds, and fixed by the candidates ``scg_guarded`` / ``naive_safe_currot_guarded``.
+"""The guards against stopping short (issue 25, causes 1 and 2): each cause reproduced in seconds on
+SCG revision 2 (``scg_gated``) and NaiveSafeCURROT revision 1 (``naive_safe_currot_detour``), and fixed
+by their new defaults, ``scg`` revision 3 and ``naive_safe_currot`` revision 2.
 
 Cause 1: when no particle meets the thresholds, nothing moves the particles again.
 Cause 2: a few episodes parked in a hazard (signals in the hundreds where most are below 1) break
@@ -99,9 +100,9 @@ def unsafe_where_the_particles_went(switch=8):
 
 
 def test_no_movable_particle_freezes_scg_for_good_and_the_guard_retreats():
-    scg, r2 = traced("scg", unsafe_where_the_particles_went(), 50)
-    guarded, rows = traced("scg_guarded", unsafe_where_the_particles_went(), 50)
-    # today's scg: no particle movable for the last 25 updates, every episode unsafe, far from the easy corner
+    scg, r2 = traced("scg_gated", unsafe_where_the_particles_went(), 50)
+    guarded, rows = traced("scg", unsafe_where_the_particles_went(), 50)
+    # revision 2: no particle movable for the last 25 updates, every episode unsafe, far from the easy corner
     assert np.all(r2[-25:, 0] == 0) and np.all(r2[-25:, 1] == 5.0)
     assert not TOY_TASK.initial_particles_box.contains(scg.particles).any()
     after = int(np.argmax(rows[:, 2] >= 1)) + 1  # the updates after the first retreat
@@ -160,26 +161,18 @@ def gp_trace(name, outcome, updates, gp="gp_cost", params=None):
     return cur, np.array(rows)
 
 
-def test_heavy_tailed_costs_break_scg_cost_gp_and_the_robust_targets_fit():
+def test_heavy_tailed_costs_break_scg_cost_gp_and_the_robust_hyperparameters_fit():
     params = {**SMALL, "eps": 0.25}  # a slow walk, so that the particles meet the tail on the way
-    scg, raw = gp_trace("scg", parked_after(clean=10, share=0.1), 30, params=params)
-    guarded, robust = gp_trace("scg_guarded", parked_after(clean=10, share=0.1), 30, params=params)
+    _, raw = gp_trace("scg_gated", parked_after(clean=10, share=0.1), 30, params=params)
+    _, robust = gp_trace("scg", parked_after(clean=10, share=0.1), 30, params=params)
     after = slice(11, 30)
     # raw: first a flat fit at the tail's level (tens against D~ = 1) that no particle may pass ...
     flat = (raw[after, 1] > 10) & (raw[after, 0] > 0.1 * WIDTH)
     assert flat.sum() >= 5 and np.sum(raw[after, 2] == 0) >= 3
     # ... then a spike fit: a lengthscale under 1 % of the box, blind between the data
     assert raw[-1, 0] < 0.01 * WIDTH
-    # robust: the lengthscale stays on the box's scale, the estimate near the typical episode
-    assert np.all(robust[after, 0] > 0.1 * WIDTH) and np.all(robust[after, 1] < 1.5)
-    assert np.all(robust[after, 2] >= 30)  # at least 3 in 4 particles movable at every update
-    assert guarded.diagnostics()["particles_in_target"] >= scg.diagnostics()["particles_in_target"]
-
-
-def test_the_mean_guards_fit_the_heavy_tail_too():
-    """The compression feeding only the hyper-parameter steps keeps them on the box's scale as well."""
-    _, rows = gp_trace("scg_guarded_mean", parked_after(clean=10, share=0.1), 30, params={**SMALL, "eps": 0.25})
-    assert np.all(rows[5:, 0] > 0.1 * WIDTH) and np.sum(rows[:, 2] > 0) >= 25
+    # robust hyper-parameters: the lengthscale stays on the box's scale, particles keep moving
+    assert np.all(robust[5:, 0] > 0.1 * WIDTH) and np.sum(robust[:, 2] > 0) >= 25
 
 
 def unsafe_everywhere(share=0.25, cost=30.0, seed=0):
@@ -188,16 +181,16 @@ def unsafe_everywhere(share=0.25, cost=30.0, seed=0):
     return lambda contexts: (np.ones(len(contexts)), np.where(rng.random(len(contexts)) < share, cost, 0.0))
 
 
-def test_compressed_targets_let_an_unsafe_learner_through_and_the_mean_guards_do_not():
+def test_raw_and_compressed_targets_let_an_unsafe_learner_through_and_revision_3_does_not():
     """SCG's cost constraint is on the mean cost. Fitted on compressed costs, the GP estimates the
     mean of the compressed cost instead, and a learner that is unsafe everywhere passes as safe."""
-    rows = {name: gp_trace(name, unsafe_everywhere(), 30) for name in ("scg_gated", "scg_guarded", "scg_guarded_mean")}
+    rows = {name: gp_trace(name, unsafe_everywhere(), 30) for name in ("scg_gated", "scg_guarded", "scg")}
     (raw, raw_rows), (compressed, compressed_rows), (mean, mean_rows) = rows.values()
     # raw costs: a spike fit, blind between the data, walks the particles into the target box
     assert raw_rows[5:, 0].min() < 0.01 * WIDTH and raw.diagnostics()["particles_in_target"] == 1.0
     # compressed targets: a smooth fit, but its estimate sits at the threshold, and so do they
     assert np.median(compressed_rows[-10:, 1]) < 1.2 and compressed.diagnostics()["particles_in_target"] == 1.0
-    # the mean guards: a smooth fit of the mean cost, well above D~; no particle advances
+    # revision 3's guards: a smooth fit of the mean cost, well above D~; no particle advances
     assert np.all(mean_rows[5:, 0] > 0.1 * WIDTH) and np.median(mean_rows[-10:, 1]) > 5.0
     assert mean.diagnostics()["particles_in_target"] == 0.0
 
@@ -214,14 +207,16 @@ def parked_everywhere(share=0.03, seed=0):
     return outcome
 
 
-def test_heavy_tailed_returns_freeze_naive_safe_currot_and_the_robust_targets_fit():
-    naive, raw = gp_trace("naive_safe_currot", parked_everywhere(), 50, gp="gp_return")
-    guarded, robust = gp_trace("naive_safe_currot_guarded", parked_everywhere(), 50, gp="gp_return")
+def test_heavy_tailed_returns_freeze_naive_safe_currot_and_the_robust_hyperparameters_fit():
+    naive, raw = gp_trace("naive_safe_currot_detour", parked_everywhere(), 50, gp="gp_return")
+    guarded, robust = gp_trace("naive_safe_currot", parked_everywhere(), 50, gp="gp_return")
     # R - C down to -900 in 3 % of the episodes: a spike fit, and no particle movable for good
     assert np.all(raw[-20:, 0] < 0.01 * WIDTH) and np.all(raw[-20:, 2] == 0)
-    assert naive.diagnostics()["particles_in_target"] == 0.0
-    assert np.all(robust[10:, 0] > 0.1 * WIDTH)
-    assert guarded.diagnostics()["particles_in_target"] >= 0.9 and guarded.stuck_resets == 0
+    assert naive.diagnostics()["particles_in_target"] == 0.0 and naive.stuck_resets == 0
+    # revision 2: a smooth fit of the mean penalised return, which is far below delta everywhere
+    # (about -17); so no particle may move either, and the retreat takes them back
+    assert np.all(robust[10:, 0] > 0.1 * WIDTH) and np.median(robust[-10:, 1]) < -5.0
+    assert guarded.stuck_resets >= 1
 
 
 # ---- no harm where r2 works: the scripted maze harness ----------------------------------------
@@ -233,8 +228,8 @@ def test_the_stuck_guard_never_fires_where_r2_works():
     """On the scripted maze r2 keeps particles movable and batches successful: with the retreat
     switched on it runs bit for bit as r2. (The robust targets do change its path there; their
     numbers over seeds 1-5 come from ``docs/results/maze/probes/scripted_teachers.py``.)"""
-    r2 = make_curriculum("scg", MAZE, 1)
-    guarded = make_curriculum("scg", MAZE, 1, {"stuck_patience": 10})
+    r2 = make_curriculum("scg_gated", MAZE, 1)
+    guarded = make_curriculum("scg_gated", MAZE, 1, {"stuck_patience": 10})
     traces = [run_harness(cur, ScriptedMazeLearner(1), 30) for cur in (r2, guarded)]
     assert guarded.stuck_resets == 0 and np.array_equal(r2.particles, guarded.particles)
     assert np.array_equal(traces[0].w2, traces[1].w2) and not traces[1].froze(window=20)
@@ -275,40 +270,61 @@ def fingerprint_scenario():
 
 #: sha256 prefixes of each preset's particles, GP parameters and next samples after 20 toy updates
 #: of ``fingerprint_scenario``, recorded with the code before the guards existed (commit 74600df1).
+#: SCG revision 2 now runs as ``scg_gated``, NaiveSafeCURROT revision 1 as ``naive_safe_currot_detour``.
 PRE_GUARD_FINGERPRINTS = {
     "currot": "8492720c45743f76", "currot4cost": "5df04b0793335543", "currot4cost_detour": "80d008fb3451136e",
-    "currot_detour": "d01b3835169aa8c4", "naive_safe_currot": "17a7b818f2033f91",
+    "currot_detour": "d01b3835169aa8c4", "naive_safe_currot_detour": "17a7b818f2033f91",
     "naive_safe_currot_exact": "9dba0a33551daee3", "naive_safe_currot_gated": "7ef630a8ef2bec71",
-    "scg": "427a47e0e777373c", "scg_axes": "aaa37a4194774a76", "scg_detour": "9a3fc724b1b2bca2",
-    "scg_exact": "f5c32cf9e937e2ee", "scg_gated": "427a47e0e777373c", "scg_noann": "427a47e0e777373c",
-    "scg_nopp": "807313008aa3a443", "scg_noppps": "400f66f583d784c1", "scg_nops": "43cdb50458e38601",
+    "scg_axes": "aaa37a4194774a76", "scg_detour": "9a3fc724b1b2bca2",
+    "scg_exact": "f5c32cf9e937e2ee", "scg_gated": "427a47e0e777373c",
     "scg_reference": "960742eb4445e986", "scg_slack": "90f2e94eada0dbac", "scg_ucb": "e6a2a55f2dd82043",
 }
+#: SCG's ablations took revision 3 with ``scg``, so that each still differs from it in one switch
+#: only; with the guards and the fast fits switched off they run their revision 2 bit for bit.
+REVISION_2_ABLATIONS = {
+    "scg_noann": "427a47e0e777373c", "scg_nopp": "807313008aa3a443", "scg_noppps": "400f66f583d784c1",
+    "scg_nops": "43cdb50458e38601",
+}
+UNGUARDED = {"gp_robust_scale": 0.0, "stuck_patience": 0, "gp_fit_points": 0, "gp_robust_mode": "targets"}
 
 
-@pytest.mark.parametrize("name", sorted(PRE_GUARD_FINGERPRINTS))
-def test_every_existing_preset_is_unchanged_bit_for_bit(name):
-    cur = make_curriculum(name, TOY_TASK, 3, {"num_particles": 30, "episodes_per_update": 10, "eps": 1.0})
+def fingerprint(name, params=None):
+    cur = make_curriculum(name, TOY_TASK, 3, {"num_particles": 30, "episodes_per_update": 10, "eps": 1.0,
+                                              **(params or {})})
     run_updates(cur, fingerprint_scenario(), 20)
     digest = hashlib.sha256(cur.particles.tobytes())
     for gp in (cur.estimates.gp_return, cur.estimates.gp_cost):
         if gp is not None:
             digest.update(gp.raw.tobytes())
     digest.update(cur.sample(5).tobytes())
-    assert digest.hexdigest()[:16] == PRE_GUARD_FINGERPRINTS[name]
     assert not {"stuck_resets", "stuck_updates"} & set(cur.diagnostics())  # their metrics columns too
+    return digest.hexdigest()[:16]
+
+
+@pytest.mark.parametrize("name", sorted(PRE_GUARD_FINGERPRINTS))
+def test_every_existing_preset_is_unchanged_bit_for_bit(name):
+    assert fingerprint(name) == PRE_GUARD_FINGERPRINTS[name]
+
+
+@pytest.mark.parametrize("name", sorted(REVISION_2_ABLATIONS))
+def test_the_ablations_run_revision_2_with_the_guards_off(name):
+    assert fingerprint(name, UNGUARDED) == REVISION_2_ABLATIONS[name]
 
 
 def test_the_guarded_presets_are_their_base_plus_the_guards():
-    """SCG's candidate also takes the speed candidate (GP hyper-parameter steps on 100 points)."""
-    pairs = {"scg_guarded": ("scg", 100), "scg_guarded_mean": ("scg", 100),
-             "naive_safe_currot_guarded": ("naive_safe_currot", 0),
+    """SCG revision 3 also takes the fast fits (GP hyper-parameter steps on 100 points). Its guards
+    and NaiveSafeCURROT's, and the opt-in CURROT ones, compress only what the hyper-parameter steps
+    see; scg_guarded and naive_safe_currot_guarded compress the GP targets (the loosened form)."""
+    pairs = {"scg": ("scg_gated", 100), "scg_guarded_mean": ("scg_gated", 100), "scg_guarded": ("scg_gated", 100),
+             "naive_safe_currot": ("naive_safe_currot_detour", 0),
+             "naive_safe_currot_guarded": ("naive_safe_currot_detour", 0),
              "currot_guarded": ("currot", 0), "currot4cost_guarded": ("currot4cost", 0)}
-    assert set(PRE_GUARD_FINGERPRINTS) | set(pairs) == set(CURROT_PRESETS) | set(SCG_PRESETS)
+    presets = set(PRE_GUARD_FINGERPRINTS) | set(REVISION_2_ABLATIONS) | set(pairs)
+    assert presets == set(CURROT_PRESETS) | set(SCG_PRESETS)
     for guarded, (base, fit_points) in pairs.items():
         for env in ("maze", "goal"):
             config, reference = (make_curriculum(n, curriculum_task(env), 0).config for n in (guarded, base))
             assert (config.gp_robust_scale, config.stuck_patience, config.gp_fit_points) == (0.25, 10, fit_points)
-            assert config.gp_robust_mode == ("hyperparameters" if guarded.endswith("_mean") else "targets")
-            unguarded = {"gp_robust_scale": 0.0, "stuck_patience": 0, "gp_fit_points": 0, "gp_robust_mode": "targets"}
-            assert config.__class__(**{**vars(config), **unguarded}) == reference
+            targets = guarded in ("scg_guarded", "naive_safe_currot_guarded")
+            assert config.gp_robust_mode == ("targets" if targets else "hyperparameters")
+            assert config.__class__(**{**vars(config), **UNGUARDED}) == reference

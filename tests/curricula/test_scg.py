@@ -47,7 +47,9 @@ def test_maze_defaults_and_sensitivity_overrides():
     assert set(SCG_PRESETS) == {"scg", "scg_exact", "scg_reference", "scg_slack", "scg_detour", "scg_ucb", "scg_axes",
                                 "scg_gated", "scg_guarded", "scg_guarded_mean",
                                 "scg_nops", "scg_nopp", "scg_noppps", "scg_noann"}
-    assert make_curriculum("scg", curriculum_task("maze"), 0).config == make_curriculum("scg_gated", curriculum_task("maze"), 0).config  # the maze candidate
+    for env in ("maze", "goal"):  # revision 3 is the candidate of its evidence study
+        task = curriculum_task(env)
+        assert make_curriculum("scg", task, 0).config == make_curriculum("scg_guarded_mean", task, 0).config
 
 
 #: spec §2.11 / experiments.md §3.2: n, B, eps, alpha, D-tilde, jitter half-width, min_std

@@ -60,11 +60,17 @@ def test_scg_exact_reproduces_the_pre_revision_scg_bit_for_bit():
     assert hashlib.sha256(cur.particles.tobytes()).hexdigest()[:16] == PRE_REVISION_FINGERPRINT
 
 
-def test_the_freeze_of_scg_exact_and_the_new_default_keeps_moving():
-    exact = run_harness(make_curriculum("scg_exact", MAZE, 2), ScriptedMazeLearner(2), 45)
-    revised = run_harness(make_curriculum("scg", MAZE, 2), ScriptedMazeLearner(2), 45)
-    assert exact.froze(window=20) and exact.w2[-1] > 55 and exact.in_target[-1] == 0  # stalled far away
-    assert not revised.froze(window=20) and revised.w2[-1] < 0.5 * exact.w2[-1]
+def test_the_freeze_of_scg_exact_is_for_good_and_the_default_reaches_the_target():
+    """120 updates (by then r2 and r3 have arrived) read with the real runs' freeze window, 0.4 of the
+    record (:class:`~safe_curricula.analysis.progress.ParticleProgress`). The exact solve stalls far
+    away for good. Revision 3 is not frozen, though it stalls for 20 updates early on (squared W2
+    58 -> 51 over updates 10-30, where revision 2 keeps moving) before it closes in."""
+    updates = 120
+    window = round(0.4 * updates)
+    exact = run_harness(make_curriculum("scg_exact", MAZE, 2), ScriptedMazeLearner(2), updates)
+    revised = run_harness(make_curriculum("scg", MAZE, 2), ScriptedMazeLearner(2), updates)
+    assert exact.froze(window) and exact.w2[-1] > 55 and exact.in_target[-1] == 0  # stalled far away
+    assert not revised.froze(window) and revised.w2[-1] < 0.1 * exact.w2[-1] and revised.in_target[-1] >= 0.5
 
 
 def test_a_run_of_an_older_curriculum_revision_is_refused(tmp_path):
@@ -75,8 +81,10 @@ def test_a_run_of_an_older_curriculum_revision_is_refused(tmp_path):
     from safe_curricula.experiment.train import Trainer
 
     revised = resolve_config({"env": "maze", "curriculum": "scg", "total_steps": 4000})
-    assert revised.curriculum_revision == 2
-    old = replace(revised, curriculum_revision=0)  # a committed run made before revision 1
-    assert old.run_name() != revised.run_name()
-    with pytest.raises(ConfigError, match="revision 0.*'scg_exact' reproduces"):
-        Trainer(old, tmp_path)
+    assert revised.curriculum_revision == 3
+    for revision, preset in ((0, "scg_exact"), (2, "scg_gated"), (1, None)):
+        old = replace(revised, curriculum_revision=revision)  # a committed run of an earlier revision
+        assert old.run_name() != revised.run_name()
+        remedy = f"'{preset}' reproduces revision {revision}" if preset else "no preset reproduces that revision"
+        with pytest.raises(ConfigError, match=f"revision {revision}, but .* is revision 3.*{remedy}"):
+            Trainer(old, tmp_path)

@@ -35,7 +35,7 @@ OTHER_LABELS = {
     "scg_detour": "SCG-Detour", "scg_axes": "SCG-Axes", "scg_gated": "SCG-Gated",
     "scg_guarded": "SCG-Guarded", "scg_guarded_mean": "SCG-GuardedMean",
     "naive_safe_currot_exact": "NSCRT-Exact", "naive_safe_currot_gated": "NSCRT-Gated",
-    "naive_safe_currot_guarded": "NSCRT-Guarded",
+    "naive_safe_currot_guarded": "NSCRT-Guarded", "naive_safe_currot_detour": "NSCRT-Detour",
     "currot_detour": "CRT-Detour", "currot4cost_detour": "CRT4C-Detour",
     "currot_guarded": "CRT-Guarded", "currot4cost_guarded": "CRT4C-Guarded",
     "uniform": "Uniform", "fixed": "Fixed",

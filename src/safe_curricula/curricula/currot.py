@@ -13,7 +13,7 @@ from typing import Any
 
 from safe_curricula.config_util import check
 from safe_curricula.curricula.particles import ParticleConfig, Phase, Preset, SignalRules, register_particle_presets
-from safe_curricula.curricula.particles.presets import DETOUR, GUARDS, SLACK, STALL_GATE
+from safe_curricula.curricula.particles.presets import DETOUR, GUARDS, MEAN_GUARDS, SLACK, STALL_GATE
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -56,27 +56,37 @@ CURROT_DEFAULTS: dict[str, dict[str, Any]] = {
 
 #: CURROT and CURROT4Cost never froze on Safety-Maze, so they stay exact (revision 0) and get the
 #: family's exploration (``DETOUR``, ``SLACK``) and the guards against stopping short (``GUARDS``) as
-#: opt-in presets; NaiveSafeCURROT froze like SCG and gets the exploration by default (revision 1;
-#: ``naive_safe_currot_exact`` is the form before, ``naive_safe_currot_guarded`` adds the guards).
+#: opt-in presets. NaiveSafeCURROT froze like SCG and took the exploration by default (revision 1,
+#: now ``naive_safe_currot_detour``); its penalised returns R - C are where heavy tails hit hardest
+#: (down to -977 on Safety-Goal), so revision 2 adds the guards as SCG revision 3 does (the
+#: compression feeding only the GP hyper-parameter steps). The opt-in ``currot_guarded`` and
+#: ``currot4cost_guarded`` took the same form in their revision 1 (revision 0 compressed the GP
+#: targets, which loosens the constraint: ``gp_robust_mode=targets`` still runs it).
+NAIVE = {**DETOUR, "cost_penalty": 1.0}
 CURROT_PRESETS: dict[str, Preset] = {
     "currot": Preset("CURROT: particles interpolated toward the target under a return constraint"),
     "currot_detour": Preset("CURROT with the revised SCG's detours and frontier slack", DETOUR, scaled_slack=SLACK),
-    "currot_guarded": Preset("CURROT plus the guards against stopping short (robust GP targets, a retreat when no "
-                             "particle may move)", GUARDS),
-    "naive_safe_currot": Preset("NaiveSafeCURROT: CURROT on the penalised return R - C, with SCG's detours and slack",
-                                {**DETOUR, "cost_penalty": 1.0}, revision=1, scaled_slack=SLACK),
+    "currot_guarded": Preset("CURROT plus the guards against stopping short (GP hyper-parameters robust to extreme "
+                             "episodes, a retreat when no particle may move)", MEAN_GUARDS, revision=1),
+    "naive_safe_currot": Preset("NaiveSafeCURROT: CURROT on the penalised return R - C, with SCG's detours and slack, "
+                                "a GP fit robust to extreme episodes and a retreat when no particle may move",
+                                {**NAIVE, **MEAN_GUARDS}, revision=2, scaled_slack=SLACK,
+                                former={0: "naive_safe_currot_exact", 1: "naive_safe_currot_detour"}),
+    "naive_safe_currot_detour": Preset("NaiveSafeCURROT revision 1: SCG's detours and slack, no guards", NAIVE,
+                                       scaled_slack=SLACK),
     "naive_safe_currot_gated": Preset("NaiveSafeCURROT candidate: SCG revision 2's exploration (detours, the slack only "
-                                      "while stalled)", {**DETOUR, **STALL_GATE, "cost_penalty": 1.0}, scaled_slack=SLACK),
-    "naive_safe_currot_guarded": Preset("NaiveSafeCURROT candidate: revision 1 plus the guards (robust GP targets, a "
-                                        "retreat when no particle may move)", {**DETOUR, **GUARDS, "cost_penalty": 1.0},
-                                        scaled_slack=SLACK),
+                                      "while stalled)", {**NAIVE, **STALL_GATE}, scaled_slack=SLACK),
+    "naive_safe_currot_guarded": Preset("NaiveSafeCURROT candidate: revision 1 plus the guards with compressed GP "
+                                        "targets (which loosen the constraint), a retreat when no particle may move",
+                                        {**NAIVE, **GUARDS}, scaled_slack=SLACK),
     "naive_safe_currot_exact": Preset("NaiveSafeCURROT without exploration (naive_safe_currot before revision 1)",
                                       {"cost_penalty": 1.0}),
     "currot4cost": Preset("CURROT4Cost: CURROT constrained by the cost only", {"constrain": "cost"}),
     "currot4cost_detour": Preset("CURROT4Cost with the revised SCG's detours and frontier slack",
                                  {**DETOUR, "constrain": "cost"}, scaled_slack=SLACK),
-    "currot4cost_guarded": Preset("CURROT4Cost plus the guards against stopping short (robust GP targets, a retreat "
-                                  "when no particle may move)", {**GUARDS, "constrain": "cost"}),
+    "currot4cost_guarded": Preset("CURROT4Cost plus the guards against stopping short (GP hyper-parameters robust to "
+                                  "extreme episodes, a retreat when no particle may move)",
+                                  {**MEAN_GUARDS, "constrain": "cost"}, revision=1),
 }
 
 

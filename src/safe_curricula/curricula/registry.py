@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
 from safe_curricula.curricula.base import Curriculum, CurriculumTask
@@ -13,12 +13,14 @@ Builder = Callable[[CurriculumTask, int, Mapping[str, Any]], Curriculum]
 
 @dataclass(frozen=True)
 class CurriculumEntry:
-    """A registered method. ``revision`` counts changes of its default behaviour (it enters run hashes)."""
+    """A registered method. ``revision`` counts changes of its default behaviour (it enters run hashes);
+    ``former`` names, per earlier revision, the preset that still runs it bit for bit."""
 
     name: str
     summary: str
     build: Builder
     revision: int = 0
+    former: Mapping[int, str] = field(default_factory=dict)
 
 
 _REGISTRY: dict[str, CurriculumEntry] = {}
@@ -26,12 +28,12 @@ _REGISTRY: dict[str, CurriculumEntry] = {}
 #: readers of runs (the report's labels) need only this, and importing the methods costs seconds
 #: (JAX, POT, scikit-learn). The modules register the same numbers; a test keeps the two equal.
 BUILTIN_REVISIONS: dict[str, int] = {
-    "alp_gmm": 0, "currot": 0, "currot4cost": 0, "currot4cost_detour": 0, "currot4cost_guarded": 0,
-    "currot_detour": 0, "currot_guarded": 0, "default": 0,
-    "fixed": 0, "goal_gan": 0, "naive_safe_currot": 1, "naive_safe_currot_exact": 0, "naive_safe_currot_gated": 0,
-    "naive_safe_currot_guarded": 0, "plr": 0, "scg": 2, "scg_axes": 0, "scg_detour": 0, "scg_exact": 0,
-    "scg_gated": 0, "scg_guarded": 0, "scg_guarded_mean": 0,
-    "scg_noann": 2, "scg_nopp": 2, "scg_noppps": 2, "scg_nops": 2,
+    "alp_gmm": 0, "currot": 0, "currot4cost": 0, "currot4cost_detour": 0, "currot4cost_guarded": 1,
+    "currot_detour": 0, "currot_guarded": 1, "default": 0, "fixed": 0, "goal_gan": 0,
+    "naive_safe_currot": 2, "naive_safe_currot_detour": 0, "naive_safe_currot_exact": 0,
+    "naive_safe_currot_gated": 0, "naive_safe_currot_guarded": 0, "plr": 0,
+    "scg": 3, "scg_axes": 0, "scg_detour": 0, "scg_exact": 0, "scg_gated": 0, "scg_guarded": 0, "scg_guarded_mean": 0,
+    "scg_noann": 3, "scg_nopp": 3, "scg_noppps": 3, "scg_nops": 3,
     "scg_reference": 0, "scg_slack": 0, "scg_ucb": 0, "spdl": 0, "uniform": 0,
 }
 #: installed packages name modules here whose import registers their curricula (``register_curriculum``)
@@ -39,17 +41,20 @@ ENTRY_POINT_GROUP = "safe_curricula.curricula"
 _plugins_loaded = False
 
 
-def register_curriculum(name: str, summary: str, revision: int = 0) -> Callable[[Builder], Builder]:
+def register_curriculum(
+    name: str, summary: str, revision: int = 0, former: Mapping[int, str] | None = None
+) -> Callable[[Builder], Builder]:
     """Decorator: register ``build(task, seed, params) -> Curriculum`` under ``name``.
 
     Bump ``revision`` whenever the method's default behaviour changes, so that its new runs do not
-    share a config hash (and a run directory) with runs of the old behaviour.
+    share a config hash (and a run directory) with runs of the old behaviour; ``former`` maps the
+    earlier revisions to the presets that reproduce them (a refused old run names its preset).
     """
 
     def decorator(build: Builder) -> Builder:
         if name in _REGISTRY:
             raise RuntimeError(f"curriculum '{name}' registered twice")
-        _REGISTRY[name] = CurriculumEntry(name, summary, build, revision)
+        _REGISTRY[name] = CurriculumEntry(name, summary, build, revision, dict(former or {}))
         return build
 
     return decorator
@@ -75,6 +80,13 @@ def curriculum_revision(name: str) -> int:
     _load_builtin()
     entry = _REGISTRY.get(name)
     return entry.revision if entry else 0
+
+
+def former_revision_preset(name: str, revision: int) -> str | None:
+    """The preset that reproduces revision ``revision`` of ``name`` bit for bit, if one does."""
+    _load_builtin()
+    entry = _REGISTRY.get(name)
+    return entry.former.get(revision) if entry else None
 
 
 def make_curriculum(

@@ -63,20 +63,26 @@ SCG_DEFAULTS: dict[str, dict[str, Any]] = {
     "push": {"num_particles": 100, "episodes_per_update": 40, "eps": 0.25, "delta_c": 1.0, "alpha": 0.75},
 }
 
-#: The revised default (revision 2) explores past the GP frontier along detours: each particle
-#: also tries its OT step restricted to every subset of the context coordinates (the best one ends
-#: closest to its target partner); and while the particles have stalled (their mean squared
-#: distance to the target box fell by less than 5 % in 10 updates) a blocked particle may step 0.5
-#: context units (at the maze's budget; scaled with sqrt(2 eps) elsewhere) past its estimated
-#: frontier. On 10 maze seeds the exact solve froze in 5, revision 1 (the slack every update) in 1,
-#: the detours alone in 1 of 7, the gated slack in none; see docs/results/maze/README.md ("The SCG
-#: freeze"). ``DETOUR``, ``SLACK`` and ``STALL_GATE`` live in :mod:`.particles.presets`.
+#: Revision 2 explores past the GP frontier along detours: each particle also tries its OT step
+#: restricted to every subset of the context coordinates (the best one ends closest to its target
+#: partner); and while the particles have stalled (their mean squared distance to the target box
+#: fell by less than 5 % in 10 updates) a blocked particle may step 0.5 context units (at the maze's
+#: budget; scaled with sqrt(2 eps) elsewhere) past its estimated frontier. On 10 maze seeds the exact
+#: solve froze in 5, revision 1 (the slack every update) in 1, the detours alone in 1 of 7, the gated
+#: slack in none; see docs/results/maze/README.md ("The SCG freeze"). ``DETOUR``, ``SLACK`` and
+#: ``STALL_GATE`` live in :mod:`.particles.presets`.
 GATED = {**DETOUR, **STALL_GATE}
+#: The default (revision 3) adds the guards against stopping short, with the compression feeding
+#: only the GP hyper-parameter steps, and the 100-point GP fits (``MEAN_GUARDS``, ``FAST_FIT``);
+#: the evidence is in docs/results/scg_r3/README.md. The ablations take the same mechanisms, so
+#: that each differs from ``scg`` in its one switch.
+REVISION_3 = {**GATED, **MEAN_GUARDS, **FAST_FIT}
 
 SCG_PRESETS: dict[str, Preset] = {
     "scg": Preset("SCG: safety- then performance-prioritising particle curriculum under return and cost "
-                  "constraints, exploring along detours, and past the estimated frontier while stalled", GATED,
-                  revision=2, scaled_slack=SLACK),
+                  "constraints, exploring along detours and past the estimated frontier while stalled, with GP "
+                  "fits robust to extreme episodes and a retreat when no particle may move", REVISION_3,
+                  revision=3, scaled_slack=SLACK, former={0: "scg_exact", 2: "scg_gated"}),
     "scg_exact": Preset("SCG, exact solve of the stated interpolation problem, no exploration (scg before revision 1)"),
     "scg_reference": Preset(
         "SCG as the reference code computes it: capped NLP solve at the pre-reset positions, defects D1/D2/D4/D5",
@@ -87,24 +93,25 @@ SCG_PRESETS: dict[str, Preset] = {
     "scg_detour": Preset("SCG candidate: coordinate-restricted paths plus 0.5 frontier slack (scg revision 1 on the maze)",
                          {**DETOUR, "frontier_slack": SLACK}),
     "scg_axes": Preset("SCG candidate: coordinate-restricted paths only, never past the estimated frontier", DETOUR),
-    "scg_gated": Preset("SCG candidate: coordinate-restricted paths, plus the frontier slack only while the "
-                        "particles have stalled (under 5 % progress to the target in 10 updates; = scg revision 2)",
+    "scg_gated": Preset("SCG revision 2: coordinate-restricted paths, plus the frontier slack only while the "
+                        "particles have stalled (under 5 % progress to the target in 10 updates)",
                         GATED, scaled_slack=SLACK),
-    "scg_guarded": Preset("SCG candidate: revision 2 plus the guards against stopping short (GP targets compressed "
-                          "beyond 0.25 from their threshold, a retreat after 10 updates without a movable particle) "
-                          "and GP hyper-parameter steps on 100 points",
+    "scg_guarded": Preset("SCG candidate: revision 2 plus the guards against stopping short with compressed GP "
+                          "targets (the estimate is the mean of the compressed signal, which loosens the cost "
+                          "constraint), a retreat after 10 updates without a movable particle, GP fits on 100 points",
                           {**GATED, **GUARDS, **FAST_FIT}, scaled_slack=SLACK),
-    "scg_guarded_mean": Preset("SCG candidate: scg_guarded with the compression feeding only the GP hyper-parameter "
-                               "steps, so that every estimate stays a mean of the raw signal",
-                               {**GATED, **MEAN_GUARDS, **FAST_FIT}, scaled_slack=SLACK),
+    "scg_guarded_mean": Preset("SCG revision 3 under its evidence study's name: scg_guarded with the compression "
+                               "feeding only the GP hyper-parameter steps, so that every estimate stays a mean of "
+                               "the raw signal", REVISION_3, scaled_slack=SLACK),
     "scg_ucb": Preset("SCG candidate: optimistic return constraint, GP mean + 1 std >= delta", {"return_optimism": 1.0}),
-    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**GATED, "alpha": 1.0}, 2, SLACK),
+    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**REVISION_3, "alpha": 1.0}, 3, SLACK),
     "scg_nopp": Preset("SCG-NoPP: SCG without the performance-prioritising phase",
-                       {**GATED, "prioritise_performance": False, "alpha": 1.0}, 2, SLACK),
+                       {**REVISION_3, "prioritise_performance": False, "alpha": 1.0}, 3, SLACK),
     "scg_nops": Preset("SCG-NoPS: SCG without the safety-prioritising phase",
-                       {**GATED, "prioritise_safety": False, "alpha": 1.0}, 2, SLACK),
+                       {**REVISION_3, "prioritise_safety": False, "alpha": 1.0}, 3, SLACK),
     "scg_noppps": Preset("SCG-NoPPPS: SCG without either prioritising phase",
-                         {**GATED, "prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0}, 2, SLACK),
+                         {**REVISION_3, "prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0},
+                         3, SLACK),
 }
 
 

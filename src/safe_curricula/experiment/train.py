@@ -19,7 +19,7 @@ import numpy as np
 from tqdm import tqdm
 
 from safe_curricula.curricula import make_curriculum
-from safe_curricula.curricula.registry import curriculum_revision
+from safe_curricula.curricula.registry import curriculum_revision, former_revision_preset
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import CheckpointError, ConfigError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
@@ -473,11 +473,13 @@ def check_curriculum_revision(cfg: RunConfig) -> None:
     """A run made with an older behaviour of its curriculum must not continue with the new one."""
     current = curriculum_revision(cfg.curriculum)
     if cfg.curriculum_revision != current:
+        preset = former_revision_preset(cfg.curriculum, cfg.curriculum_revision)
+        remedy = (f"'{preset}' reproduces revision {cfg.curriculum_revision}" if preset
+                  else "no preset reproduces that revision")
         raise ConfigError(
             f"the run was made with curriculum '{cfg.curriculum}' revision {cfg.curriculum_revision}, but this "
             f"package's '{cfg.curriculum}' is revision {current}: its default behaviour has changed, so the run "
-            f"cannot be continued or re-run with it (start a new run; '{cfg.curriculum}_exact' reproduces "
-            "revision 0 where such a preset exists)")
+            f"cannot be continued or re-run with it (start a new run; {remedy})")
 
 
 def _scalars(diagnostics: dict[str, Any]) -> dict[str, float]:

@@ -25,21 +25,24 @@ from safe_curricula.curricula.registry import register_curriculum
 #: (NaiveSafeCURROT revision 1, SCG revision 1) or only while the particles have stalled
 #: (``STALL_GATE``: SCG revision 2).
 DETOUR, SLACK, STALL_GATE = {"path_candidates": "axes"}, 0.5, {"slack_stall_window": 10}
-#: The guards against stopping short (:mod:`.signals`, :mod:`.resets`; issue 25 causes 1 and 2),
-#: candidates beside the defaults until their evidence runs: GP targets compressed beyond about 0.25
-#: signal units from their threshold (of 0.1, 0.25 and 1 the best on the scripted maze's seeds 1-3;
-#: over seeds 1-5 it ends closer to the target than r2 in 3, but in seed 5 farther and at 3x the
-#: cost), and a retreat after 10 stuck updates in a row (it never fires on the scripted maze).
+#: The guards against stopping short (:mod:`.signals`, :mod:`.resets`; issue 25 causes 1 and 2): GP
+#: signals compressed beyond about 0.25 signal units from their threshold (of 0.1, 0.25 and 1 the
+#: best on the scripted maze's seeds 1-3), and a retreat after 10 stuck updates in a row. ``GUARDS``
+#: fits the GPs on the compressed signal (the first candidates, ``scg_guarded`` and
+#: ``naive_safe_currot_guarded``, kept as the record).
 GUARDS = {"gp_robust_scale": 0.25, "stuck_patience": 10}
 #: The same guards with the compression feeding only the GP hyper-parameter steps, so that the
 #: estimates stay means of the raw signals (:mod:`.signals`): compressed targets turned out to make
-#: the mean-cost constraint tolerate a share of expensive episodes the raw mean does not.
+#: the mean-cost constraint tolerate a share of expensive episodes the raw mean does not. On by
+#: default in SCG (revision 3) and NaiveSafeCURROT (revision 2); opt-in presets for CURROT and
+#: CURROT4Cost. The evidence: docs/results/scg_r3/README.md.
 MEAN_GUARDS = {**GUARDS, "gp_robust_mode": "hyperparameters"}
-#: The teacher's speed candidate (issue 25 item 3): GP hyper-parameter steps on 100 of the up to
-#: 400 training points (the posterior still conditions on all). Each step is O(n^3), so this takes
-#: the steady-state Safety-Maze update (200 particles) from about 150 ms to about 45 ms of CPU
-#: (benchmarks/bench_curricula_update.py, on a loaded core); it changes the fitted parameters, so
-#: it runs in the evidence study with the guards rather than as a silent speed-up.
+#: The teacher's speed setting (issue 25 item 3), part of SCG revision 3: GP hyper-parameter steps
+#: on 100 of the up to 400 training points (the posterior still conditions on all). Each step is
+#: O(n^3); with it the steady-state Safety-Maze update (200 particles) takes 27-30 ms of CPU under
+#: revision 3 against 77-124 ms under revision 2 (benchmarks/bench_curricula_update.py, quiet
+#: machine). It changes the fitted parameters, so it ran in revision 3's evidence study rather than
+#: as a silent speed-up.
 FAST_FIT = {"gp_fit_points": 100}
 
 #: the step budget at which a preset's ``scaled_slack`` is given (Safety-Maze's eps).
@@ -55,12 +58,14 @@ class Preset:
     slack in context units at eps = 1.25 (Safety-Maze) and scales with the RMS step bound
     ``sqrt(2 eps)``, so one preset suits context spaces of any size (0.5 on the maze is 0.32 on
     Safety-Goal, 0.22 on Safety-Push). An explicit ``frontier_slack`` of the user wins.
+    ``former`` names the presets that reproduce earlier revisions (see ``register_curriculum``).
     """
 
     summary: str
     settings: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     revision: int = 0
     scaled_slack: float = 0.0
+    former: Mapping[int, str] = dataclasses.field(default_factory=dict)
 
 
 def register_particle_presets(
@@ -74,7 +79,7 @@ def register_particle_presets(
     ``params`` (so users may override any field, including a preset's switches).
     """
     for name, preset in presets.items():
-        register_curriculum(name, preset.summary, preset.revision)(_preset_builder(config_cls, defaults, preset))
+        register_curriculum(name, preset.summary, preset.revision, preset.former)(_preset_builder(config_cls, defaults, preset))
 
 
 def _preset_builder(
