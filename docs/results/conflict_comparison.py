@@ -1,7 +1,10 @@
 """Does SCG's CV-regret advantage over CURROT come from the safety/performance conflict?
 
 Usage: python docs/results/conflict_comparison.py docs/results/goal/runs docs/results/goal_noconflict/runs
-       [--methods SCG,CRT] [--seeds 1,2,3]
+       [--methods SCG,CRT] [--seeds 1,2,3] [--merge "SCG r2=SCG"]
+
+(The committed studies ran SCG revision 2, labelled "SCG r2" since revision 3 became the default;
+the merge reports them as "SCG".)
 
 The NoConflict layouts move the hazards off the short route, so a curriculum that follows the
 return (CURROT) no longer trains on hazardous routes. If SCG's lower regret comes from the

@@ -15,7 +15,12 @@ count. Per seed: final success / target cost (stochastic policy on the target co
 - ``unmovable N``: N >= 50 consecutive iterations whose last teacher update had no movable
   particle while some particle was outside the target box (the metrics log one update per
   iteration, the last, so this is read at iteration resolution);
-- ``outside k/n``: k of the n particles outside the target box at the end.
+- ``outside k/n``: the particles did not all end in the target box: some were outside it at every
+  one of the last ``END`` = 10 snapshots, k of the n at the last. "At the end" reads this window,
+  not the last iteration alone: once the particles have arrived, the share in the box flickers
+  between 0.995 and 1 in nearly every run of every method (a particle leaves the box by at most
+  0.04 context units and is back within an update or two), which is not stopping short. The runs
+  with a particle outside at the last snapshot are listed below the tables all the same.
 
 ``--baseline`` adds the runs of another directory under ``--baseline-label`` (DEFAULT with the same
 learner, from the learner ablation) to the summary, for the criterion "below DEFAULT's".
@@ -34,6 +39,7 @@ from safe_curricula.analysis.progress import run_progress
 from safe_curricula.envs.registry import curriculum_task
 
 EARLY = 100
+END = 10
 UNMOVABLE_RUN = 50
 SOLVED_SUCCESS = 0.95
 
@@ -47,6 +53,7 @@ class Outcome:
     regret: float
     early_regret: float
     stops: tuple[str, ...]
+    outside_last: int
 
     @property
     def solved(self) -> bool:
@@ -74,22 +81,32 @@ def longest_unmovable(run: Run) -> int:
     return longest
 
 
-def stops_of(run: Run) -> tuple[str, ...]:
+def stops_of(run: Run) -> tuple[tuple[str, ...], int]:
+    """The ways the run stopped short, and how many particles were outside the box at its last snapshot."""
     task = curriculum_task(run.env)
     progress = run_progress(run.path, task.target)
     if progress is None:
-        return ()
+        return (), 0
     stops = []
     if progress.froze():
         stops.append("froze")
     unmovable = longest_unmovable(run)
     if unmovable >= UNMOVABLE_RUN:
         stops.append(f"unmovable {unmovable}")
-    particles = run.snapshots[max(run.snapshots)].arrays()["curriculum_particles"]
-    outside = int(np.sum(~task.target.contains(particles)))
-    if outside:
-        stops.append(f"outside {outside}/{len(particles)}")
-    return tuple(stops)
+    outside = outside_counts(run, task)
+    if outside.min() > 0:
+        stops.append(f"outside {outside[-1]}/{run_particles(run, max(run.snapshots)).shape[0]}")
+    return tuple(stops), int(outside[-1])
+
+
+def run_particles(run: Run, iteration: int) -> np.ndarray:
+    return run.snapshots[iteration].arrays()["curriculum_particles"]
+
+
+def outside_counts(run: Run, task) -> np.ndarray:
+    """How many particles were outside the target box at each of the last ``END`` snapshots."""
+    last = sorted(run.snapshots)[-END:]
+    return np.array([int(np.sum(~task.target.contains(run_particles(run, it)))) for it in last])
 
 
 def outcomes(root: Path, env: str, label: str | None = None) -> list[Outcome]:
@@ -101,7 +118,7 @@ def outcomes(root: Path, env: str, label: str | None = None) -> list[Outcome]:
             continue
         final = run.summary["final_eval"]["stochastic"]
         found.append(Outcome(method_of(run), run.seed, final["success"], final["cost"], run.summary["cv_regret"],
-                             float(run.metrics["cv_regret"].iloc[min(EARLY, len(run.metrics)) - 1]), stops_of(run)))
+                             float(run.metrics["cv_regret"].iloc[min(EARLY, len(run.metrics)) - 1]), *stops_of(run)))
     return found
 
 
@@ -144,6 +161,9 @@ def main() -> None:
     print(per_seed_table(found + baseline))
     print()
     print(summary_table(found + baseline))
+    last = [f"{o.method} seed {o.seed} ({o.outside_last})" for o in found if o.outside_last]
+    print(f"\nA particle outside the box at the last snapshot (counted as stopped short only if so over the "
+          f"last {END} snapshots): {', '.join(last) or 'none'}")
 
 
 if __name__ == "__main__":
