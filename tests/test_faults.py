@@ -180,8 +180,8 @@ def test_a_nan_in_the_learner_stops_the_run_at_once(poison, quantity, tmp_path, 
 def test_a_nan_in_the_curriculum_gp_stops_the_run(tmp_path, monkeypatch, capsys):
     fit = ExactGP.fit
 
-    def degenerate_fit(self, inputs, targets):
-        fit(self, inputs, targets)
+    def degenerate_fit(self, inputs, targets, **options):  # options: fit_targets (scg revision 3)
+        fit(self, inputs, targets, **options)
         self.raw = np.full_like(self.raw, np.nan)
 
     monkeypatch.setattr(ExactGP, "fit", degenerate_fit)
