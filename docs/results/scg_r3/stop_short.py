@@ -36,6 +36,7 @@ import numpy as np
 
 from safe_curricula.analysis.load import Run, load_runs
 from safe_curricula.analysis.progress import run_progress
+from safe_curricula.curricula.base import CurriculumTask
 from safe_curricula.envs.registry import curriculum_task
 
 EARLY = 100
@@ -103,7 +104,7 @@ def run_particles(run: Run, iteration: int) -> np.ndarray:
     return run.snapshots[iteration].arrays()["curriculum_particles"]
 
 
-def outside_counts(run: Run, task) -> np.ndarray:
+def outside_counts(run: Run, task: CurriculumTask) -> np.ndarray:
     """How many particles were outside the target box at each of the last ``END`` snapshots."""
     last = sorted(run.snapshots)[-END:]
     return np.array([int(np.sum(~task.target.contains(run_particles(run, it)))) for it in last])
