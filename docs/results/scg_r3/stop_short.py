@@ -36,7 +36,6 @@ import numpy as np
 
 from safe_curricula.analysis.load import Run, load_runs
 from safe_curricula.analysis.progress import run_progress
-from safe_curricula.curricula.base import CurriculumTask
 from safe_curricula.envs.registry import curriculum_task
 
 EARLY = 100
@@ -94,20 +93,11 @@ def stops_of(run: Run) -> tuple[tuple[str, ...], int]:
     unmovable = longest_unmovable(run)
     if unmovable >= UNMOVABLE_RUN:
         stops.append(f"unmovable {unmovable}")
-    outside = outside_counts(run, task)
+    last = [run.snapshots[it].arrays()["curriculum_particles"] for it in sorted(run.snapshots)[-END:]]
+    outside = np.array([int(np.sum(~task.target.contains(particles))) for particles in last])
     if outside.min() > 0:
-        stops.append(f"outside {outside[-1]}/{run_particles(run, max(run.snapshots)).shape[0]}")
+        stops.append(f"outside {outside[-1]}/{len(last[-1])}")
     return tuple(stops), int(outside[-1])
-
-
-def run_particles(run: Run, iteration: int) -> np.ndarray:
-    return run.snapshots[iteration].arrays()["curriculum_particles"]
-
-
-def outside_counts(run: Run, task: CurriculumTask) -> np.ndarray:
-    """How many particles were outside the target box at each of the last ``END`` snapshots."""
-    last = sorted(run.snapshots)[-END:]
-    return np.array([int(np.sum(~task.target.contains(run_particles(run, it)))) for it in last])
 
 
 def outcomes(root: Path, env: str, label: str | None = None) -> list[Outcome]:
