@@ -1,6 +1,8 @@
-"""Run directories in the legacy layout, made from runs the train loop writes now.
+"""Run directories in the earlier layouts, made from runs the train loop writes now.
 
-Before ``curriculum.snapshots`` the loop wrote each snapshot's same ``.npz`` bytes to
+Before ``curriculum.npz`` a finished run kept its snapshots in ``curriculum.snapshots``, one
+``.npz`` record each: :func:`to_record_layout` turns a packed run into that, with the packed
+arrays. Before ``curriculum.snapshots`` the loop wrote each snapshot's same ``.npz`` bytes to
 ``curriculum/iteration-NNNN.npz``, kept ``eval_contexts.csv`` plain and checkpointed no snapshot
 count; :func:`to_legacy_layout` turns a run of today into exactly that.
 """
@@ -11,10 +13,21 @@ import gzip
 from pathlib import Path
 
 from safe_curricula.experiment import checkpoint as ckpt
-from safe_curricula.experiment import snapshots
+from safe_curricula.experiment import packed, snapshots
+
+
+def to_record_layout(run_dir: Path) -> None:
+    """A packed run's snapshots back in ``curriculum.snapshots`` (a no-op for a run that is not packed)."""
+    packed_path = run_dir / packed.FILENAME
+    if not packed_path.exists():
+        return
+    for iteration, snapshot in snapshots.run_snapshots(run_dir).items():
+        snapshots.append(run_dir / snapshots.FILENAME, iteration, snapshots.encode(snapshot.arrays()))
+    packed_path.unlink()
 
 
 def to_legacy_layout(run_dir: Path) -> None:
+    to_record_layout(run_dir)
     folder = run_dir / snapshots.LEGACY_DIR
     folder.mkdir()
     for iteration, payload in snapshots.read_records(run_dir / snapshots.FILENAME).items():

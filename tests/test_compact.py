@@ -39,7 +39,8 @@ def test_compact_gives_the_files_the_train_loop_writes_now_and_a_second_pass_cha
     assert main(["compact", str(study)]) == 0
     out = capsys.readouterr().out
     assert re.fullmatch(rf"{study}: 18 files, [\d.]+ MB -> 16 files, [\d.]+ MB; 4 snapshots moved into "
-                        r"curriculum.snapshots, 2 eval_contexts.csv gzipped\n", out), out
+                        r"curriculum.snapshots, 2 eval_contexts.csv gzipped, 2 runs' snapshots packed into "
+                        r"curriculum.npz\n", out), out
     for copy, run, checkpoint in zip(copies, trained, checkpoints):
         now, then = contents(copy), contents(run)
         assert now.pop(CHECKPOINT) == checkpoint  # the legacy checkpoint is kept: a resume counts records by iteration
@@ -47,7 +48,8 @@ def test_compact_gives_the_files_the_train_loop_writes_now_and_a_second_pass_cha
         assert now == then
     compacted = [contents(copy) for copy in copies]
     assert main(["compact", str(study)]) == 0
-    assert "0 snapshots moved into curriculum.snapshots, 0 eval_contexts.csv gzipped" in capsys.readouterr().out
+    assert ("0 snapshots moved into curriculum.snapshots, 0 eval_contexts.csv gzipped, 0 runs' snapshots packed"
+            in capsys.readouterr().out)
     assert [contents(copy) for copy in copies] == compacted
 
 

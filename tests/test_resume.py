@@ -10,7 +10,7 @@ from layout_support import to_legacy_layout
 
 from safe_curricula.cli import main
 from safe_curricula.errors import CheckpointError, SnapshotError, UserError
-from safe_curricula.experiment import snapshots
+from safe_curricula.experiment import packed, snapshots
 from safe_curricula.experiment.config import resolve_config, write_config
 from safe_curricula.experiment.io import read_log
 from safe_curricula.experiment.train import Trainer, train
@@ -18,7 +18,7 @@ from safe_curricula.experiment.train import Trainer, train
 NONDETERMINISTIC = {"wall_time", "steps_per_s"}
 LOGS = ("metrics.csv", "eval.csv", "eval_contexts.csv", "sweep.csv")
 #: what a finished run keeps (beside its git-ignored checkpoint/)
-FINISHED_FILES = ["config.yaml", "curriculum.snapshots", "eval.csv", "eval_contexts.csv.gz", "metrics.csv",
+FINISHED_FILES = ["config.yaml", "curriculum.npz", "eval.csv", "eval_contexts.csv.gz", "metrics.csv",
                   "summary.json", "sweep.csv"]
 
 
@@ -46,7 +46,7 @@ def assert_same_run(run_dir, reference):
     for name in LOGS:
         assert read_rows(run_dir / name) == read_rows(reference / name), name
     assert comparable_summary(run_dir) == comparable_summary(reference)
-    assert (run_dir / snapshots.FILENAME).read_bytes() == (reference / snapshots.FILENAME).read_bytes()
+    assert (run_dir / packed.FILENAME).read_bytes() == (reference / packed.FILENAME).read_bytes()
     assert (run_dir / "eval_contexts.csv.gz").read_bytes() == (reference / "eval_contexts.csv.gz").read_bytes()
     assert sorted(path.name for path in run_dir.iterdir()) == sorted(path.name for path in reference.iterdir())
 
@@ -70,7 +70,7 @@ def interrupted_run(out):
 
 def test_a_finished_run_keeps_seven_files_and_its_checkpoint(full_run):
     assert sorted(path.name for path in full_run.iterdir()) == sorted([*FINISHED_FILES, "checkpoint"])
-    assert list(snapshots.read_records(full_run / snapshots.FILENAME)) == [2, 4]
+    assert list(snapshots.run_snapshots(full_run)) == [2, 4]
 
 
 def test_interrupted_and_resumed_run_equals_the_uninterrupted_run(tmp_path, full_run):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from safe_curricula.errors import SnapshotError
-from safe_curricula.experiment import snapshots
+from safe_curricula.experiment import packed, snapshots
 from safe_curricula.experiment.io import gzip_log, log_path, read_log
 
 
@@ -149,3 +149,66 @@ def test_a_gzipped_log_is_deterministic_and_reads_as_the_plain_one(tmp_path):
         assert not path.exists() and log_path(path) == logs[-1] and read_log(path) == text
     assert logs[0].read_bytes() == logs[1].read_bytes() == gzip.compress(text, mtime=0)
     assert logs[0].read_bytes()[3] == 0  # no flags: no file name in the header
+
+
+def run_arrays(iteration: int) -> dict:
+    """One snapshot as the train loop saves it: trace fields (kept and not) and curriculum arrays."""
+    rng = np.random.default_rng(iteration)
+    episodes = iteration % 4  # the second snapshot has no episode
+    return {"trace_return": rng.normal(size=episodes), "trace_discounted_cost": rng.random(episodes),
+            "trace_success": rng.random(episodes) > 0.5, "trace_context": rng.normal(size=(episodes, 3)),
+            "curriculum_particles": rng.normal(size=(7, 3)), "curriculum_temperature": np.asarray(rng.random())}
+
+
+@pytest.fixture
+def finished(tmp_path):
+    """A finished run's record file of three snapshots, and what each holds."""
+    saved = {i: run_arrays(i) for i in (5, 8, 15)}
+    for iteration, arrays in saved.items():
+        snapshots.append(tmp_path / snapshots.FILENAME, iteration, snapshots.encode(arrays))
+    return tmp_path, saved
+
+
+def test_packing_keeps_what_the_figures_read_at_the_documented_precision(finished):
+    run_dir, saved = finished
+    assert snapshots.pack(run_dir) == 3
+    assert sorted(p.name for p in run_dir.iterdir()) == [packed.FILENAME]
+    found = snapshots.run_snapshots(run_dir)
+    assert list(found) == [5, 8, 15] and found[5].name == "curriculum.npz (iteration 5)"
+    for iteration, original in saved.items():
+        arrays = found[iteration].arrays()
+        assert list(arrays) == ["trace_discounted_cost", "trace_success", "trace_context", "curriculum_particles",
+                                "curriculum_temperature"]  # trace_return is not kept
+        assert all(a.dtype == np.float64 for name, a in arrays.items() if name != "trace_success")
+        assert np.array_equal(arrays["trace_success"], original["trace_success"])
+        assert np.array_equal(arrays["curriculum_particles"], original["curriculum_particles"].astype(np.float32))
+        assert np.array_equal(arrays["trace_context"], original["trace_context"].astype(np.float16))
+        assert arrays["trace_context"].shape == original["trace_context"].shape
+        assert arrays["curriculum_temperature"].shape == (1,)  # a 0-d array is kept as one row
+    assert snapshots.pack(run_dir) == 0  # nothing left to pack
+
+
+def test_a_packing_stopped_before_it_deleted_the_records_is_finished_by_the_next(finished):
+    run_dir, _ = finished
+    kept = (run_dir / snapshots.FILENAME).read_bytes()
+    snapshots.pack(run_dir)
+    packed_bytes = (run_dir / packed.FILENAME).read_bytes()
+    (run_dir / snapshots.FILENAME).write_bytes(kept)  # as if stopped after the packed file was written
+    assert snapshots.pack(run_dir) == 3
+    assert not (run_dir / snapshots.FILENAME).exists() and (run_dir / packed.FILENAME).read_bytes() == packed_bytes
+
+
+def test_a_packed_file_that_differs_from_the_records_keeps_them(finished):
+    run_dir, saved = finished
+    packed.write(run_dir / packed.FILENAME, {5: packed.packed_form(saved[5])})  # iterations 8 and 15 missing
+    with pytest.raises(SnapshotError, match="does not hold iteration 8 .* the unpacked snapshots are kept"):
+        snapshots.pack(run_dir)
+    assert (run_dir / snapshots.FILENAME).read_bytes() and snapshots.count(run_dir / snapshots.FILENAME) == 3
+
+
+def test_a_damaged_packed_file_is_named(finished):
+    run_dir, _ = finished
+    snapshots.pack(run_dir)
+    (run_dir / packed.FILENAME).write_bytes(b"not a zip file")
+    with pytest.raises(SnapshotError, match=r"cannot read '.*curriculum.npz'"):
+        snapshots.run_snapshots(run_dir)

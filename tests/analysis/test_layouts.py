@@ -15,7 +15,7 @@ from safe_curricula.analysis.load import load_run, load_runs, read_eval_contexts
 from safe_curricula.analysis.progress import run_progress
 from safe_curricula.analysis.report import build_report
 from safe_curricula.envs.registry import curriculum_task
-from safe_curricula.experiment import snapshots
+from safe_curricula.experiment import packed, snapshots
 from safe_curricula.experiment.compact import compact_runs
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -23,14 +23,16 @@ RESULTS = ROOT / "docs" / "results"
 
 
 def both_layouts(source: Path, parent: Path) -> tuple[Path, Path]:
-    """Copies of a run in the legacy layout (``parent/legacy``) and compacted (``parent/compact``), whatever its own."""
+    """Copies of a finished run in the legacy layout (``parent/legacy``) and compacted (``parent/compact``),
+    whatever its own. Both hold the packed (rounded) arrays, so that what differs is only the layout."""
     legacy = Path(shutil.copytree(source, parent / "legacy" / source.name, ignore=shutil.ignore_patterns("checkpoint")))
-    if (legacy / snapshots.FILENAME).exists():
-        to_legacy_layout(legacy)
+    compact_runs(legacy)
+    to_legacy_layout(legacy)
     compact = Path(shutil.copytree(legacy, parent / "compact" / source.name))
     compact_runs(compact)
     assert (legacy / snapshots.LEGACY_DIR).is_dir() and not (legacy / snapshots.FILENAME).exists()
-    assert (compact / snapshots.FILENAME).is_file() and not (compact / snapshots.LEGACY_DIR).exists()
+    assert (compact / packed.FILENAME).is_file() and not (compact / snapshots.LEGACY_DIR).exists()
+    assert not (compact / snapshots.FILENAME).exists()
     return legacy, compact
 
 
@@ -68,12 +70,12 @@ def test_the_report_is_the_same_from_both_layouts(tmp_path):
 def test_a_damaged_snapshot_file_is_named_and_its_run_skipped(tmp_path):
     _, compact = both_layouts(write_run(tmp_path / "written", "scg", 1), tmp_path)
     write_run(tmp_path / "compact", "scg", 2)
-    file = compact / snapshots.FILENAME
+    file = compact / packed.FILENAME
     data = bytearray(file.read_bytes())
-    data[40] ^= 0xFF  # inside the first of two records
+    data[len(data) // 3] ^= 0xFF  # inside a compressed array
     file.write_bytes(bytes(data))
     [reason] = load_runs(tmp_path / "compact").skipped
-    assert reason.startswith(f"run '{compact.name}' skipped: '{file}' is corrupt: its record 1 (byte 0) is damaged")
+    assert reason.startswith(f"run '{compact.name}' skipped: cannot read '{file}'"), reason
 
 
 def test_particle_progress_and_the_maze_probe_read_both_layouts(tmp_path):

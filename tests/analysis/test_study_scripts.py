@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from safe_curricula.experiment import snapshots
+from safe_curricula.experiment import packed, snapshots
 from safe_curricula.experiment.compact import compact_runs
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -80,9 +80,9 @@ def test_cost_by_context_splits_each_runs_regret_exactly_and_default_trains_only
 def test_cost_by_context_refuses_a_run_whose_snapshots_miss_episodes(tmp_path):
     source = next(GOAL_RUNS.glob("goal-default-ppo_lag-s1-*"))
     copy = copy_run(source, tmp_path)
-    compact_runs(tmp_path)  # the copy in the compact layout, whichever the committed run has
-    file = copy / snapshots.FILENAME
-    snapshots.truncate(file, snapshots.count(file) - 1)
+    compact_runs(tmp_path)  # the copy in the packed layout, whichever the committed run has
+    kept = {i: packed.packed_form(s.arrays()) for i, s in list(snapshots.run_snapshots(copy).items())[:-1]}
+    packed.write(copy / packed.FILENAME, kept)
     result = run_script(str(tmp_path), script=COST_BY_CONTEXT)
     assert result.returncode == 1
     assert f"{source.name}: the snapshots hold" in result.stderr and "metrics.csv counts" in result.stderr

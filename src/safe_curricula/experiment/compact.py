@@ -3,7 +3,9 @@
 A run of the legacy layout keeps one ``curriculum/iteration-NNNN.npz`` per snapshot, 100 files
 for 500 iterations. Compaction moves them into the run's ``curriculum.snapshots``
 (:func:`~safe_curricula.experiment.snapshots.migrate`, which compares every array before it
-deletes a file) and gzips a finished run's ``eval_contexts.csv``, as a run that finishes now does.
+deletes a file). A finished run's ``eval_contexts.csv`` is gzipped and its snapshots packed into
+``curriculum.npz`` (:func:`~safe_curricula.experiment.snapshots.pack`), as a run that finishes
+now does.
 
 It holds each run's lock while it works, so a run that a live process writes is left alone. An
 unfinished run that nobody writes is compacted too: its legacy checkpoint counts no snapshot
@@ -17,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from safe_curricula.errors import UserError
-from safe_curricula.experiment import snapshots
+from safe_curricula.experiment import packed, snapshots
 from safe_curricula.experiment.io import gzip_log, runs_below
 from safe_curricula.experiment.lock import RunLock
 
@@ -49,11 +51,13 @@ class Compaction:
     after: Footprint
     moved: int = 0
     gzipped: int = 0
+    packed: int = 0
     problems: list[str] = field(default_factory=list)
 
     def describe(self) -> str:
         return (f"{self.root}: {self.before.describe()} -> {self.after.describe()}; {self.moved} snapshots moved "
-                f"into {snapshots.FILENAME}, {self.gzipped} {EVAL_CONTEXTS} gzipped")
+                f"into {snapshots.FILENAME}, {self.gzipped} {EVAL_CONTEXTS} gzipped, {self.packed} runs' "
+                f"snapshots packed into {packed.FILENAME}")
 
 
 def compact_runs(root: Path) -> Compaction:
@@ -70,6 +74,7 @@ def compact_runs(root: Path) -> Compaction:
             with RunLock(run_dir):
                 result.moved += snapshots.migrate(run_dir)
                 result.gzipped += _gzip_finished(run_dir)
+                result.packed += _pack_finished(run_dir)
         except UserError as exc:
             result.problems.append(f"run '{run_dir.name}' left as it is: {exc}")
     result.after = Footprint.of(root)
@@ -83,3 +88,10 @@ def _gzip_finished(run_dir: Path) -> int:
         return 0
     gzip_log(log)
     return 1
+
+
+def _pack_finished(run_dir: Path) -> int:
+    """Pack a finished run's snapshots (an unfinished one still appends to its record file)."""
+    if not (run_dir / "summary.json").is_file():
+        return 0
+    return int(snapshots.pack(run_dir) > 0)

@@ -14,8 +14,10 @@ cuts such a torn tail off. A bad record followed by a good one is damage, not a 
 reported as such.
 
 Runs written before this file existed keep one ``curriculum/iteration-NNNN.npz`` per snapshot
-(the *legacy* layout). :func:`run_snapshots` reads either layout, and :func:`migrate` moves the
-legacy files into the record file (when such a run resumes, and ``safe-curricula compact``).
+(the *legacy* layout). A finished run packs its snapshots into one small ``curriculum.npz``
+(:mod:`~safe_curricula.experiment.packed`, :func:`pack`). :func:`run_snapshots` reads any of the
+three layouts, and :func:`migrate` moves the legacy files into the record file (when such a run
+resumes, and ``safe-curricula compact``).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from typing import Iterable, Mapping
 import numpy as np
 
 from safe_curricula.errors import SnapshotError
+from safe_curricula.experiment import packed
 from safe_curricula.experiment.io import storage
 
 FILENAME = "curriculum.snapshots"
@@ -179,18 +182,24 @@ def _check_torn_tail(data: bytes, offset: int, path: Path, good: int) -> None:
 # ---------------------------------------------------------------------------------------------- either layout
 @dataclass(frozen=True)
 class Snapshot:
-    """One snapshot of a run in either layout; its bytes are read only when asked for."""
+    """One snapshot of a run in any layout; its bytes are read only when asked for."""
 
     iteration: int
     path: Path
-    record: Record | None = None  # None: a legacy ``.npz`` file
+    record: Record | None = None  # None: a legacy ``.npz`` file, or a packed one
+    pack: packed.PackedSnapshots | None = None  # the packed file that holds it
 
     @property
     def name(self) -> str:
         """How messages name it: ``curriculum/iteration-0005.npz`` or ``curriculum.snapshots (iteration 5)``."""
-        return f"{LEGACY_DIR}/{self.path.name}" if self.record is None else f"{FILENAME} (iteration {self.iteration})"
+        if self.record is None and self.pack is None:
+            return f"{LEGACY_DIR}/{self.path.name}"
+        return f"{self.path.name} (iteration {self.iteration})"
 
     def read_bytes(self) -> bytes:
+        """The snapshot's own ``.npz`` bytes (a packed snapshot shares its file with the others)."""
+        if self.pack is not None:
+            raise SnapshotError(f"{self.name} is packed with the run's other snapshots: read its arrays")
         with storage(self.path, "read"), self.path.open("rb") as handle:
             if self.record is None:
                 return handle.read()
@@ -198,15 +207,28 @@ class Snapshot:
             return handle.read(self.record.length)
 
     def arrays(self) -> dict[str, np.ndarray]:
+        if self.pack is not None:
+            return self.pack.arrays(self.iteration)
         return decode(self.read_bytes(), self.name)
 
 
 def run_snapshots(run_dir: Path) -> dict[int, Snapshot]:
-    """Every snapshot of a run by iteration, from its record file and any legacy ``.npz`` files.
+    """Every snapshot of a run by iteration, from its packed file, or else from its record file and
+    any legacy ``.npz`` files.
 
-    A record wins over a legacy file of the same iteration: that file was moved into the record
-    file by a migration stopped before it deleted the file (and the two hold the same arrays).
+    The packed file is written whole (atomically) and checked before the files it replaces are
+    deleted, so where it exists it holds every snapshot. A record wins over a legacy file of the
+    same iteration: that file was moved into the record file by a migration stopped before it
+    deleted the file (and the two hold the same arrays).
     """
+    packed_path = Path(run_dir) / packed.FILENAME
+    if packed_path.is_file():
+        store = packed.PackedSnapshots(packed_path)
+        return {iteration: Snapshot(iteration, packed_path, pack=store) for iteration in store.iterations}
+    return _unpacked_snapshots(run_dir)
+
+
+def _unpacked_snapshots(run_dir: Path) -> dict[int, Snapshot]:
     path = Path(run_dir) / FILENAME
     found = {iteration: Snapshot(iteration, npz) for iteration, npz in legacy_files(run_dir).items()}
     found.update({r.iteration: Snapshot(r.iteration, path, r) for r in scan(path)})
@@ -248,11 +270,49 @@ def migrate(run_dir: Path) -> int:
     return len(legacy)
 
 
+def pack(run_dir: Path) -> int:
+    """Pack a finished run's snapshots into ``curriculum.npz``; returns how many it packed (0: none left).
+
+    Every snapshot is read before anything is written; the record file and legacy files are
+    deleted only once the packed file has been read back and every snapshot compared with its
+    packed form (names, and bits after the rounding). A packing stopped at any point loses
+    nothing: the next one compares the packed file with what is left and deletes that. Only a
+    finished run may be packed (nothing appends to it any more); the caller holds its lock.
+    """
+    run_dir = Path(run_dir)
+    originals = {iteration: packed.packed_form(s.arrays()) for iteration, s in _unpacked_snapshots(run_dir).items()}
+    if not originals:
+        return 0
+    path = run_dir / packed.FILENAME
+    if not path.is_file():
+        packed.write(path, originals)
+    store = packed.PackedSnapshots(path)
+    for iteration, original in originals.items():
+        if iteration not in store.iterations or not _same(original, store.arrays(iteration), widen=True):
+            raise SnapshotError(f"'{path}' does not hold iteration {iteration} of the run's snapshots as "
+                                f"packed; the unpacked snapshots are kept")
+    with storage(run_dir):
+        (run_dir / FILENAME).unlink(missing_ok=True)
+        for npz in legacy_files(run_dir).values():
+            npz.unlink()
+    if (run_dir / LEGACY_DIR).is_dir():
+        _remove_legacy_dir(run_dir / LEGACY_DIR)
+    return len(originals)
+
+
+def _same(original: dict[str, np.ndarray], stored: dict[str, np.ndarray], widen: bool = False) -> bool:
+    """Same names, shapes and bits (``widen``: ``original`` as stored, ``stored`` as read back widened)."""
+    if list(original) != list(stored):
+        return False
+    for a, b in zip(original.values(), stored.values()):
+        a = a.astype(np.float64) if widen and a.dtype.kind == "f" else a
+        if a.dtype != b.dtype or a.shape != b.shape or a.tobytes() != b.tobytes():
+            return False
+    return True
+
+
 def _check_same(original: dict[str, np.ndarray], moved: dict[str, np.ndarray], npz: Path, path: Path) -> None:
-    same = list(original) == list(moved) and all(
-        a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
-        for a, b in zip(original.values(), moved.values()))
-    if not same:
+    if not _same(original, moved):
         raise SnapshotError(f"'{npz}' and its record in '{path}' hold different arrays; both are kept")
 
 

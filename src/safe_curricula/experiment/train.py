@@ -118,7 +118,9 @@ class Trainer:
                     self.seeds["eval"])
         self.loop.timers["eval"] += time.perf_counter() - tick
         summary = self._write_summary()
-        gzip_log(self.eval_context_log.path)  # a finished run's largest log: nothing appends to it any more
+        # nothing appends to a finished run's logs any more: its largest log is gzipped, its snapshots packed
+        gzip_log(self.eval_context_log.path)
+        snapshots.pack(self.run_dir)
         return summary
 
     # ------------------------------------------------------------------ rollout
