@@ -84,6 +84,10 @@ class RunConfig:
 #: likewise ``curriculum.x`` and ``env.x``.
 SECTIONS = {"learner": "learner_params", "curriculum": "curriculum_params", "env": "env_params"}
 
+#: libyaml's safe loader when PyYAML has it: the pure-Python one takes 5 ms a config, and
+#: ``verify`` reads the config of every run of a results tree (hundreds).
+YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 
 def preset_names() -> list[str]:
     return sorted(p.name[: -len(".yaml")] for p in resources.files(__package__).joinpath("presets").iterdir() if p.name.endswith(".yaml"))
@@ -96,7 +100,7 @@ def load_yaml(path: Path | str, what: str) -> dict[str, Any]:
     except OSError as exc:
         raise ConfigError(f"cannot read {what} '{path}': {exc.strerror}") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=YAML_LOADER)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark else ""

@@ -35,18 +35,20 @@ def storage(path: Path, action: str = "write") -> Iterator[None]:
         raise StorageError(path, exc, action) from exc
 
 
-def runs_below(root: Path, marker: str, kind: str, plural: str) -> list[Path]:
-    """The directories below ``root`` that hold ``marker`` (e.g. a run's ``config.yaml``), sorted.
+def runs_below(root: Path, marker: str | tuple[str, ...], kind: str, plural: str) -> list[Path]:
+    """The directories below ``root`` that hold ``marker`` (e.g. a run's ``config.yaml``), or any of several, sorted.
 
     A missing ``root`` or one without such a directory is a one-line :class:`UserError`, e.g.
     "no finished runs under 'x' (a finished run directory holds summary.json)".
     """
     root = Path(root)
+    markers = (marker,) if isinstance(marker, str) else marker
     if not root.is_dir():
         raise UserError(f"runs directory '{root}' does not exist or is not a directory")
-    found = sorted(path.parent for path in root.rglob(marker))
+    found = sorted({path.parent for name in markers for path in root.rglob(name)})
     if not found:
-        raise UserError(f"no {plural} under '{root}' (a {kind} directory holds {marker})")
+        named = " or ".join((", ".join(markers[:-1]), markers[-1])) if len(markers) > 1 else markers[0]
+        raise UserError(f"no {plural} under '{root}' (a {kind} directory holds {named})")
     return found
 
 
