@@ -4,7 +4,8 @@ Before ``curriculum.npz`` a finished run kept its snapshots in ``curriculum.snap
 ``.npz`` record each: :func:`to_record_layout` turns a packed run into that, with the packed
 arrays. Before ``curriculum.snapshots`` the loop wrote each snapshot's same ``.npz`` bytes to
 ``curriculum/iteration-NNNN.npz``, kept ``eval_contexts.csv`` plain and checkpointed no snapshot
-count; :func:`to_legacy_layout` turns a run of today into exactly that.
+count; :func:`to_legacy_layout` turns a run of today into exactly that. Both layouts are older
+than manifests, so the run's ``manifest.json`` goes too.
 """
 
 from __future__ import annotations
@@ -13,11 +14,12 @@ import gzip
 from pathlib import Path
 
 from safe_curricula.experiment import checkpoint as ckpt
-from safe_curricula.experiment import packed, snapshots
+from safe_curricula.experiment import manifest, packed, snapshots
 
 
 def to_record_layout(run_dir: Path) -> None:
     """A packed run's snapshots back in ``curriculum.snapshots`` (a no-op for a run that is not packed)."""
+    (run_dir / manifest.FILENAME).unlink(missing_ok=True)
     packed_path = run_dir / packed.FILENAME
     if not packed_path.exists():
         return

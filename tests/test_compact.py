@@ -37,8 +37,8 @@ def test_compact_gives_the_files_the_train_loop_writes_now_and_a_second_pass_cha
     checkpoints = [contents(copy).pop(CHECKPOINT) for copy in copies]
     assert len(contents(copies[0])) == 9  # 6 files, 2 snapshots, the checkpoint
     assert main(["compact", str(study)]) == 0
-    out = capsys.readouterr().out
-    assert re.fullmatch(rf"{study}: 18 files, [\d.]+ MB -> 16 files, [\d.]+ MB; 4 snapshots moved into "
+    out = capsys.readouterr().out  # per run: 2 snapshots and a plain log become the packed file, the gzip, a manifest
+    assert re.fullmatch(rf"{study}: 18 files, [\d.]+ MB -> 18 files, [\d.]+ MB; 4 snapshots moved into "
                         r"curriculum.snapshots, 2 eval_contexts.csv gzipped, 2 runs' snapshots packed into "
                         r"curriculum.npz\n", out), out
     for copy, run, checkpoint in zip(copies, trained, checkpoints):

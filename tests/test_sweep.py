@@ -45,10 +45,7 @@ def test_the_command_recomputes_the_same_sweep_from_the_checkpoint(run_dir, caps
 
 
 def test_a_run_without_checkpoint_is_named_and_left_alone(tmp_path, run_dir, capsys):
-    copy = tmp_path / run_dir.name
-    copy.mkdir()
-    for name in ("config.yaml", "summary.json"):
-        (copy / name).write_text((run_dir / name).read_text())
+    copy = shutil.copytree(run_dir, tmp_path / run_dir.name, ignore=shutil.ignore_patterns("checkpoint", "sweep.csv"))
     assert main(["sweep", str(tmp_path), "--quiet"]) == 1
     err = capsys.readouterr().err
     assert run_dir.name in err and "not swept" in err and not (copy / "sweep.csv").exists()

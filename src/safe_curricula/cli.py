@@ -1,4 +1,4 @@
-"""Command line: ``safe-curricula train | grid | sweep | report | compact | list``.
+"""Command line: ``safe-curricula train | grid | sweep | report | compact | verify | list``.
 
 Every user mistake (unknown name, bad value, malformed YAML, missing or corrupt checkpoint) and
 every fault the user must act on (a run another process is writing, a full disk, a NaN in
@@ -124,6 +124,16 @@ def _compact(args: argparse.Namespace) -> int:
     return 1 if problems else 0
 
 
+def _verify(args: argparse.Namespace) -> int:
+    from safe_curricula.experiment.verify import verify_runs
+
+    result = verify_runs([Path(path) for path in args.runs])
+    for check in result.damaged:
+        print(check.line())
+    print(result.describe())
+    return 1 if result.damaged else 0
+
+
 def _list(args: argparse.Namespace) -> int:
     from safe_curricula.curricula import curriculum_entries
     from safe_curricula.envs.registry import env_names, get_env_spec
@@ -222,12 +232,26 @@ def build_parser() -> argparse.ArgumentParser:
     compact = sub.add_parser("compact", help="move runs into the compact layout (a few files per run); idempotent",
                              description="For every run directory below each RUNS_DIR: move its curriculum/"
                                          "iteration-*.npz snapshots into one curriculum.snapshots file (every array "
-                                         "compared before a file is deleted) and gzip a finished run's "
-                                         "eval_contexts.csv. A run another process writes is left alone with a "
+                                         "compared before a file is deleted), gzip a finished run's "
+                                         "eval_contexts.csv and record its files in its manifest.json (a damaged "
+                                         "run gets none). A run another process writes is left alone with a "
                                          "warning (exit status 1).")
     compact.add_argument("runs_dirs", nargs="+", metavar="RUNS_DIR",
                          help="directory holding run directories (searched recursively)")
     compact.set_defaults(handler=_compact)
+
+    verify = sub.add_parser("verify", help="check that finished runs are whole: manifest, logs against summary, "
+                                           "config against name",
+                            description="For every run directory below each RUNS path: check its files against its "
+                                        "manifest.json (size and SHA-256), its logs against its summary (iterations, "
+                                        "env steps, episodes, final values) and its config against its directory's "
+                                        "name. Prints one line per damaged run, saying what is wrong and what to do, "
+                                        "and a count; exit status 1 if any run is damaged. Runs made before manifests "
+                                        "are counted as 'no manifest' (compact adds it), unfinished runs are not "
+                                        "judged. Reads only: safe on runs a grid is writing.")
+    verify.add_argument("runs", nargs="+", metavar="RUNS", help="a run directory, or a directory holding run "
+                                                               "directories (searched recursively)")
+    verify.set_defaults(handler=_verify)
 
     lister = sub.add_parser("list", help="list envs, curricula, learners and presets")
     lister.set_defaults(handler=_list)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from safe_curricula.errors import UserError
-from safe_curricula.experiment import packed, snapshots
+from safe_curricula.experiment import manifest, packed, snapshots
 from safe_curricula.experiment.io import gzip_log, runs_below
 from safe_curricula.experiment.lock import RunLock
 
@@ -75,6 +75,7 @@ def compact_runs(root: Path) -> Compaction:
                 result.moved += snapshots.migrate(run_dir)
                 result.gzipped += _gzip_finished(run_dir)
                 result.packed += _pack_finished(run_dir)
+                manifest.write_manifest(run_dir)  # a finished run's files as compaction left them
         except UserError as exc:
             result.problems.append(f"run '{run_dir.name}' left as it is: {exc}")
     result.after = Footprint.of(root)

@@ -4,7 +4,8 @@ The 20 fixed eval contexts say how often a policy succeeds; the sweep says *wher
 a 25 × 5 grid over the target's (g_x, g_y) box with the tolerance at the target's upper bound,
 one stochastic episode per point, as the paper's bird's-eye generalisation figures do. A task with
 a one-dimensional context gets as many points along its one dimension. A run
-writes ``sweep.csv`` when it finishes; ``safe-curricula sweep`` adds it to runs finished before.
+writes ``sweep.csv`` when it finishes; ``safe-curricula sweep`` adds it to runs finished before, and
+records it in the run's manifest.
 """
 
 from __future__ import annotations
@@ -23,9 +24,10 @@ from safe_curricula.errors import BadRunError, CheckpointError, RunLockedError, 
 from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for
 from safe_curricula.experiment.evaluation import evaluate
-from safe_curricula.experiment.integrity import log_problem, read_logged_iterations
 from safe_curricula.experiment.io import atomic_write_text, runs_below
 from safe_curricula.experiment.lock import RunLock
+from safe_curricula.experiment.manifest import write_manifest
+from safe_curricula.experiment.verify import check_files
 from safe_curricula.learners import learner_config, make_learner
 
 GRID = (25, 5)  # points along g_x and g_y
@@ -130,22 +132,23 @@ def restore_final_policy(run_dir: Path) -> tuple[RunConfig, EnvSpec, Any, Any, f
 
 
 def sweep_finished_run(run_dir: Path) -> Path:
-    """Restore a finished run's final policy from its checkpoint and write its sweep (holding its lock)."""
+    """Restore a finished run's final policy from its checkpoint and write its sweep (holding its lock).
+
+    The run's manifest then records the new ``sweep.csv`` (a run made before manifests gets one).
+    """
     try:
         with RunLock(run_dir):
-            _check_logs(run_dir)
+            _check_whole(run_dir)
             cfg, spec, learner, state, gamma = restore_final_policy(run_dir)
-            return write_sweep(run_dir, cfg, spec, learner, state, gamma, seeds_for(cfg.seed)["eval"])
+            path = write_sweep(run_dir, cfg, spec, learner, state, gamma, seeds_for(cfg.seed)["eval"])
+            write_manifest(run_dir, rewritten=(FILENAME,))
+            return path
     except RunLockedError as exc:
         raise BadRunError(str(exc)) from None
 
 
-def _check_logs(run_dir: Path) -> None:
-    """A sweep of a run whose logs are damaged would sit beside curves that are wrong: refuse it."""
-    config = read_run_config(run_dir / "config.yaml")
-    try:
-        problem = log_problem(vars(config), *read_logged_iterations(run_dir))
-    except (KeyError, ValueError):
-        problem = "metrics.csv or eval.csv is malformed"
-    if problem:
-        raise BadRunError(f"run '{run_dir}' cannot be trusted: {problem}")
+def _check_whole(run_dir: Path) -> None:
+    """A sweep of a damaged run would sit beside curves that are wrong, and its manifest vouch for it: refuse it."""
+    check = check_files(run_dir, ignore=(FILENAME,))
+    if check.state == "damaged":
+        raise BadRunError(f"run '{run_dir}' cannot be trusted: {check.describe()}")

@@ -23,7 +23,7 @@ from safe_curricula.curricula.registry import curriculum_revision, former_revisi
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import CheckpointError, ConfigError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
-from safe_curricula.experiment import snapshots
+from safe_curricula.experiment import manifest, snapshots
 from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for, write_config
 from safe_curricula.experiment.episodes import EpisodeTracker, episode_result
 from safe_curricula.experiment.evaluation import EvalResult, evaluate
@@ -121,6 +121,7 @@ class Trainer:
         # nothing appends to a finished run's logs any more: its largest log is gzipped, its snapshots packed
         gzip_log(self.eval_context_log.path)
         snapshots.pack(self.run_dir)
+        manifest.write_manifest(self.run_dir)  # the files as they finished: verify proves them whole
         return summary
 
     # ------------------------------------------------------------------ rollout
