@@ -11,6 +11,17 @@ curriculum's updates shows where the time goes.
 
     python benchmarks/bench_curricula_update.py [--curricula scg,scg_guarded] [--updates 30] [--num-particles 200]
         [--set gp_fit_points=100 ...]   # config overrides, applied to every curriculum timed
+
+``--replay RUN_DIR`` times the state of a real run instead: each curriculum is fed, in order, the
+training episodes (context, teacher return and cost) of a finished run's snapshots, on that run's
+env and seed, and every update is timed, with the teacher's own stage clock
+(``curriculum_time_<stage>_s``) split per stage. The GPs then see the run's training sets; the
+particles are the replaying teacher's own (its samples are not what the run trained on), so a
+replay of the run's own curriculum is close to, not equal to, the run's teacher. When the run
+logged its teacher's stage clock, its own per-update times are printed beside the replay's.
+
+    python benchmarks/bench_curricula_update.py --replay docs/results/scg_r3/maze_runs/maze-scg-ppo_lag-s1-5ede0a69 \
+        --curricula scg,scg_gated [--updates 200]
 """
 
 from __future__ import annotations
@@ -23,9 +34,14 @@ import time
 
 import numpy as np
 
+from pathlib import Path
+
+from safe_curricula.analysis.load import load_run
+from safe_curricula.analysis.teacher_time import per_update_times
 from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.base import EpisodeResult
 from safe_curricula.curricula.particles import Entries, ParticleCurriculum
+from safe_curricula.curricula.particles.teacher import STAGES as TEACHER_STAGES
 from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.errors import UserError
 from safe_curricula.experiment.config import parse_overrides
@@ -103,6 +119,50 @@ def breakdown(cur: ParticleCurriculum, rng: np.random.Generator, updates: int) -
     return rows
 
 
+def replay(name: str, run_dir: Path, params: dict, updates: int) -> dict[str, np.ndarray]:
+    """Feed a finished run's training episodes to a fresh ``name`` on the run's env and seed; per update:
+    wall time (ms), each stage's time (ms), the GP training-set size and the margin points."""
+    run = load_run(run_dir)
+    cur = make_curriculum(name, curriculum_task(run.env), int(run.config["seed"]), params)
+    rows: list[dict[str, float]] = []
+    inner = cur.update
+
+    def timed_update(batch: Entries) -> None:
+        before, start = cur.clock.state_dict(), time.perf_counter()
+        inner(batch)
+        after = cur.clock.state_dict()
+        stage_ms = 1e3 * (after["stage_seconds"] - before["stage_seconds"])
+        rows.append({"update": 1e3 * (time.perf_counter() - start), **dict(zip(TEACHER_STAGES, stage_ms)),
+                     "training points": len(cur.failures) + len(cur.buffer.real()),
+                     "margin points": after["margin_points"] - before["margin_points"]})
+
+    cur.update = timed_update  # type: ignore[method-assign]
+    for snapshot in run.snapshots.values():
+        arrays = snapshot.arrays()
+        for context, ret, cost in zip(arrays["trace_context"], arrays["trace_teacher_return"], arrays["trace_teacher_cost"]):
+            cur.observe(EpisodeResult(context=context, success=bool(ret > 0), learner_return=0.0, learner_cost=float(cost),
+                                      teacher_return=float(ret), teacher_cost=float(cost)))
+            if len(rows) == updates:
+                break
+        if len(rows) == updates:
+            break
+    return {key: np.array([row[key] for row in rows]) for key in rows[0]}
+
+
+def print_replay(names: list[str], run_dir: Path, overrides: dict, updates: int) -> None:
+    own = per_update_times(load_run(run_dir))
+    if own is not None:
+        cells = ", ".join(f"{stage} {np.median(times):.1f}" for stage, times in own.items() if stage != "update")
+        print(f"{run_dir.name} itself: {len(own['update'])} iterations with updates; median ms per update: "
+              f"update {np.median(own['update']):.1f}, {cells}")
+    for name in names:
+        found = replay(name, run_dir, overrides, updates)
+        stages = ", ".join(f"{stage} {np.median(found[stage]):.1f}" for stage in TEACHER_STAGES)
+        print(f"{name} replaying {run_dir.name}: {len(found['update'])} updates; wall {describe(found['update'])}; "
+              f"median ms per stage: {stages}; median training points {np.median(found['training points']):.0f}, "
+              f"margin points {np.median(found['margin points']):.0f}; load average {os.getloadavg()[0]:.2f}")
+
+
 def describe(times: np.ndarray) -> str:
     return (f"median {np.median(times):.1f} ms, mean {np.mean(times):.1f} "
             f"(min {np.min(times):.1f}, p90 {np.percentile(times, 90):.1f})")
@@ -111,11 +171,13 @@ def describe(times: np.ndarray) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--curricula", default="scg", help="comma-separated particle curricula, timed in turn")
-    parser.add_argument("--updates", type=int, default=30)
+    parser.add_argument("--updates", type=int, help="updates timed (default: 30; with --replay, all of the run's)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--num-particles", type=int, default=200, help="100 = the Car tasks' setting")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a curriculum config override (YAML value), e.g. gp_fit_points=100; repeatable")
+    parser.add_argument("--replay", type=Path, metavar="RUN_DIR",
+                        help="time the updates of a finished run's episodes instead of the synthetic steady state")
     args = parser.parse_args()
     try:
         overrides = parse_overrides(args.set)  # the CLI's key=value parser (YAML values)
@@ -124,6 +186,13 @@ def main() -> None:
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})  # one core, as the target says
     names = [name.strip() for name in args.curricula.split(",") if name.strip()]
+    if args.replay is not None:
+        try:
+            print_replay(names, args.replay, overrides, args.updates or -1)
+        except UserError as exc:
+            raise SystemExit(f"--replay: {exc}") from None
+        return
+    args.updates = args.updates or 30
     for index, name in enumerate(names):
         cur, rng = steady_state(name, args.seed, {"num_particles": args.num_particles, **overrides})
         diag = cur.diagnostics()

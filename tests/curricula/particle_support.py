@@ -74,3 +74,10 @@ def assert_plain_state(value) -> None:
             assert_plain_state(v)
     else:
         assert value is None or isinstance(value, (np.ndarray, int, float, str, bool)), type(value)
+
+
+def untimed_state(curriculum: ParticleCurriculum) -> dict:
+    """The state without the stage clock's wall times (a diagnostic that differs between any two runs)."""
+    state = curriculum.state_dict()
+    state.pop("stage_seconds")
+    return state

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from particle_support import TOY_TASK, always, assert_plain_state, entries, episode, run_updates
+from particle_support import TOY_TASK, always, assert_plain_state, entries, episode, run_updates, untimed_state
 
 from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.currot import CurrotConfig
@@ -227,7 +227,7 @@ def test_resumed_curriculum_continues_identically(tmp_path, constrain):
         run_updates(cur, mixed_outcome(2), 4)
     assert np.array_equal(original.particles, resumed.particles)
     assert np.array_equal(original.sample(50), resumed.sample(50))
-    np.testing.assert_equal(original.state_dict(), resumed.state_dict())
+    np.testing.assert_equal(untimed_state(original), untimed_state(resumed))
 
 
 def test_sinkhorn_displacements_also_reach_the_target():

@@ -12,7 +12,7 @@ import hashlib
 
 import numpy as np
 import pytest
-from particle_support import TOY_TASK, assert_plain_state, run_updates
+from particle_support import TOY_TASK, assert_plain_state, run_updates, untimed_state
 
 from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.currot import CURROT_PRESETS
@@ -248,7 +248,7 @@ def test_the_guards_state_round_trips_bit_exactly():
     resumed.load_state_dict(state)
     for cur in (original, resumed):
         run_updates(cur, unsafe_where_the_particles_went(switch=0), 15)
-    np.testing.assert_equal(original.state_dict(), resumed.state_dict())
+    np.testing.assert_equal(untimed_state(original), untimed_state(resumed))
     assert original.diagnostics().keys() == resumed.diagnostics().keys()
 
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from particle_support import TOY_TASK, always, assert_plain_state, entries, run_updates
+from particle_support import TOY_TASK, always, assert_plain_state, entries, run_updates, untimed_state
 
 from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.currot import CurrotConfig
@@ -234,7 +234,7 @@ def test_resumed_scg_continues_identically():
     for cur in (original, resumed):
         run_updates(cur, improving_outcome(6), 6)
     assert np.array_equal(original.particles, resumed.particles)
-    np.testing.assert_equal(original.state_dict(), resumed.state_dict())
+    np.testing.assert_equal(untimed_state(original), untimed_state(resumed))
 
 
 @pytest.mark.parametrize("name", sorted(SCG_PRESETS) + ["currot", "currot4cost", "naive_safe_currot"])

@@ -27,8 +27,10 @@ truncated successes reported as failures (D7).
 from __future__ import annotations
 
 import dataclasses
+import time
+from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -56,6 +58,52 @@ from safe_curricula.curricula.particles.exploration import (
 from safe_curricula.curricula.particles.interpolation import SolverReport, interpolate, reference_interpolate
 from safe_curricula.curricula.particles.resets import reset_onto_sources, retreat
 from safe_curricula.curricula.particles.signals import SignalEstimates
+
+
+#: the stages of an update, in order, as :class:`StageClock` times them
+STAGES = ("buffer", "fit", "sources", "resets", "move")
+
+
+class StageClock:
+    """Wall-clock seconds per update stage since the run started, and the margin points evaluated.
+
+    A diagnostic, never an input of the update: it shows where a real run's teacher time goes
+    (``curriculum_time_<stage>_s`` and ``curriculum_margin_points`` in ``metrics.csv``, cumulative,
+    so a resumed run keeps counting; a run's per-update time is the growth over its updates).
+    ``margin_points`` counts the contexts the estimates were asked about: the frontier scans of
+    the interpolation are nearly all of them.
+    """
+
+    def __init__(self) -> None:
+        self.seconds = dict.fromkeys(STAGES, 0.0)
+        self.margin_points = 0
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[name] += time.perf_counter() - start
+
+    def counted(self, margin: Any) -> Any:
+        """``margin`` counting the points it is asked about."""
+        def counting(points: np.ndarray) -> np.ndarray:
+            self.margin_points += len(points)
+            return margin(points)
+        return counting
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"stage_seconds": np.array([self.seconds[name] for name in STAGES]), "margin_points": self.margin_points}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        seconds = np.asarray(state.get("stage_seconds", np.zeros(len(STAGES))), dtype=np.float64)
+        self.seconds = dict(zip(STAGES, (float(s) for s in seconds)))
+        self.margin_points = int(state.get("margin_points", 0))  # 0 in checkpoints from before the clock
+
+    def diagnostics(self) -> dict[str, float]:
+        return {**{f"time_{name}_s": seconds for name, seconds in self.seconds.items()},
+                "margin_points": self.margin_points}
 
 
 @dataclass(frozen=True)
@@ -109,6 +157,7 @@ class ParticleCurriculum(Curriculum):
         self.target_distances: list[float] = []  # after each move, the last slack_stall_window + 1
         self.stuck_updates = 0  # consecutive stuck updates (see _stuck)
         self.stuck_resets = 0  # retreats of the stuck guard so far
+        self.clock = StageClock()
 
     # ---- protocol ----------------------------------------------------------------------------
 
@@ -132,18 +181,21 @@ class ParticleCurriculum(Curriculum):
     @single_threaded_blas
     def update(self, batch: Entries) -> None:
         """One curriculum update from ``B`` episodes, in the order of spec §2.3."""
-        assignment_targets = self.task.target.sample(self.rng, self.config.num_particles)
-        self.min_ret = min(self.min_ret, float(np.min(batch.returns)))
-        drift = COST_DENOMINATOR_GUARD if "D1" in self.legacy else 0.0
-        self.max_cost = max(self.max_cost, float(np.max(batch.costs))) + drift
-        result = self._update_buffer(batch, assignment_targets)
-        self.failures = keep_newest_failures(self.failures, batch, result.failed, self.config.num_particles)
-        self._fit_estimates()
+        with self.clock.stage("buffer"):
+            assignment_targets = self.task.target.sample(self.rng, self.config.num_particles)
+            self.min_ret = min(self.min_ret, float(np.min(batch.returns)))
+            drift = COST_DENOMINATOR_GUARD if "D1" in self.legacy else 0.0
+            self.max_cost = max(self.max_cost, float(np.max(batch.costs))) + drift
+            result = self._update_buffer(batch, assignment_targets)
+            self.failures = keep_newest_failures(self.failures, batch, result.failed, self.config.num_particles)
+        with self.clock.stage("fit"):
+            self._fit_estimates()
         self.num_updates += 1
         if len(self.buffer.real()) == 0 and "D2" not in self.legacy:
             self._idle()
             return
-        sources = self._noisy_sources()
+        with self.clock.stage("sources"):
+            sources = self._noisy_sources()
         self.particles = self._move_particles(sources, bool(is_success(batch, self.rules).any()))
         self._record_target_distance()
 
@@ -199,17 +251,23 @@ class ParticleCurriculum(Curriculum):
         ``batch_succeeded``: some episode of the update's batch met the thresholds (for the stuck
         guard, :meth:`_stuck`).
         """
-        margin = self.estimates.margin
-        unsatisfied = margin(self.particles) < 0.0
-        particles = reset_onto_sources(self.particles, sources, unsatisfied, self.config.sinkhorn_reg)
-        targets = self.task.target.sample(self.rng, self.config.num_particles)
-        movable = margin(particles) > 0.0
-        if self._stuck(particles, movable, batch_succeeded):
-            self.last_move = MoveReport()
-            return self._retreat(particles, sources)
+        margin = self.clock.counted(self.estimates.margin)
+        with self.clock.stage("resets"):
+            unsatisfied = margin(self.particles) < 0.0
+            particles = reset_onto_sources(self.particles, sources, unsatisfied, self.config.sinkhorn_reg)
+            targets = self.task.target.sample(self.rng, self.config.num_particles)
+            movable = margin(particles) > 0.0
+            if self._stuck(particles, movable, batch_succeeded):
+                self.last_move = MoveReport()
+                return self._retreat(particles, sources)
         if not movable.any():
             self.last_move = MoveReport()
             return particles
+        with self.clock.stage("move"):
+            return self._interpolate(particles, targets, movable, margin)
+
+    def _interpolate(self, particles: np.ndarray, targets: np.ndarray, movable: np.ndarray, margin: Any) -> np.ndarray:
+        """Move the movable particles toward their OT partners among ``targets`` (exact or reference solve)."""
         displacement = ot_displacement(particles, targets, self.config.sinkhorn_reg)
         cfg = self.config
         if cfg.interpolation == "reference":
@@ -319,6 +377,7 @@ class ParticleCurriculum(Curriculum):
             target_distances=np.array(self.target_distances),
             stuck_updates=self.stuck_updates,
             stuck_resets=self.stuck_resets,
+            **self.clock.state_dict(),
             **self.estimates.state_dict(),
         )
         return state
@@ -339,6 +398,7 @@ class ParticleCurriculum(Curriculum):
         self.target_distances = [float(d) for d in np.asarray(state.get("target_distances", ()))]
         self.stuck_updates = int(state.get("stuck_updates", 0))  # 0 in checkpoints from before the guard
         self.stuck_resets = int(state.get("stuck_resets", 0))
+        self.clock.load_state_dict(state)
         self.estimates.load_state_dict(state)
 
     def diagnostics(self) -> dict[str, Any]:
@@ -359,6 +419,7 @@ class ParticleCurriculum(Curriculum):
             info.update(delta_c=self.rules.delta_c, max_cost=self.max_cost,
                         buffer_mean_cost=float(np.mean(real.costs)) if len(real) else np.nan)
         info.update(self.estimates.diagnostics())
+        info.update(self.clock.diagnostics())
         info.update({f"move_{key}": value for key, value in dataclasses.asdict(self.last_move).items()
                      if not key.startswith("solver_")})
         if self.config.slack_stall_window:  # 1 when the next update takes the slack
