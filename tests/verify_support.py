@@ -22,7 +22,7 @@ EPISODES_PER_ITERATION = 2
 def finished_run(cfg: RunConfig, out: Path, wall_time_s: float = 60.0, manifest: bool = True) -> Path:
     """``out/<run name>`` as ``cfg``'s run leaves it when it finishes (without ``manifest``: as before manifests)."""
     run_dir = Path(out) / cfg.run_name()
-    run_dir.mkdir(parents=True)
+    run_dir.mkdir(parents=True, exist_ok=True)
     write_config(cfg, run_dir / "config.yaml")
     logged, evaluated = expected_iterations(vars(cfg))
     steps = cfg.steps_per_iteration

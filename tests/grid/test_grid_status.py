@@ -1,7 +1,8 @@
 """``grid --status``: each run's state read from its directory, as a method x seed table, without running anything."""
 
-import json
 import shutil
+
+from verify_support import finished_run
 
 from safe_curricula.experiment.grid_status import format_status, grid_status
 from safe_curricula.experiment.lock import RunLock
@@ -14,11 +15,12 @@ def test_each_state_of_a_run_directory_is_told_apart(tiny_study, tmp_path):
     # 2 curricula x 3 seeds, 3200 steps each; the directories are laid out by hand, one per state
     study = load_study(str(tiny_study("status", ["default", "uniform"], seeds=(1, 2, 3), total_steps=3200)))
     out = tmp_path / "runs"
-    runs = {(cfg.curriculum, cfg.seed): out / cfg.run_name() for cfg in study.runs}
+    configs = {(cfg.curriculum, cfg.seed): cfg for cfg in study.runs}
+    runs = {key: out / cfg.run_name() for key, cfg in configs.items()}
     for run_dir in runs.values():
         run_dir.mkdir(parents=True)
-    (runs["default", 1] / "summary.json").write_text(json.dumps({"wall_time_s": 120.0}))
-    (runs["default", 2] / "summary.json").write_text(json.dumps({"wall_time_s": 240.0}))
+    finished_run(configs["default", 1], out, wall_time_s=120.0)
+    finished_run(configs["default", 2], out, wall_time_s=240.0)
     (runs["default", 3] / "metrics.csv").write_text(METRICS)  # logged half its budget, no checkpoint
     for seed in (1, 2):  # logged half, checkpointed; the second one's last attempt crashed
         (runs["uniform", seed] / "metrics.csv").write_text(METRICS)
@@ -59,8 +61,10 @@ def test_restart_lost_retrains_a_run_stopped_without_its_checkpoint(tiny_study, 
     grid = ["grid", study_file, "--out", str(out), "--workers", "1", "--quiet"]
     assert main(grid) == 0
     (run_dir,) = [p for p in out.iterdir() if p.is_dir()]
-    # as in a fresh clone of a repository that commits runs without checkpoints
+    # as in a fresh clone of a repository that commits runs without checkpoints (stopped part-way: no summary, no
+    # manifest; a finished run without its summary is damaged instead)
     (run_dir / "summary.json").unlink()
+    (run_dir / "manifest.json").unlink()
     shutil.rmtree(run_dir / "checkpoint")
     assert main([*grid, "--max-retries", "0"]) == 1
     refused = capsys.readouterr().out

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from fault_support import disk  # noqa: F401 - a fixture
+from verify_support import cut_lines, finished_run
 
 from safe_curricula.config_util import to_plain
 from safe_curricula.experiment.config import write_config
@@ -138,7 +139,7 @@ def test_a_nan_is_not_retried_and_a_run_written_elsewhere_is_neither_complete_no
     state.attempts = dict.fromkeys(names, 1)
     assert not record_result(state, {"run": names[0], "ok": False, "error": "NumericError: nan", "retry": False}, 2)
     assert not record_result(state, {"run": names[1], "ok": False, "elsewhere": "run 'x' is being written by pid 1"}, 2)
-    assert state.status == {names[0]: "failed", names[1]: "elsewhere"} and state.todo() == [names[0]]
+    assert state.status == {names[0]: "failed", names[1]: "elsewhere"} and state.todo() == []  # nothing left here
 
 
 def test_a_worker_taking_over_a_dead_writers_lock_tells_the_driver(tiny_study, tmp_path):
@@ -156,20 +157,23 @@ def test_a_worker_taking_over_a_dead_writers_lock_tells_the_driver(tiny_study, t
                                   f"{socket.gethostname()} since then, which no longer runs"]
 
 
-def test_grid_json_keeps_other_selections_up_to_date_from_their_run_directories(tmp_path):
+def test_grid_json_keeps_other_selections_up_to_date_from_their_run_directories(tiny_study, tmp_path):
     out = tmp_path / "runs"
-    for name in ("finished", "stopped", "failed"):
+    whole, damaged = load_study(str(tiny_study("others", ["default"], seeds=(1, 2)))).runs
+    finished = finished_run(whole, out).name
+    cut_lines(finished_run(damaged, out) / "metrics.csv", keep=1)
+    for name in ("stopped", "failed"):
         (out / name).mkdir(parents=True)
-    (out / "finished" / "summary.json").write_text("{}")
-    previous = {"finished": {"status": "running", "attempts": 1, "label": "a"},
+    previous = {finished: {"status": "running", "attempts": 1, "label": "a"},
+                damaged.run_name(): {"status": "complete", "attempts": 1, "label": "a"},
                 "stopped": {"status": "running", "attempts": 1, "label": "b"},
                 "failed": {"status": "failed", "attempts": 2, "label": "c", "error": "boom"},
                 "deleted": {"status": "complete", "attempts": 1, "label": "d"}}
     (out / "grid.json").write_text(json.dumps(previous))
     GridState(out, {}).save()
     recorded = json.loads((out / "grid.json").read_text())
-    assert {name: entry["status"] for name, entry in recorded.items()} == {
-        "finished": "complete", "stopped": "pending", "failed": "failed"}  # a deleted run directory drops out
+    assert {name: entry["status"] for name, entry in recorded.items()} == {  # a deleted run directory drops out
+        finished: "complete", damaged.run_name(): "pending", "stopped": "pending", "failed": "failed"}
     assert recorded["failed"]["error"] == "boom" and recorded["stopped"]["attempts"] == 1
 
 

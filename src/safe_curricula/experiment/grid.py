@@ -3,9 +3,12 @@
 Every job is one run directory. Finished runs (``summary.json``) are skipped, interrupted ones
 resume from their checkpoint, a run that crashes is recorded with its error (``error.txt`` and
 ``grid.json``) and retried up to ``max_retries`` times without stopping the others (a NaN is not
-retried: it would recur). A run another process is writing (its ``run.lock``) is left to that
-process and shown as running elsewhere: neither complete nor failed here. Each worker
-runs single-threaded (XLA/BLAS pinned to one thread) so runs do not fight over cores.
+retried: it would recur). A finished run that fails ``verify`` is not finished: its files are
+deleted and it trains again from the start, unless its ``config.yaml`` is another run's; then
+whose results they are is in doubt, and the run fails with that one line instead. A run another
+process is writing (its ``run.lock``) is left to that process and shown as running elsewhere:
+neither complete nor failed here. Each worker runs single-threaded (XLA/BLAS pinned to one
+thread) so runs do not fight over cores.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import shutil
 import signal
 import traceback
 import warnings
@@ -29,7 +33,11 @@ from safe_curricula.config_util import build_dataclass, to_plain
 from safe_curricula.errors import NumericError, RunLockedError, RunWarning, StorageError
 from safe_curricula.experiment.config import RunConfig
 from safe_curricula.experiment.io import atomic_write_text
-from safe_curricula.experiment.lock import live_holder, locked_message
+from safe_curricula.experiment.lock import FILENAME as LOCK_FILENAME
+from safe_curricula.experiment.lock import RunLock, live_holder, locked_message
+from safe_curricula.experiment.manifest import FILENAME as MANIFEST
+from safe_curricula.experiment.manifest import run_files
+from safe_curricula.experiment.verify import RunCheck, check_run
 
 #: environment of a single-threaded worker; set before JAX / numpy load in the worker process
 SINGLE_THREAD_ENV = {
@@ -94,6 +102,8 @@ class GridState:
     #: runs another driver finished while this one ran (they count as complete)
     finished_elsewhere: set[str] = field(default_factory=set)
     warnings: list[str] = field(default_factory=list)
+    #: per run, the last :func:`check_run` and the state of the files it was made on
+    _checks: dict[str, tuple[tuple, RunCheck]] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         for name in self.jobs:
@@ -101,13 +111,36 @@ class GridState:
             self.attempts.setdefault(name, 0)
 
     def _initial_status(self, name: str) -> str:
-        if self.is_complete(name):
+        check = self.check(name)
+        if check.whole:
             return "complete"
         holder = live_holder(self.out / name)
         if holder is not None:
             self.elsewhere[name] = locked_message(self.out / name, holder)
             return "elsewhere"
+        return self._damaged(name, check) if check.state == "damaged" else "pending"
+
+    def _damaged(self, name: str, check: RunCheck) -> str:
+        """Train a damaged run again from the start; refuse one whose identity is in doubt (it fails)."""
+        if check.identity_in_doubt:
+            self.errors[name] = f"{check.describe()}; {check.advice()}"
+            return "failed"
+        try:
+            clear_run(self.out / name)
+        except RunLockedError as exc:  # taken up since it was checked
+            self.elsewhere[name] = str(exc)
+            return "elsewhere"
+        warnings.warn(f"run '{name}' is damaged ({check.describe()}): its files are deleted and it trains again "
+                      f"from the start", RunWarning, stacklevel=2)
         return "pending"
+
+    def check(self, name: str) -> RunCheck:
+        """The run's :func:`check_run`, made again only when its files change (``save`` asks every few seconds)."""
+        run_dir = self.out / name
+        key = _file_states(run_dir)
+        if name not in self._checks or self._checks[name][0] != key:
+            self._checks[name] = (key, check_run(run_dir))
+        return self._checks[name][1]
 
     def refresh_others(self) -> None:
         """Re-read the status of runs that wait here or are written elsewhere: another driver may have moved them."""
@@ -119,10 +152,12 @@ class GridState:
                     self.finished_elsewhere.add(name)
 
     def is_complete(self, name: str) -> bool:
-        return (self.out / name / "summary.json").exists()
+        """Finished and whole: a damaged run is not complete, whatever its summary says."""
+        return self.check(name).whole
 
     def todo(self) -> list[str]:
-        return [n for n, s in self.status.items() if s not in ("complete", "elsewhere")]
+        """The runs this driver still has to train: not finished, not another's, not failed for good."""
+        return [n for n, s in self.status.items() if s not in ("complete", "elsewhere", "failed")]
 
     def count(self, status: str) -> int:
         return sum(1 for s in self.status.values() if s == status)
@@ -163,9 +198,10 @@ class GridState:
         """The entries ``grid.json`` holds for runs outside this driver's jobs, brought up to date.
 
         A grid run on some seeds or curricula of a study (``--seeds 1,3``) into a directory that holds
-        the others must not drop them from the file. Their run directories decide: finished is
-        ``complete``, held by a live process ``elsewhere``; a stale ``running`` becomes ``pending``,
-        and any other status (``failed`` with its error) stays as the last driver left it.
+        the others must not drop them from the file. Their run directories decide: finished and whole
+        is ``complete``, held by a live process ``elsewhere``; a stale ``running``, or a ``complete`` run
+        that is no longer whole (damaged), becomes ``pending``, and any other status (``failed`` with its
+        error) stays as the last driver left it.
         """
         try:
             previous = json.loads((self.out / "grid.json").read_text())
@@ -181,10 +217,37 @@ class GridState:
                 entry.pop("error", None)
             elif (holder := live_holder(self.out / name)) is not None:
                 entry.update(status="elsewhere", holder=locked_message(Path(name), holder))
-            elif entry.get("status") in ("running", "elsewhere"):
+            elif entry.get("status") in ("running", "elsewhere", "complete"):
                 entry["status"] = "pending"
             kept[name] = entry
         return kept
+
+
+def clear_run(run_dir: Path) -> None:
+    """Delete everything in a run directory, holding its lock, so the run trains again from the start."""
+    with RunLock(run_dir):
+        for path in run_dir.iterdir():
+            if path.name == LOCK_FILENAME:
+                continue
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path)
+            else:
+                path.unlink()
+
+
+def _file_states(run_dir: Path) -> tuple:
+    """Size and modification time of each of a run's files, its manifest and its lock: what a check depends on."""
+    if not run_dir.is_dir():
+        return ()
+    names = [*run_files(run_dir), MANIFEST, LOCK_FILENAME]
+    return tuple((name, stat.st_size, stat.st_mtime_ns) for name in names if (stat := _stat(run_dir / name)))
+
+
+def _stat(path: Path) -> os.stat_result | None:
+    try:
+        return path.stat()
+    except FileNotFoundError:
+        return None
 
 
 def last_env_steps(metrics: Path) -> int:

@@ -3,7 +3,8 @@
 A long study spans sessions and drivers: some runs are finished, some are being written by a driver
 (maybe another one), some were stopped part-way and resume from their checkpoint, and some stopped
 with their logs but without the checkpoint (e.g. a fresh clone of a repository that commits runs
-without checkpoints), which ``grid`` retrains only when asked (``--restart-lost``). ``grid STUDY --status``
+without checkpoints), which ``grid`` retrains only when asked (``--restart-lost``), and some finished
+but are damaged (``safe-curricula verify``), which ``grid`` trains again. ``grid STUDY --status``
 shows each run's state as a method x seed table, and the work left in core-hours at the pace of the
 finished runs, so one can decide what to run next before starting anything.
 
@@ -24,10 +25,13 @@ from safe_curricula.experiment.config import RunConfig
 from safe_curricula.experiment.grid import last_env_steps
 from safe_curricula.experiment.lock import live_holder
 from safe_curricula.experiment.train import checkpoint_lost
+from safe_curricula.experiment.verify import check_run
 
 #: each state, the word its table cell starts with, and what it means
 STATES = {
-    "complete": ("done", "finished (summary.json)"),
+    "complete": ("done", "finished (summary.json) and whole"),
+    "damaged": ("BAD", "finished, but fails safe-curricula verify: the grid trains it again, unless its config.yaml "
+                       "is another run's (then restore it from git or delete it)"),
     "running": ("run", "a live process writes it (its run.lock)"),
     "interrupted": ("stop", "stopped part-way; the grid resumes it from its checkpoint"),
     "no checkpoint": ("lost", "stopped part-way without its checkpoint; the grid refuses it: --restart-lost trains it again"),
@@ -61,8 +65,11 @@ class RunStatus:
 
 def run_status(cfg: RunConfig, out: Path) -> RunStatus:
     run_dir = Path(out) / cfg.run_name()
-    if (run_dir / "summary.json").exists():
+    check = check_run(run_dir)
+    if check.whole:
         return RunStatus(cfg, "complete", cfg.total_steps, _wall_time(run_dir / "summary.json"))
+    if check.state == "damaged":
+        return RunStatus(cfg, "damaged", detail=check.describe())
     if not run_dir.is_dir():
         return RunStatus(cfg, "not started")
     steps = last_env_steps(run_dir / "metrics.csv")
@@ -117,7 +124,8 @@ def format_status(statuses: list[RunStatus]) -> str:
     for state, (word, meaning) in STATES.items():
         if counts[state] and state != "complete":
             lines.append(f"  {word}: {meaning}")
-    lines.extend(f"  {s.cfg.run_name()}: {s.detail}" for s in statuses if s.state in ("running", "failed") and s.detail)
+    lines.extend(f"  {s.cfg.run_name()}: {s.detail}" for s in statuses
+                 if s.state in ("running", "failed", "damaged") and s.detail)
     left = _work_left(statuses)
     if left:
         lines.append(left)
