@@ -74,8 +74,15 @@ def squared_distances(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def unit_kernel(sq_dist: np.ndarray, lengthscale: float) -> np.ndarray:
-    """``exp(-sq_dist / (2 l^2))`` with negligible (would-be subnormal) values flushed to zero."""
+    """``exp(-sq_dist / (2 l^2))`` with negligible (would-be subnormal) values flushed to zero.
+
+    The flush costs two passes over the matrix; when no exponent reaches the underflow range
+    (lengthscales long against the data's spread, as the fits on Safety-Maze end up) it would
+    change nothing, so one pass that finds the smallest exponent decides whether to take them.
+    """
     kernel = sq_dist * (-0.5 / lengthscale**2)
+    if kernel.size and kernel.min() > 1.0 - UNDERFLOW_EXPONENT:
+        return np.exp(kernel, out=kernel)  # every value is at least exp(-299): nothing to flush
     np.maximum(kernel, -UNDERFLOW_EXPONENT, out=kernel)
     np.exp(kernel, out=kernel)
     kernel *= kernel > UNDERFLOW_VALUE  # x * 1 = x, x * 0 = 0: 5x faster than a boolean-mask assignment

@@ -157,17 +157,29 @@ def choose_directions(
 
     Candidates are the OT displacement restricted to each non-empty subset of the coordinates
     (e.g. "only move the goal sideways"). Each is walked to its own frontier; the one whose
-    frontier point leaves the smallest distance to the partner wins. A particle whose straight
-    path is blocked by an estimated wall in one coordinate can so still advance in the others.
+    frontier point leaves the smallest distance to the partner wins (the earlier mask on ties).
+    A particle whose straight path is blocked by an estimated wall in one coordinate can so
+    still advance in the others.
+
+    A candidate that leaves out coordinates leaves at least their share of the distance, however
+    far it gets, so it is walked only for the particles where that share is below the best
+    distance found so far. Each path's frontier depends on that path alone, so this gives the
+    same choice as walking every candidate, with a fraction of the frontier scans (the scans
+    were most of a real run's teacher time).
     """
-    n, dim = particles.shape
-    masks = axis_subsets(dim)
-    candidates = (masks[:, None, :] * displacement[None, :, :]).reshape(-1, dim)  # mask-major
-    starts = np.tile(particles, (masks.shape[0], 1))
-    # all candidates' paths in one scan: each path's frontier depends on that path alone
-    caps = frontier_fractions(margin, starts, candidates, None, np.inf, grid_size, bisection_steps, max_spacing)
-    remaining = np.sum((np.tile(displacement, (masks.shape[0], 1)) - caps[:, None] * candidates) ** 2, axis=1)
-    best = np.argmin(remaining.reshape(masks.shape[0], n), axis=0)
+    masks = axis_subsets(particles.shape[1])
+    best = np.zeros(particles.shape[0], dtype=int)
+    best_remaining = np.full(particles.shape[0], np.inf)
+    for index, mask in enumerate(masks):
+        floor = np.sum((displacement * (1.0 - mask)) ** 2, axis=1)  # what the candidate leaves at best
+        idx = np.flatnonzero(floor < best_remaining)
+        if idx.size == 0:
+            continue
+        candidates = mask * displacement[idx]
+        caps = frontier_fractions(margin, particles[idx], candidates, None, np.inf, grid_size, bisection_steps, max_spacing)
+        remaining = np.sum((displacement[idx] - caps[:, None] * candidates) ** 2, axis=1)
+        better = remaining < best_remaining[idx]
+        best[idx[better]], best_remaining[idx[better]] = index, remaining[better]
     return displacement * masks[best]
 
 
