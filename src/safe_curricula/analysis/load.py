@@ -6,9 +6,10 @@ a one-line reason naming it, and everything else is still reported; only a direc
 usable run at all is an error.
 
 A run that looks usable but cannot be trusted is another matter: logs that repeat or miss
-iterations (two writers on one run), or a finished run another process is writing again (a
-resume, a sweep). Skipping it quietly would hide the damage, so it is refused by name unless the
-caller asks to skip such runs. A run that is still training is only unfinished, and skipped.
+iterations (two writers on one run), files that differ from the run's manifest (a copy or a merge
+gone wrong), or a finished run another process is writing again (a resume, a sweep). Skipping it
+quietly would hide the damage, so it is refused by name unless the caller asks to skip such runs.
+A run that is still training is only unfinished, and skipped.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from safe_curricula.errors import BadRunError, SnapshotError, StorageError, User
 from safe_curricula.experiment.integrity import log_problem
 from safe_curricula.experiment.io import log_path, read_log
 from safe_curricula.experiment.lock import live_holder
+from safe_curricula.experiment.manifest import check_manifest
 from safe_curricula.experiment.snapshots import Snapshot, run_snapshots
 
 #: The files a finished run must have, and the CSV columns the analysis reads from each.
@@ -161,9 +163,10 @@ def find_run_dirs(root: Path) -> list[Path]:
 def load_run(path: Path) -> Run:
     """Read one run directory; raises :class:`RunDataError` naming the first problem.
 
-    :class:`BadRunError` (a live writer on a run with a summary, logs that repeat or miss
-    iterations) is raised instead when the run looks usable but is not. A live writer on a run
-    without a summary is a run in progress: an ordinary unfinished run, skipped.
+    :class:`BadRunError` (a live writer on a run with a summary, files that differ from the run's
+    manifest, logs that repeat or miss iterations) is raised instead when the run looks usable but
+    is not. A live writer on a run without a summary is a run in progress: an ordinary unfinished
+    run, skipped.
     """
     holder = live_holder(path)
     summary_path = path / "summary.json"
@@ -171,6 +174,9 @@ def load_run(path: Path) -> Run:
         if not summary_path.is_file():  # a run in progress, as in a grid that is still going
             raise RunDataError(f"still running ({holder.describe()})")
         raise BadRunError(f"another process is still writing it ({holder.describe()})")
+    damage = check_manifest(path)
+    if damage:
+        raise BadRunError("; ".join(damage))
     config = _read_config(path / "config.yaml")
     if not summary_path.is_file():
         raise RunDataError(_unfinished_reason(path))

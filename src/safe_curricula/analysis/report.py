@@ -98,9 +98,26 @@ class EnvSection:
         return [self.wide[0], *self.curves, *self.wide[1:]]
 
 
+@dataclass
+class Notes:
+    """What the report says beside its tables: each run it left out and why, then every other warning.
+
+    The runs left out get a section of their own, named in the scope line: a damaged run skipped
+    with ``--skip-bad-runs`` changes the tables, and a reader of the report must see which.
+    """
+
+    left_out: list[str]
+    warnings: list[str] = field(default_factory=list)
+
+    def sections(self) -> list[tuple[str, list[str]]]:
+        """(title, lines) of each non-empty section, in the order the report shows them."""
+        named = (("Runs left out", self.left_out), ("Warnings", self.warnings))
+        return [(title, lines) for title, lines in named if lines]
+
+
 @dataclass(frozen=True)
 class Report:
-    """Where the report went, and what was left out of it and why (``warnings``)."""
+    """Where the report went, and what was left out of it and why (``warnings``: the runs left out first)."""
 
     out_dir: Path
     html: Path
@@ -132,20 +149,20 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"report output '{out_dir}' exists and is not a directory")
-    warnings = list(loaded.skipped)
+    notes = Notes(left_out=loaded.skipped)
     runs = loaded.runs
     with storage(out_dir):  # a full or read-only report directory: one line naming it
         out_dir.mkdir(parents=True, exist_ok=True)
-        groups = _group_by_env(runs, chosen, warnings)
-        sections = [_env_section(env, entries, out_dir, band, reps, warnings) for env, entries in groups.items()]
+        groups = _group_by_env(runs, chosen, notes.warnings)
+        sections = [_env_section(env, entries, out_dir, band, reps, notes.warnings) for env, entries in groups.items()]
         figures = [path for section in sections for _, path in section.figures]
         markdown = out_dir / "report.md"
-        scope = _scope_text(runs, seeds, methods, merge)
-        markdown.write_text(_markdown(sections, warnings, scope))
+        scope = _scope_text(runs, seeds, methods, merge, notes.left_out)
+        markdown.write_text(_markdown(sections, notes, scope))
         page = out_dir / "report.html"
-        page.write_text(_html(sections, warnings, Path(runs_dir), scope, band))
+        page.write_text(_html(sections, notes, Path(runs_dir), scope, band))
         table = _write_final_csv(out_dir / "final_metrics.csv", groups)
-    return Report(out_dir, page, markdown, table, figures, warnings, len(runs))
+    return Report(out_dir, page, markdown, table, figures, [*notes.left_out, *notes.warnings], len(runs))
 
 
 # ---------------------------------------------------------------------------------------------- data
@@ -330,26 +347,28 @@ def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def _scope_text(runs: Sequence[Run], seeds: Sequence[int] | None, methods: Sequence[str] | None,
-                merge: Mapping[str, str] | None) -> str:
+                merge: Mapping[str, str] | None, left_out: Sequence[str]) -> str:
     """What the report covers, e.g. ``30 finished runs; seeds 1, 2, 3 (selected); runs of SCG-Gated counted as SCG``."""
     found = ", ".join(str(seed) for seed in sorted({run.seed for run in runs}))
     parts = [f"{len(runs)} finished runs", f"seeds {found}" + (" (selected)" if seeds is not None else "")]
+    if left_out:
+        parts.append(f"{len(left_out)} more runs left out (each listed at the end with its reason)")
     if methods is not None:
         parts.append(f"methods {', '.join(methods)} (selected)")
     parts += [f"runs of {source} counted as {target}" for source, target in (merge or {}).items()]
     return "; ".join(parts)
 
 
-def _markdown(sections: list[EnvSection], warnings: list[str], scope: str) -> str:
+def _markdown(sections: list[EnvSection], notes: Notes, scope: str) -> str:
     parts = ["# Final metrics per method", "", f"{scope}.", "", METRIC_NOTE, ""]
     for section in sections:
         parts += [f"## {section.env}", ""]
         for table in section.tables:
             parts += [f"{table.title}:", "", _markdown_table(table.header, table.rows), ""]
         parts += [*(f"![{title}]({path.name})" for title, path in section.figures), ""]
-    if warnings:
-        parts += ["## Warnings", "", *(f"- {text}" for text in warnings)]
-    return "\n".join(parts) + "\n"
+    listed = "\n\n".join(f"## {title}\n\n" + "\n".join(f"- {text}" for text in lines)
+                         for title, lines in notes.sections())
+    return "\n".join(parts) + "\n" + (listed + "\n" if listed else "")
 
 
 def _html_table(header: list[str], rows: list[list[str]]) -> str:
@@ -363,7 +382,7 @@ def _embedded(title: str, path: Path) -> str:
     return f'<figure><img alt="{html.escape(title)}" src="data:image/png;base64,{data}"></figure>'
 
 
-def _html(sections: list[EnvSection], warnings: list[str], runs_dir: Path, scope: str, band: str) -> str:
+def _html(sections: list[EnvSection], notes: Notes, runs_dir: Path, scope: str, band: str) -> str:
     band_text = "median with min–max band" if band == "minmax" else "mean ± standard error band"
     body = [f"<h1>safe-curricula report</h1><p class=meta>{html.escape(scope)} from "
             f"<code>{html.escape(str(runs_dir))}</code>; curves: {band_text} over seeds.</p>",
@@ -374,8 +393,8 @@ def _html(sections: list[EnvSection], warnings: list[str], runs_dir: Path, scope
                  _embedded(*section.wide[0]),
                  '<div class="curves">', *(_embedded(*figure) for figure in section.curves), "</div>",
                  *(_embedded(*figure) for figure in section.wide[1:])]
-    if warnings:
-        body += ["<h2>Warnings</h2><ul>", *(f"<li>{html.escape(text)}</li>" for text in warnings), "</ul>"]
+    for title, lines in notes.sections():
+        body += [f"<h2>{title}</h2><ul>", *(f"<li>{html.escape(text)}</li>" for text in lines), "</ul>"]
     return f"<!doctype html><html><head><meta charset=utf-8><title>safe-curricula report</title>" \
            f"<style>{CSS}</style></head><body>{''.join(body)}</body></html>\n"
 
