@@ -352,7 +352,8 @@ def _scope_text(runs: Sequence[Run], seeds: Sequence[int] | None, methods: Seque
     found = ", ".join(str(seed) for seed in sorted({run.seed for run in runs}))
     parts = [f"{len(runs)} finished runs", f"seeds {found}" + (" (selected)" if seeds is not None else "")]
     if left_out:
-        parts.append(f"{len(left_out)} more runs left out (each listed at the end with its reason)")
+        runs_left_out = f"{len(left_out)} more run{'s' if len(left_out) > 1 else ''}"
+        parts.append(f"{runs_left_out} left out (each listed at the end with its reason)")
     if methods is not None:
         parts.append(f"methods {', '.join(methods)} (selected)")
     parts += [f"runs of {source} counted as {target}" for source, target in (merge or {}).items()]
