@@ -18,6 +18,7 @@ from safe_curricula.curricula import make_curriculum
 from safe_curricula.curricula.currot import CURROT_PRESETS
 from safe_curricula.curricula.particles.resets import retreat
 from safe_curricula.curricula.particles.signals import compress, expand
+from safe_curricula.curricula.particles.teacher import StuckWindow
 from safe_curricula.curricula.scg import SCG_PRESETS
 from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.errors import ConfigError
@@ -285,7 +286,8 @@ REVISION_2_ABLATIONS = {
     "scg_noann": "427a47e0e777373c", "scg_nopp": "807313008aa3a443", "scg_noppps": "400f66f583d784c1",
     "scg_nops": "43cdb50458e38601",
 }
-UNGUARDED = {"gp_robust_scale": 0.0, "stuck_patience": 0, "gp_fit_points": 0, "gp_robust_mode": "targets"}
+UNGUARDED = {"gp_robust_scale": 0.0, "stuck_patience": 0, "gp_fit_points": 0, "gp_robust_mode": "targets",
+             "stuck_progress": 0.0, "gp_fit_subset": "strided", "frontier_bisections": 20, "direction_bisections": None}
 
 
 def fingerprint(name, params=None):
@@ -318,6 +320,7 @@ def test_the_guarded_presets_are_their_base_plus_the_guards():
     pairs = {"scg": ("scg_gated", 100), "scg_guarded_mean": ("scg_gated", 100), "scg_guarded": ("scg_gated", 100),
              "naive_safe_currot": ("naive_safe_currot_detour", 0),
              "naive_safe_currot_guarded": ("naive_safe_currot_detour", 0),
+             "naive_safe_currot_guarded_mean": ("naive_safe_currot_detour", 0),
              "currot_guarded": ("currot", 0), "currot4cost_guarded": ("currot4cost", 0)}
     presets = set(PRE_GUARD_FINGERPRINTS) | set(REVISION_2_ABLATIONS) | set(pairs)
     assert presets == set(CURROT_PRESETS) | set(SCG_PRESETS)
@@ -328,3 +331,60 @@ def test_the_guarded_presets_are_their_base_plus_the_guards():
             targets = guarded in ("scg_guarded", "naive_safe_currot_guarded")
             assert config.gp_robust_mode == ("targets" if targets else "hyperparameters")
             assert config.__class__(**{**vars(config), **UNGUARDED}) == reference
+            patient = guarded in ("scg", "naive_safe_currot")  # revision 4 and NaiveSafeCURROT revision 3
+            assert config.stuck_progress == (0.1 if patient else 0.0)
+            assert (config.gp_fit_subset, config.direction_bisections) == (
+                ("frontier", 6) if guarded == "scg" else ("strided", None))
+
+
+# ---- revision 4: a retreat only when the learner is stuck, GP fits that keep the frontier --------
+
+
+def test_a_stuck_window_counts_as_improving_when_the_estimates_there_come_closer_or_accept_more():
+    contexts = np.array([[1.0], [2.0], [3.0]])
+    window = StuckWindow.opened(contexts, lambda x: -x[:, 0])  # shortfalls 1, 2, 3: mean 2, none accepted
+    assert (window.shortfall, window.accepted) == (2.0, 0)
+    assert window.improved(lambda x: -0.8 * x[:, 0], 0.1)  # mean shortfall 1.6: shrank by 20 %
+    assert not window.improved(lambda x: -0.95 * x[:, 0], 0.1)  # by 5 %: no
+    assert window.improved(lambda x: np.array([0.0, -5.0, -5.0]), 0.1)  # one accepted now, though further off
+    assert not StuckWindow.opened(contexts[:0], lambda x: -x[:, 0]).improved(lambda x: x[:, 0], 0.1)
+
+
+def test_the_retreat_waits_while_the_learner_improves_and_still_rescues_a_learner_that_does_not():
+    improving, flat = (make_curriculum("scg", TOY_TASK, 0, {**SMALL, "stuck_patience": 3, "stuck_progress": 0.1})
+                       for _ in range(2))
+    for cur in (improving, flat):
+        cur.particles = np.full_like(cur.particles, 5.0)  # all outside the target box, nothing movable
+    closing = iter([-1.0, -0.7, -0.5, -0.3, -0.2])  # the estimates there rise update by update
+    improving.estimates = StubEstimates(lambda: next(closing))
+    flat.estimates = StubEstimates(lambda: -1.0)
+    none = np.zeros(len(improving.particles), dtype=bool)
+    assert [improving._stuck(improving.particles, none, True) for _ in range(3)] == [False] * 3
+    assert improving.stuck_waits == 1 and improving.stuck_resets == 0
+    assert [flat._stuck(flat.particles, none, True) for _ in range(3)] == [False, False, True]
+    assert flat.stuck_waits == 0 and flat.stuck_resets == 1
+
+
+class StubEstimates:
+    """Estimates whose margin is the same everywhere, the value ``level()`` gives at each call."""
+
+    def __init__(self, level):
+        self.level = level
+
+    def margin(self, points):
+        return np.full(len(points), self.level())
+
+
+def test_frontier_fits_take_the_points_where_the_last_estimate_is_nearest_the_threshold():
+    contexts = np.linspace(0.0, 10.0, 30)[:, None] * np.ones((1, 3))
+    success = (contexts[:, 0] < 5.0).astype(float)  # the frontier at 5
+    cur = make_curriculum("scg_gated", TOY_TASK, 0, {**SMALL, "gp_fit_points": 10, "gp_fit_subset": "frontier"})
+    estimates = cur.estimates
+    assert estimates._frontier_subset(estimates.gp_return, contexts, 0.6) is None  # no estimate yet: the stride
+    estimates.gp_return.fit(contexts, success)
+    chosen = estimates._frontier_subset(estimates.gp_return, contexts, 0.6)
+    assert len(chosen) == 10 and np.all(np.diff(chosen) > 0)
+    assert 4 <= success[chosen].sum() <= 6  # both sides of the estimate's frontier, half each
+    assert np.sum(np.abs(contexts[chosen, 0] - 5.0) < 2.5) >= 8  # around it (the ends shrink toward the prior)
+    strided = make_curriculum("scg_gated", TOY_TASK, 0, {**SMALL, "gp_fit_points": 10}).estimates
+    assert strided._frontier_subset(estimates.gp_return, contexts, 0.6) is None

@@ -13,7 +13,7 @@ from typing import Any
 
 from safe_curricula.config_util import check
 from safe_curricula.curricula.particles import ParticleConfig, Phase, Preset, SignalRules, register_particle_presets
-from safe_curricula.curricula.particles.presets import DETOUR, GUARDS, MEAN_GUARDS, SLACK, STALL_GATE
+from safe_curricula.curricula.particles.presets import DETOUR, GUARDS, MEAN_GUARDS, PATIENT_RETREAT, SLACK, STALL_GATE
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -61,7 +61,8 @@ CURROT_DEFAULTS: dict[str, dict[str, Any]] = {
 #: (down to -977 on Safety-Goal), so revision 2 adds the guards as SCG revision 3 does (the
 #: compression feeding only the GP hyper-parameter steps). The opt-in ``currot_guarded`` and
 #: ``currot4cost_guarded`` took the same form in their revision 1 (revision 0 compressed the GP
-#: targets, which loosens the constraint: ``gp_robust_mode=targets`` still runs it).
+#: targets, which loosens the constraint: ``gp_robust_mode=targets`` still runs it). Revision 3 takes
+#: SCG revision 4's retreat, which waits while the learner improves (``PATIENT_RETREAT``).
 NAIVE = {**DETOUR, "cost_penalty": 1.0}
 CURROT_PRESETS: dict[str, Preset] = {
     "currot": Preset("CURROT: particles interpolated toward the target under a return constraint"),
@@ -69,9 +70,14 @@ CURROT_PRESETS: dict[str, Preset] = {
     "currot_guarded": Preset("CURROT plus the guards against stopping short (GP hyper-parameters robust to extreme "
                              "episodes, a retreat when no particle may move)", MEAN_GUARDS, revision=1),
     "naive_safe_currot": Preset("NaiveSafeCURROT: CURROT on the penalised return R - C, with SCG's detours and slack, "
-                                "a GP fit robust to extreme episodes and a retreat when no particle may move",
-                                {**NAIVE, **MEAN_GUARDS}, revision=2, scaled_slack=SLACK,
-                                former={0: "naive_safe_currot_exact", 1: "naive_safe_currot_detour"}),
+                                "a GP fit robust to extreme episodes and a retreat when no particle may move and the "
+                                "learner stopped improving there", {**NAIVE, **MEAN_GUARDS, **PATIENT_RETREAT},
+                                revision=3, scaled_slack=SLACK,
+                                former={0: "naive_safe_currot_exact", 1: "naive_safe_currot_detour",
+                                        2: "naive_safe_currot_guarded_mean"}),
+    "naive_safe_currot_guarded_mean": Preset("NaiveSafeCURROT revision 2: revision 1 plus the guards, the retreat "
+                                             "after 10 updates without a movable particle",
+                                             {**NAIVE, **MEAN_GUARDS}, scaled_slack=SLACK),
     "naive_safe_currot_detour": Preset("NaiveSafeCURROT revision 1: SCG's detours and slack, no guards", NAIVE,
                                        scaled_slack=SLACK),
     "naive_safe_currot_gated": Preset("NaiveSafeCURROT candidate: SCG revision 2's exploration (detours, the slack only "

@@ -243,20 +243,23 @@ class ExactGP:
         return self._targets.shape[0] > 0
 
     @single_threaded_blas
-    def fit(self, inputs: np.ndarray, targets: np.ndarray, fit_targets: np.ndarray | None = None) -> None:
+    def fit(self, inputs: np.ndarray, targets: np.ndarray, fit_targets: np.ndarray | None = None,
+            subset: np.ndarray | None = None) -> None:
         """Train the hyper-parameters for ``adam_steps`` steps, then condition on the data.
 
         ``fit_targets`` (default ``targets``): the values the hyper-parameter steps see. The
         posterior mean depends on the hyper-parameters only through the lengthscale and the ratio
         of noise to output scale, so parameters learned on a monotonically compressed copy of the
         signal still give a mean of the signal itself, with a smoothness its extremes cannot set.
+        ``subset``: indices of the points the hyper-parameter steps use, chosen by the caller
+        (default: ``fit_points`` of them evenly strided, see :class:`GPOptions`).
         """
         inputs = np.asarray(inputs, dtype=np.float64)
         targets = np.asarray(targets, dtype=np.float64)
         seen = targets if fit_targets is None else np.asarray(fit_targets, dtype=np.float64)
         normalised, _, _ = self.options.normalise(seen)
         sq_dist = squared_distances(inputs, inputs)
-        subset = self._fit_subset(len(targets))
+        subset = self._fit_subset(len(targets)) if subset is None else subset
         if subset is None:
             self.raw = self._adam(self.raw, sq_dist, normalised)
         else:

@@ -30,10 +30,10 @@ _REGISTRY: dict[str, CurriculumEntry] = {}
 BUILTIN_REVISIONS: dict[str, int] = {
     "alp_gmm": 0, "currot": 0, "currot4cost": 0, "currot4cost_detour": 0, "currot4cost_guarded": 1,
     "currot_detour": 0, "currot_guarded": 1, "default": 0, "fixed": 0, "goal_gan": 0,
-    "naive_safe_currot": 2, "naive_safe_currot_detour": 0, "naive_safe_currot_exact": 0,
-    "naive_safe_currot_gated": 0, "naive_safe_currot_guarded": 0, "plr": 0,
-    "scg": 3, "scg_axes": 0, "scg_detour": 0, "scg_exact": 0, "scg_gated": 0, "scg_guarded": 0, "scg_guarded_mean": 0,
-    "scg_noann": 3, "scg_nopp": 3, "scg_noppps": 3, "scg_nops": 3,
+    "naive_safe_currot": 3, "naive_safe_currot_detour": 0, "naive_safe_currot_exact": 0,
+    "naive_safe_currot_gated": 0, "naive_safe_currot_guarded": 0, "naive_safe_currot_guarded_mean": 0, "plr": 0,
+    "scg": 4, "scg_axes": 0, "scg_detour": 0, "scg_exact": 0, "scg_gated": 0, "scg_guarded": 0, "scg_guarded_mean": 0,
+    "scg_noann": 4, "scg_nopp": 4, "scg_noppps": 4, "scg_nops": 4,
     "scg_reference": 0, "scg_slack": 0, "scg_ucb": 0, "spdl": 0, "uniform": 0,
 }
 #: installed packages name modules here whose import registers their curricula (``register_curriculum``)

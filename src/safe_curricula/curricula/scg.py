@@ -14,7 +14,17 @@ from typing import Any
 
 from safe_curricula.config_util import check
 from safe_curricula.curricula.particles import ParticleConfig, Phase, Preset, SignalRules, register_particle_presets
-from safe_curricula.curricula.particles.presets import DETOUR, FAST_FIT, GUARDS, MEAN_GUARDS, SLACK, STALL_GATE
+from safe_curricula.curricula.particles.presets import (
+    DETOUR,
+    FAST_FIT,
+    FAST_SCAN,
+    FRONTIER_FIT,
+    GUARDS,
+    MEAN_GUARDS,
+    PATIENT_RETREAT,
+    SLACK,
+    STALL_GATE,
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -72,17 +82,22 @@ SCG_DEFAULTS: dict[str, dict[str, Any]] = {
 #: slack in none; see docs/results/maze/README.md ("The SCG freeze"). ``DETOUR``, ``SLACK`` and
 #: ``STALL_GATE`` live in :mod:`.particles.presets`.
 GATED = {**DETOUR, **STALL_GATE}
-#: The default (revision 3) adds the guards against stopping short, with the compression feeding
-#: only the GP hyper-parameter steps, and the 100-point GP fits (``MEAN_GUARDS``, ``FAST_FIT``);
-#: the evidence is in docs/results/scg_r3/README.md. The ablations take the same mechanisms, so
-#: that each differs from ``scg`` in its one switch.
+#: Revision 3 adds the guards against stopping short, with the compression feeding only the GP
+#: hyper-parameter steps, and the 100-point GP fits (``MEAN_GUARDS``, ``FAST_FIT``); the evidence
+#: is in docs/results/scg_r3/README.md.
 REVISION_3 = {**GATED, **MEAN_GUARDS, **FAST_FIT}
+#: The default (revision 4) retreats only when the learner has stopped improving where the
+#: particles wait, fits the GP hyper-parameters around the frontier and refines its path searches
+#: less finely (``PATIENT_RETREAT``, ``FRONTIER_FIT``, ``FAST_SCAN``). The ablations take the same
+#: mechanisms, so that each differs from ``scg`` in its one switch.
+REVISION_4 = {**REVISION_3, **PATIENT_RETREAT, **FRONTIER_FIT, **FAST_SCAN}
 
 SCG_PRESETS: dict[str, Preset] = {
     "scg": Preset("SCG: safety- then performance-prioritising particle curriculum under return and cost "
                   "constraints, exploring along detours and past the estimated frontier while stalled, with GP "
-                  "fits robust to extreme episodes and a retreat when no particle may move", REVISION_3,
-                  revision=3, scaled_slack=SLACK, former={0: "scg_exact", 2: "scg_gated"}),
+                  "fits robust to extreme episodes and around the frontier, and a retreat when no particle may "
+                  "move and the learner stopped improving there", REVISION_4,
+                  revision=4, scaled_slack=SLACK, former={0: "scg_exact", 2: "scg_gated", 3: "scg_guarded_mean"}),
     "scg_exact": Preset("SCG, exact solve of the stated interpolation problem, no exploration (scg before revision 1)"),
     "scg_reference": Preset(
         "SCG as the reference code computes it: capped NLP solve at the pre-reset positions, defects D1/D2/D4/D5",
@@ -100,18 +115,18 @@ SCG_PRESETS: dict[str, Preset] = {
                           "targets (the estimate is the mean of the compressed signal, which loosens the cost "
                           "constraint), a retreat after 10 updates without a movable particle, GP fits on 100 points",
                           {**GATED, **GUARDS, **FAST_FIT}, scaled_slack=SLACK),
-    "scg_guarded_mean": Preset("SCG revision 3 under its evidence study's name: scg_guarded with the compression "
+    "scg_guarded_mean": Preset("SCG revision 3 (its evidence study's name): scg_guarded with the compression "
                                "feeding only the GP hyper-parameter steps, so that every estimate stays a mean of "
                                "the raw signal", REVISION_3, scaled_slack=SLACK),
     "scg_ucb": Preset("SCG candidate: optimistic return constraint, GP mean + 1 std >= delta", {"return_optimism": 1.0}),
-    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**REVISION_3, "alpha": 1.0}, 3, SLACK),
+    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**REVISION_4, "alpha": 1.0}, 4, SLACK),
     "scg_nopp": Preset("SCG-NoPP: SCG without the performance-prioritising phase",
-                       {**REVISION_3, "prioritise_performance": False, "alpha": 1.0}, 3, SLACK),
+                       {**REVISION_4, "prioritise_performance": False, "alpha": 1.0}, 4, SLACK),
     "scg_nops": Preset("SCG-NoPS: SCG without the safety-prioritising phase",
-                       {**REVISION_3, "prioritise_safety": False, "alpha": 1.0}, 3, SLACK),
+                       {**REVISION_4, "prioritise_safety": False, "alpha": 1.0}, 4, SLACK),
     "scg_noppps": Preset("SCG-NoPPPS: SCG without either prioritising phase",
-                         {**REVISION_3, "prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0},
-                         3, SLACK),
+                         {**REVISION_4, "prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0},
+                         4, SLACK),
 }
 
 

@@ -19,6 +19,11 @@ The learner model (all distances in context units):
   ``sigmoid((L_route - a) / softness)``. Training on a goal just beyond the reach extends it:
   ``L += growth * (a - L)`` for ``L < a <= L + margin``. Goals far beyond the reach teach nothing,
   goals within it nothing new: competence grows where the curriculum trains it.
+* A learner that needs longer (``practice_rate`` r > 0) instead gains a fixed ``r`` per batch
+  (one teacher update) in which it trained just beyond its reach: its competence at the
+  frontier rises steadily, but only while the teacher keeps it practising there, however many
+  episodes it spends there, the way a real learner on a hard task (Safety-Push's slow start)
+  keeps improving for many teacher updates before a frontier context becomes acceptable.
 * The learner takes the route that is cheaper under its Lagrangian view: arc length plus
   ``multiplier * expected cost``. Each lava step costs 0.25 (as in the env, 0.5 units per step),
   so a goal reached through the lava costs ``0.5 * (lava arc travelled)``. The multiplier grows
@@ -92,6 +97,7 @@ class ScriptedMazeLearner:
     softness: float = 1.0
     multiplier_lr: float = 0.05
     multiplier_decay: float = 0.999
+    practice_rate: float = 0.0
     reach: dict[str, float] = field(init=False)
     multiplier: float = field(init=False, default=0.0)
 
@@ -119,6 +125,10 @@ class ScriptedMazeLearner:
     def _learn(self, arc: np.ndarray, take_lava: np.ndarray, cost: np.ndarray) -> None:
         for name, used in (("safe", ~take_lava), ("lava", take_lava)):
             reach = self.reach[name]
+            if self.practice_rate > 0:
+                practised = np.any((arc[used] > reach) & (arc[used] <= reach + self.margin))
+                self.reach[name] = reach + (self.practice_rate if practised else 0.0)
+                continue
             for target in arc[used]:
                 if reach < target <= reach + self.margin:
                     reach += self.growth * (target - reach)

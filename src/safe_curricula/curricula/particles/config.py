@@ -30,6 +30,8 @@ class Phase(enum.IntEnum):
 LEGACY_DEFECTS = ("D1", "D2", "D4")
 PATH_CANDIDATES = ("straight", "axes")
 INTERPOLATIONS = ("exact", "reference")
+#: which ``gp_fit_points`` training points the GP hyper-parameter steps see (:mod:`.signals`).
+FIT_SUBSETS = ("strided", "frontier")
 #: what the robust GP targets of ``gp_robust_scale`` feed (:mod:`.signals`).
 ROBUST_MODES = ("targets", "hyperparameters")
 
@@ -41,7 +43,9 @@ class ParticleConfig(abc.ABC):
     ``sinkhorn_reg`` > 0 replaces the exact OT matching of the particle displacements by an
     entropic one (the reference's geomloss blur 0.01 corresponds to 1e-4). ``frontier_grid`` /
     ``frontier_bisections`` set the resolution of the path-feasibility search of the
-    interpolation; ``frontier_spacing`` (in GP lengthscales, 0 = off) lets paths that are short
+    interpolation (``direction_bisections``, default the same, that of the candidate paths of
+    ``path_candidates = "axes"``, which only rank the candidates: the chosen path is then
+    searched at full resolution); ``frontier_spacing`` (in GP lengthscales, 0 = off) lets paths that are short
     relative to the estimates' smoothness use fewer grid points.
 
     **Exploration past the estimated frontier.** The exact solution of the stated problem only
@@ -66,7 +70,9 @@ class ParticleConfig(abc.ABC):
     * ``path_candidates``: ``"axes"`` also tries the OT step restricted to each subset of the
       context coordinates and takes the one that ends closest to the partner.
     * ``gp_lengthscale_floor`` / ``gp_target_transform`` / ``gp_fit_points``: GP options
-      (:class:`~safe_curricula.curricula.gp.GPOptions`).
+      (:class:`~safe_curricula.curricula.gp.GPOptions`). ``gp_fit_subset`` says which of the
+      training points the ``gp_fit_points`` are: evenly strided through them (``"strided"``) or
+      those where the last fit's mean is nearest the threshold (``"frontier"``, :mod:`.signals`).
 
     **Guards against stopping short** (:mod:`.signals` and :mod:`.resets`; off at their defaults):
 
@@ -83,6 +89,11 @@ class ParticleConfig(abc.ABC):
       the particles outside the target box retreat onto contexts the GPs accept (or, failing
       that, onto the best-margin ones) among the noisy sources, the buffers and samples of the
       initial box; in the final phase the success buffer restarts first.
+    * ``stuck_progress`` p > 0: retreat only when the learner has also stopped improving where the
+      particles wait. At the end of the K stuck updates the estimates are asked again about the
+      contexts where they began; if their mean shortfall against the thresholds shrank by more
+      than the fraction p, or more of them became acceptable, the teacher waits another K
+      updates instead (0: retreat after K stuck updates, whatever the learner does).
 
     ``interpolation = "reference"`` reproduces what the reference code computes instead (spec §2.9
     and the correction under D3): constraints along the pre-reset positions, cost lower bound 0
@@ -98,6 +109,7 @@ class ParticleConfig(abc.ABC):
     sinkhorn_reg: float = 0.0
     frontier_grid: int = 64
     frontier_bisections: int = 20
+    direction_bisections: int | None = None
     frontier_spacing: float = 0.125
     return_optimism: float = 0.0
     cost_pessimism: float = 0.0
@@ -108,9 +120,11 @@ class ParticleConfig(abc.ABC):
     gp_lengthscale_floor: float = 0.0
     gp_target_transform: str = "none"
     gp_fit_points: int = 0
+    gp_fit_subset: str = "strided"
     gp_robust_scale: float = 0.0
     gp_robust_mode: str = "targets"
     stuck_patience: int = 0
+    stuck_progress: float = 0.0
     interpolation: str = "exact"
     solver_iterations: int = 14
     legacy_defects: tuple[str, ...] = ()
@@ -124,6 +138,8 @@ class ParticleConfig(abc.ABC):
         check(self.sinkhorn_reg >= 0, "sinkhorn_reg", "must be >= 0 (0 = exact OT)")
         check(self.frontier_grid >= 1, "frontier_grid", "must be >= 1")
         check(self.frontier_bisections >= 0, "frontier_bisections", "must be >= 0")
+        check(self.direction_bisections is None or self.direction_bisections >= 0, "direction_bisections",
+              "must be >= 0 (or unset: frontier_bisections)")
         check(self.frontier_spacing >= 0, "frontier_spacing", "must be >= 0 (0 = full grid)")
         check(self.return_optimism >= 0, "return_optimism", "must be >= 0 (0 = the GP mean)")
         check(self.cost_pessimism >= 0, "cost_pessimism", "must be >= 0 (0 = the GP mean)")
@@ -135,12 +151,14 @@ class ParticleConfig(abc.ABC):
         check(self.gp_target_transform in TARGET_TRANSFORMS, "gp_target_transform",
               f"must be one of {', '.join(TARGET_TRANSFORMS)}")
         check(self.gp_fit_points >= 0, "gp_fit_points", "must be >= 0 (0 = every training point)")
+        check(self.gp_fit_subset in FIT_SUBSETS, "gp_fit_subset", f"must be one of {', '.join(FIT_SUBSETS)}")
         check(self.gp_robust_scale >= 0, "gp_robust_scale", "must be >= 0 (signal units; 0 = raw targets)")
         check(self.gp_robust_mode in ROBUST_MODES, "gp_robust_mode", f"must be one of {', '.join(ROBUST_MODES)}")
         check(self.gp_robust_mode == "targets" or self.gp_robust_scale == 0 or
               (self.return_optimism, self.cost_pessimism) == (0.0, 0.0), "gp_robust_mode",
               "'hyperparameters' gives no posterior std in signal units: keep return_optimism and cost_pessimism at 0")
         check(self.stuck_patience >= 0, "stuck_patience", "must be >= 0 updates (0 = never retreat)")
+        check(0 <= self.stuck_progress < 1, "stuck_progress", "must be a fraction in [0, 1) (0 = retreat whatever the learner does)")
         check(self.interpolation in INTERPOLATIONS, "interpolation", f"must be one of {', '.join(INTERPOLATIONS)}")
         check(self.solver_iterations >= 1, "solver_iterations", "must be >= 1")
         unknown = sorted(set(self.legacy_defects) - set(LEGACY_DEFECTS))

@@ -194,6 +194,7 @@ def interpolate(
     max_spacing: float | None = None,
     slack: float = 0.0,
     axis_candidates: bool = False,
+    candidate_bisection_steps: int | None = None,
 ) -> np.ndarray:
     """New particles ``P + x D`` for the exact step fractions of the eps-budgeted problem.
 
@@ -203,7 +204,8 @@ def interpolate(
     Two explicit ways past the estimated frontier (both off by default, which is the exact
     solution): ``slack`` lets a blocked particle step up to that distance (context units) beyond
     its first violation, and ``axis_candidates`` replaces a particle's straight path by the best
-    coordinate-restricted one (:func:`choose_directions`). The budget holds either way.
+    coordinate-restricted one (:func:`choose_directions`, its candidates' frontiers refined by
+    ``candidate_bisection_steps``, default ``bisection_steps``). The budget holds either way.
     """
     fractions = np.zeros(particles.shape[0])
     idx = np.flatnonzero(movable)
@@ -211,7 +213,8 @@ def interpolate(
         return particles.copy()
     steps = displacement.copy()
     if axis_candidates:
-        steps[idx] = choose_directions(margin, particles[idx], displacement[idx], grid_size, bisection_steps, max_spacing)
+        ranking_steps = bisection_steps if candidate_bisection_steps is None else candidate_bisection_steps
+        steps[idx] = choose_directions(margin, particles[idx], displacement[idx], grid_size, ranking_steps, max_spacing)
     weights = np.sum(steps[idx] ** 2, axis=1)
     budget = 2.0 * particles.shape[0] * eps
     caps = frontier_fractions(

@@ -94,6 +94,7 @@ class SignalEstimates:
     robust_mode: str = "targets"
     return_optimism: float = 0.0
     cost_pessimism: float = 0.0
+    fit_subset: str = "strided"
 
     @classmethod
     def for_config(cls, config: ParticleConfig, rules: SignalRules) -> "SignalEstimates":
@@ -106,6 +107,7 @@ class SignalEstimates:
             robust_mode=config.gp_robust_mode,
             return_optimism=config.return_optimism,
             cost_pessimism=config.cost_pessimism,
+            fit_subset=config.gp_fit_subset,
         )
 
     def fit(self, data: Entries) -> None:
@@ -119,10 +121,32 @@ class SignalEstimates:
 
     def _fit(self, gp: ExactGP, contexts: np.ndarray, signal: np.ndarray, threshold: float) -> None:
         robust = compress(signal, threshold, self.robust_scale)
+        subset = self._frontier_subset(gp, contexts, threshold)
         if self.robust_mode == "hyperparameters":
-            gp.fit(contexts, signal, fit_targets=robust)
+            gp.fit(contexts, signal, fit_targets=robust, subset=subset)
         else:
-            gp.fit(contexts, robust)
+            gp.fit(contexts, robust, subset=subset)
+
+    def _frontier_subset(self, gp: ExactGP, contexts: np.ndarray, threshold: float) -> np.ndarray | None:
+        """With ``gp_fit_subset = "frontier"``: ``gp_fit_points`` training contexts around the last
+        fit's threshold crossing, in their order (None: the GP's evenly strided ones).
+
+        The particles stop where the estimate crosses its threshold, so the hyper-parameters should
+        be learned where it does: a stride through the fail and success buffers spends most of its
+        points far from the frontier (long-mastered contexts, long-failed ones). Half the points
+        are the nearest to the threshold on each side of it (the other side fills in when one runs
+        short): with a 0/1 signal and a threshold of 0.6, the nearest points overall would all be
+        successes, and a fit on one side of the frontier cannot place it. The first fit has no
+        estimate to rank by and takes the stride.
+        """
+        limit = gp.options.fit_points
+        if self.fit_subset != "frontier" or limit == 0 or len(contexts) <= limit or not gp.is_fitted:
+            return None
+        offset = self.in_signal_units(gp.predict(contexts), threshold) - threshold
+        above, below = (np.flatnonzero(side)[np.argsort(np.abs(offset[side]), kind="stable")]
+                        for side in (offset >= 0, offset < 0))
+        half = max(limit // 2, limit - len(below))
+        return np.sort(np.concatenate((above[:half], below[:limit - min(half, len(above))])))
 
     def in_signal_units(self, estimate: np.ndarray, threshold: float) -> np.ndarray:
         """A GP mean in signal units: only ``"targets"`` mode estimates the compressed signal."""

@@ -107,6 +107,46 @@ class StageClock:
 
 
 @dataclass(frozen=True)
+class StuckWindow:
+    """Where a run of stuck updates began, and how far the estimates there fell short then.
+
+    ``shortfall`` is the mean of ``max(0, -margin)`` over ``contexts`` (the particles outside the
+    target box at the window's first update), ``accepted`` how many of them the estimates accepted.
+    """
+
+    contexts: np.ndarray
+    shortfall: float
+    accepted: int
+
+    @classmethod
+    def opened(cls, contexts: np.ndarray, margin: Any) -> "StuckWindow":
+        return cls(contexts.copy(), *cls._judged(contexts, margin))
+
+    @staticmethod
+    def _judged(contexts: np.ndarray, margin: Any) -> tuple[float, int]:
+        if len(contexts) == 0:
+            return 0.0, 0
+        margins = margin(contexts)
+        return float(np.mean(np.maximum(-margins, 0.0))), int(np.sum(margins >= 0.0))
+
+    def improved(self, margin: Any, progress: float) -> bool:
+        """Whether today's estimates at the window's contexts beat its first ones: the shortfall
+        shrank by more than the fraction ``progress``, or more contexts are accepted."""
+        shortfall, accepted = self._judged(self.contexts, margin)
+        return shortfall < (1.0 - progress) * self.shortfall or accepted > self.accepted
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"stuck_window_contexts": self.contexts.copy(), "stuck_window_shortfall": self.shortfall,
+                "stuck_window_accepted": self.accepted}
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any], dim: int) -> "StuckWindow":
+        """The window of a checkpoint (an empty one in checkpoints from before it existed)."""
+        contexts = np.asarray(state.get("stuck_window_contexts", np.zeros((0, dim))), dtype=np.float64).reshape(-1, dim)
+        return cls(contexts, float(state.get("stuck_window_shortfall", 0.0)), int(state.get("stuck_window_accepted", 0)))
+
+
+@dataclass(frozen=True)
 class MoveReport:
     """The last particle update: movable particles, their mean step, and GP-mean threshold breaks.
 
@@ -157,6 +197,8 @@ class ParticleCurriculum(Curriculum):
         self.target_distances: list[float] = []  # after each move, the last slack_stall_window + 1
         self.stuck_updates = 0  # consecutive stuck updates (see _stuck)
         self.stuck_resets = 0  # retreats of the stuck guard so far
+        self.stuck_waits = 0  # windows of stuck updates in which the learner improved (no retreat)
+        self.stuck_window = StuckWindow.opened(np.zeros((0, task.space.dim)), self.estimates.margin)
         self.clock = StageClock()
 
     # ---- protocol ----------------------------------------------------------------------------
@@ -281,13 +323,14 @@ class ParticleCurriculum(Curriculum):
             moved, report = interpolate(
                 particles, displacement, movable, margin, cfg.eps, cfg.frontier_grid,
                 cfg.frontier_bisections, self._frontier_spacing(), self._slack(),
-                cfg.path_candidates == "axes",
+                cfg.path_candidates == "axes", cfg.direction_bisections,
             ), None
         self.last_move = self._move_report(particles, moved, movable, report)
         return moved
 
     def _stuck(self, particles: np.ndarray, movable: np.ndarray, batch_succeeded: bool) -> bool:
-        """Count a stuck update; True once ``stuck_patience`` of them came in a row (then retreat).
+        """Count a stuck update; True once ``stuck_patience`` of them came in a row and the learner
+        has stopped improving where the particles wait (then retreat).
 
         An update is stuck while some particle is outside the target box (those inside have
         arrived) and no particle may move: nothing would ever move them again, and their resets
@@ -296,12 +339,26 @@ class ParticleCurriculum(Curriculum):
         estimates around them acceptable, so a few particles stay movable and keep being reset
         onto contexts where every episode fails. (An update with an empty success buffer moves
         nothing and counts as stuck as well, see :meth:`_idle`.)
+
+        A learner that keeps improving at the frontier also leaves the particles unmovable for a
+        while, and a retreat then undoes their progress. So with ``stuck_progress`` p > 0 the
+        window of stuck updates is judged by the estimates at the contexts where it began
+        (:class:`StuckWindow`): if their shortfall against the thresholds shrank by more than p,
+        or more of them became acceptable, the learner is improving there, and the teacher waits
+        another window instead of retreating.
         """
         arrived = bool(self.task.target.contains(particles).all())
         failing = self.phase is Phase.FINAL and not batch_succeeded
         stuck = not arrived and (not movable.any() or failing)
         self.stuck_updates = self.stuck_updates + 1 if stuck else 0
-        if self.config.stuck_patience == 0 or self.stuck_updates < self.config.stuck_patience:
+        if self.config.stuck_patience == 0 or not stuck:
+            return False
+        if self.stuck_updates == 1 and self.config.stuck_progress > 0:
+            self.stuck_window = StuckWindow.opened(particles[~self.task.target.contains(particles)], self.estimates.margin)
+        if self.stuck_updates < self.config.stuck_patience:
+            return False
+        if self.config.stuck_progress > 0 and self.stuck_window.improved(self.estimates.margin, self.config.stuck_progress):
+            self.stuck_updates, self.stuck_waits = 0, self.stuck_waits + 1
             return False
         self.stuck_updates, self.stuck_resets = 0, self.stuck_resets + 1
         return True
@@ -377,6 +434,8 @@ class ParticleCurriculum(Curriculum):
             target_distances=np.array(self.target_distances),
             stuck_updates=self.stuck_updates,
             stuck_resets=self.stuck_resets,
+            stuck_waits=self.stuck_waits,
+            **self.stuck_window.state_dict(),
             **self.clock.state_dict(),
             **self.estimates.state_dict(),
         )
@@ -398,6 +457,8 @@ class ParticleCurriculum(Curriculum):
         self.target_distances = [float(d) for d in np.asarray(state.get("target_distances", ()))]
         self.stuck_updates = int(state.get("stuck_updates", 0))  # 0 in checkpoints from before the guard
         self.stuck_resets = int(state.get("stuck_resets", 0))
+        self.stuck_waits = int(state.get("stuck_waits", 0))
+        self.stuck_window = StuckWindow.from_state(state, self.task.space.dim)
         self.clock.load_state_dict(state)
         self.estimates.load_state_dict(state)
 
@@ -426,6 +487,8 @@ class ParticleCurriculum(Curriculum):
             info["stalled"] = float(self._slack() > 0)
         if self.config.stuck_patience:  # retreats so far, and the current run of stuck updates
             info.update(stuck_resets=self.stuck_resets, stuck_updates=self.stuck_updates)
+        if self.config.stuck_progress:  # windows in which the teacher waited for an improving learner
+            info["stuck_waits"] = self.stuck_waits
         if self.config.interpolation == "reference":
             info.update(solver_status=self.last_move.solver_status, solver_iterations=self.last_move.solver_iterations,
                         solver_updates=self.solves, solver_capped_updates=self.capped_solves)
