@@ -30,6 +30,8 @@ class Study:
     name: str
     reported: dict[str, list[tuple[str, int]]]
     budget: int
+    #: the learner revision of the report's runs (the study's runs of a later learner sit beside them)
+    learner_revision: int = 0
 
     @property
     def path(self) -> Path:
@@ -79,7 +81,8 @@ def _summaries(study: Study) -> dict[str, list[dict]]:
         summary = json.loads(path.read_text())
         config = yaml.safe_load((path.parent / "config.yaml").read_text())
         label = method_of.get((summary["curriculum"], int(config.get("curriculum_revision") or 0)))
-        if summary["seed"] in seeds and label:
+        same_learner = int(config.get("learner_revision") or 0) == study.learner_revision
+        if summary["seed"] in seeds and label and same_learner:
             by_method.setdefault(label, []).append(summary)
     return by_method
 
