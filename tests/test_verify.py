@@ -18,7 +18,7 @@ from safe_curricula.errors import BadRunError
 from safe_curricula.experiment.compact import compact_runs
 from safe_curricula.experiment.config import resolve_config
 from safe_curricula.experiment.lock import RunLock
-from safe_curricula.experiment.manifest import FILENAME, check_manifest, write_manifest
+from safe_curricula.experiment.manifest import FILENAME, check_manifest, update_manifest, write_manifest
 from safe_curricula.experiment.verify import check_run, verify_runs
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
@@ -85,7 +85,7 @@ def test_an_edited_summary_disagrees_with_the_logs_and_the_manifest(runs):
     assert check_run(runs[0]).problems == (
         "summary.json's episodes is 7, metrics.csv says 6",
         "summary.json's final_success is 0.9, eval.csv's last stochastic row says 0.5",
-        "summary.json differs from the manifest (its size, other bytes)")
+        "summary.json differs from the manifest (same size, other bytes)")
     edit_summary(runs[1], run=runs[0].name)  # another run's summary
     assert f"summary.json is the summary of run '{runs[0].name}'" in check_run(runs[1]).problems
 
@@ -115,14 +115,21 @@ def test_a_manifest_is_never_written_over_a_damaged_run(runs, configs, tmp_path)
         write_manifest(runs[0])
     (runs[1] / "sweep.csv").write_text("edited\n")  # the logs still agree; only the manifest knew the old bytes
     with pytest.raises(BadRunError, match="sweep.csv differs from the manifest"):
-        write_manifest(runs[1])
-    write_manifest(runs[1], rewritten=("sweep.csv",))  # a sweep rewrites it on purpose
+        update_manifest(runs[1])
+    update_manifest(runs[1], rewritten=("sweep.csv",))  # a sweep rewrites it on purpose
     assert check_run(runs[1]).state == "ok"
     unfinished = tmp_path / "unfinished"
     finished_run(configs[0], unfinished, manifest=False)
     (unfinished / configs[0].run_name() / "summary.json").unlink()
-    write_manifest(unfinished / configs[0].run_name())
+    update_manifest(unfinished / configs[0].run_name())
     assert not (unfinished / configs[0].run_name() / FILENAME).exists()
+
+
+def test_a_run_trained_again_replaces_the_manifest_of_its_earlier_attempt(runs):
+    (runs[0] / "sweep.csv").write_text("the new attempt's sweep\n")
+    edit_summary(runs[0], wall_time_s=99.0)
+    write_manifest(runs[0])
+    assert check_run(runs[0]).state == "ok"
 
 
 def test_compact_adds_the_manifest_to_runs_made_before_it(runs):

@@ -34,7 +34,8 @@ def test_the_report_lists_each_run_left_out_with_its_reason(tmp_path):
     assert "1 finished runs; seeds 1; 2 more runs left out (each listed at the end with its reason)." in markdown
     assert markdown.endswith("## Runs left out\n\n" + "".join(f"- {line}\n" for line in left_out))
     page = report.html.read_text()
-    assert "<h2>Runs left out</h2><ul>" + "".join(f"<li>{line}</li>" for line in left_out).replace("'", "&#x27;") in page
+    items = "".join(f"<li>{line}</li>" for line in left_out).replace("'", "&#x27;")
+    assert f"<h2>Runs left out</h2><ul>{items}</ul>" in page
 
 
 def test_a_run_that_differs_from_its_manifest_is_refused_or_left_out_by_name(real_run, tmp_path, capsys):

@@ -54,7 +54,7 @@ def test_grid_trains_a_damaged_run_again_and_refuses_one_whose_identity_is_in_do
     assert "its files are deleted and it trains again from the start" in warned
     assert "complete: 1/2, failed: 1" in printed
     assert (f"  failed {doubtful.name}: config.yaml is the config of run '{damaged.name}', not of this directory; "
-            "config.yaml differs from the manifest (its size, other bytes); its identity is in doubt, so no grid "
+            "config.yaml differs from the manifest (same size, other bytes); its identity is in doubt, so no grid "
             f"trains over it: restore it from git (git checkout -- {doubtful}) or delete it\n") in printed
     assert check_run(damaged).state == "ok" and json.loads((damaged / "summary.json").read_text())["env_steps"] == 1600
     assert (doubtful / "summary.json").exists() and not (doubtful / "error.txt").exists()  # left exactly as it was

@@ -75,7 +75,7 @@ def compact_runs(root: Path) -> Compaction:
                 result.moved += snapshots.migrate(run_dir)
                 result.gzipped += _gzip_finished(run_dir)
                 result.packed += _pack_finished(run_dir)
-                manifest.write_manifest(run_dir)  # a finished run's files as compaction left them
+                manifest.update_manifest(run_dir)  # a finished run's files as compaction left them
         except UserError as exc:
             result.problems.append(f"run '{run_dir.name}' left as it is: {exc}")
     result.after = Footprint.of(root)

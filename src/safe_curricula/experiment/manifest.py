@@ -2,9 +2,10 @@
 
 Finished runs are copied, compacted, migrated and merged long after they finished, and nothing in
 their files says whether they are still the files the run wrote: a log cut at a line boundary
-reads as a shorter run. The manifest is written as the run finishes, and again by whatever
-rewrites a finished run on purpose (``compact``, ``sweep``), so ``safe-curricula verify`` proves
-a run whole with one hash per file, whatever layout its files are in.
+reads as a shorter run. The manifest is written as the run finishes (:func:`write_manifest`), and
+again by whatever rewrites a finished run on purpose (``compact``, ``sweep``:
+:func:`update_manifest`), so ``safe-curricula verify`` proves a run whole with one hash per file,
+whatever layout its files are in.
 
 It covers every file of the run directory but those that are not the run's results
 (:data:`NOT_RESULTS`) and hidden ones (an atomic write's temporary file, a file manager's
@@ -16,8 +17,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from pathlib import Path, PurePosixPath
-from typing import Any, Collection
+from typing import Any, Callable, Collection
 
 from safe_curricula.errors import BadRunError
 from safe_curricula.experiment.integrity import check_content
@@ -46,21 +48,35 @@ def run_files(run_dir: Path) -> list[str]:
     return sorted(found)
 
 
-def write_manifest(run_dir: Path, rewritten: Collection[str] = ()) -> None:
-    """Record every file of a finished run in its ``manifest.json``, atomically; an unfinished run gets none.
+def write_manifest(run_dir: Path) -> None:
+    """Record the files of a run that has just finished in its ``manifest.json``, atomically.
 
-    So that a damaged run is never recorded as whole, this refuses (:class:`BadRunError`, naming
-    the problems) when the run's logs disagree with its summary or config
-    (:func:`~safe_curricula.experiment.integrity.check_content`), or when a file its previous
-    manifest lists has changed in place: a rewrite adds and removes files, and ``rewritten``
-    names any its caller has rewritten in place on purpose. A manifest that would not change is
-    not written again, so a second ``compact`` changes nothing.
+    The run's own files are what its training wrote, so a manifest an earlier attempt left (a run
+    trained again from the start) is replaced, not compared. A run whose logs disagree with its
+    summary or config (:func:`~safe_curricula.experiment.integrity.check_content`) is refused
+    with :class:`BadRunError` naming the problems: a damaged run is never recorded as whole.
+    """
+    _record(Path(run_dir), lambda files: [])
+
+
+def update_manifest(run_dir: Path, rewritten: Collection[str] = ()) -> None:
+    """Record a finished run's files again after a rewrite (``compact``, ``sweep``); an unfinished run gets none.
+
+    Refused like :func:`write_manifest`, and also when a file the previous manifest lists has
+    changed in place: a rewrite adds and removes files, and ``rewritten`` names any its caller has
+    rewritten in place on purpose. A manifest that would not change is not written again, so a
+    second ``compact`` changes nothing.
     """
     run_dir = Path(run_dir)
+    _record(run_dir, lambda files: _changed_in_place(run_dir, files, rewritten))
+
+
+def _record(run_dir: Path, changed: Callable[[dict[str, dict[str, Any]]], list[str]]) -> None:
+    """Write the manifest of a finished run over its files unless they, or ``changed(files)``, show damage."""
     if not (run_dir / "summary.json").is_file():
         return
     files = {name: _entry(run_dir / name) for name in run_files(run_dir)}
-    problems = [*check_content(run_dir).problems, *_changed_in_place(run_dir, files, rewritten)]
+    problems = [*check_content(run_dir).problems, *changed(files)]
     if problems:
         raise BadRunError(f"run '{run_dir.name}' is damaged, so no manifest is written: {'; '.join(problems)}")
     text = _render(files)
@@ -102,7 +118,8 @@ class _BadManifest(Exception):
 
 def _entry(path: Path) -> dict[str, Any]:
     with storage(path, "read"), path.open("rb") as handle:
-        return {"bytes": path.stat().st_size, "sha256": hashlib.file_digest(handle, "sha256").hexdigest()}
+        digest = hashlib.file_digest(handle, "sha256").hexdigest()
+        return {"bytes": os.fstat(handle.fileno()).st_size, "sha256": digest}
 
 
 def _difference(run_dir: Path, name: str, entry: dict[str, Any]) -> str | None:
@@ -114,7 +131,7 @@ def _difference(run_dir: Path, name: str, entry: dict[str, Any]) -> str | None:
     if size != entry["bytes"]:
         return f"{name} differs from the manifest ({size:,} bytes, recorded {entry['bytes']:,})"
     if _entry(path)["sha256"] != entry["sha256"]:
-        return f"{name} differs from the manifest (its size, other bytes)"
+        return f"{name} differs from the manifest (same size, other bytes)"
     return None
 
 

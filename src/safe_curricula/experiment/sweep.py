@@ -26,7 +26,7 @@ from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_f
 from safe_curricula.experiment.evaluation import evaluate
 from safe_curricula.experiment.io import atomic_write_text, runs_below
 from safe_curricula.experiment.lock import RunLock
-from safe_curricula.experiment.manifest import write_manifest
+from safe_curricula.experiment.manifest import update_manifest
 from safe_curricula.experiment.verify import check_files
 from safe_curricula.learners import learner_config, make_learner
 
@@ -141,7 +141,7 @@ def sweep_finished_run(run_dir: Path) -> Path:
             _check_whole(run_dir)
             cfg, spec, learner, state, gamma = restore_final_policy(run_dir)
             path = write_sweep(run_dir, cfg, spec, learner, state, gamma, seeds_for(cfg.seed)["eval"])
-            write_manifest(run_dir, rewritten=(FILENAME,))
+            update_manifest(run_dir, rewritten=(FILENAME,))
             return path
     except RunLockedError as exc:
         raise BadRunError(str(exc)) from None

@@ -24,13 +24,11 @@ from safe_curricula.experiment.io import runs_below
 from safe_curricula.experiment.lock import live_holder
 from safe_curricula.experiment.manifest import FILENAME as MANIFEST, check_manifest
 
-#: each state, and what it means (the order of the closing count)
-STATES = {
-    "ok": "its files are those its manifest records, and they agree",
-    "no manifest": "made before manifests; its logs, summary and config agree",
-    "damaged": "a file differs from its manifest, or its files disagree",
-    "unfinished": "no summary.json (or a live process writes it): not judged",
-}
+#: the verdicts, in the order of the closing count: ``ok`` (its files are those its manifest records,
+#: and they agree), ``no manifest`` (made before manifests; its logs, summary and config agree),
+#: ``damaged`` (a file differs from its manifest, or its files disagree), ``unfinished`` (no
+#: summary.json and no manifest, or a live process writes it: not judged)
+STATES = ("ok", "no manifest", "damaged", "unfinished")
 #: the end of a run directory's name: the seed and the config hash (``maze-scg-ppo_lag-s1-0f3a9c2e``)
 RUN_NAME_END = re.compile(r"-s\d+-[0-9a-f]{8}$")
 
@@ -42,7 +40,7 @@ class RunCheck:
     run_dir: Path
     state: str
     problems: tuple[str, ...] = ()
-    #: its config.yaml is another run's (or none): nothing may train over it
+    #: its config.yaml is another run's, or no run's at all: nothing may train over it
     identity_in_doubt: bool = False
 
     @property
