@@ -23,7 +23,7 @@ from safe_curricula.curricula.registry import curriculum_revision, former_revisi
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import CheckpointError, ConfigError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
-from safe_curricula.experiment import manifest, snapshots
+from safe_curricula.experiment import manifest, packed, snapshots
 from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for, write_config
 from safe_curricula.experiment.episodes import EpisodeTracker, episode_result
 from safe_curricula.experiment.evaluation import EvalResult, evaluate
@@ -448,6 +448,7 @@ def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
     for name in ("metrics.csv", "eval.csv", "eval_contexts.csv"):
         (run_dir / name).unlink(missing_ok=True)
     (run_dir / snapshots.FILENAME).unlink(missing_ok=True)
+    (run_dir / packed.FILENAME).unlink(missing_ok=True)  # an earlier attempt's, had it finished
     for snapshot in snapshots.legacy_files(run_dir).values():
         snapshot.unlink()
 
