@@ -83,6 +83,7 @@ def test_cost_by_context_refuses_a_run_whose_snapshots_miss_episodes(tmp_path):
     compact_runs(tmp_path)  # the copy in the packed layout, whichever the committed run has
     kept = {i: packed.packed_form(s.arrays()) for i, s in list(snapshots.run_snapshots(copy).items())[:-1]}
     packed.write(copy / packed.FILENAME, kept)
+    (copy / "manifest.json").unlink(missing_ok=True)  # else the manifest refuses the run before the script's check
     result = run_script(str(tmp_path), script=COST_BY_CONTEXT)
     assert result.returncode == 1
     assert f"{source.name}: the snapshots hold" in result.stderr and "metrics.csv counts" in result.stderr

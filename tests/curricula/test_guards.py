@@ -350,19 +350,24 @@ def test_a_stuck_window_counts_as_improving_when_the_estimates_there_come_closer
     assert not StuckWindow.opened(contexts[:0], lambda x: -x[:, 0]).improved(lambda x: x[:, 0], 0.1)
 
 
-def test_the_retreat_waits_while_the_learner_improves_and_still_rescues_a_learner_that_does_not():
-    improving, flat = (make_curriculum("scg", TOY_TASK, 0, {**SMALL, "stuck_patience": 3, "stuck_progress": 0.1})
-                       for _ in range(2))
+@pytest.mark.parametrize("name, retreats_while_improving", [("scg_guarded_mean", True), ("scg", False)])
+def test_revision_4_waits_while_the_learner_improves_where_revision_3_retreats(name, retreats_while_improving):
+    """Ten stuck updates (nothing movable, particles outside the box) under estimates that rise at the
+    particles update by update: revision 3 (``scg_guarded_mean``) retreats and undoes the particles'
+    progress; revision 4 sees the shortfall shrink and waits. Under estimates that stay put both retreat."""
+    improving, flat = (make_curriculum(name, TOY_TASK, 0, SMALL) for _ in range(2))
     for cur in (improving, flat):
         cur.particles = np.full_like(cur.particles, 5.0)  # all outside the target box, nothing movable
-    closing = iter([-1.0, -0.7, -0.5, -0.3, -0.2])  # the estimates there rise update by update
-    improving.estimates = StubEstimates(lambda: next(closing))
+    rising = iter([-1.0, -0.7])  # asked where the window opens, then at its end: the learner closed in
+    improving.estimates = StubEstimates(lambda: next(rising))
     flat.estimates = StubEstimates(lambda: -1.0)
     none = np.zeros(len(improving.particles), dtype=bool)
-    assert [improving._stuck(improving.particles, none, True) for _ in range(3)] == [False] * 3
-    assert improving.stuck_waits == 1 and improving.stuck_resets == 0
-    assert [flat._stuck(flat.particles, none, True) for _ in range(3)] == [False, False, True]
-    assert flat.stuck_waits == 0 and flat.stuck_resets == 1
+    patience = improving.config.stuck_patience
+    assert patience == 10
+    assert [improving._stuck(improving.particles, none, True) for _ in range(patience)][-1] == retreats_while_improving
+    assert improving.stuck_resets == int(retreats_while_improving)
+    assert improving.stuck_waits == int(not retreats_while_improving)
+    assert [flat._stuck(flat.particles, none, True) for _ in range(patience)] == [False] * (patience - 1) + [True]
 
 
 class StubEstimates:

@@ -1,5 +1,7 @@
 """SCG semantics: presets and defaults, phase transitions, annealing, cost constraint, resume."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from particle_support import TOY_TASK, always, assert_plain_state, entries, run_updates, untimed_state
@@ -47,9 +49,11 @@ def test_maze_defaults_and_sensitivity_overrides():
     assert set(SCG_PRESETS) == {"scg", "scg_exact", "scg_reference", "scg_slack", "scg_detour", "scg_ucb", "scg_axes",
                                 "scg_gated", "scg_guarded", "scg_guarded_mean",
                                 "scg_nops", "scg_nopp", "scg_noppps", "scg_noann"}
-    for env in ("maze", "goal"):  # revision 3 is the candidate of its evidence study
+    for env in ("maze", "goal"):  # revision 4 is revision 3 (scg_guarded_mean) plus the patient retreat, ...
         task = curriculum_task(env)
-        assert make_curriculum("scg", task, 0).config == make_curriculum("scg_guarded_mean", task, 0).config
+        r4, r3 = make_curriculum("scg", task, 0).config, make_curriculum("scg_guarded_mean", task, 0).config
+        changed = {"stuck_progress": 0.1, "gp_fit_subset": "frontier", "direction_bisections": 6, "frontier_bisections": 12}
+        assert {key: getattr(r4, key) for key in changed} == changed and replace(r4, **{k: getattr(r3, k) for k in changed}) == r3
 
 
 #: spec §2.11 / experiments.md §3.2: n, B, eps, alpha, D-tilde, jitter half-width, min_std
