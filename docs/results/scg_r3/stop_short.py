@@ -24,6 +24,11 @@ count. Per seed: final success / target cost (stochastic policy on the target co
 
 ``--baseline`` adds the runs of another directory under ``--baseline-label`` (DEFAULT with the same
 learner, from the learner ablation) to the summary, for the criterion "below DEFAULT's".
+``--method M --revision R --as NAME`` keeps only the runs of method M at curriculum revision R in
+``runs`` (a study folder holding several revisions of one method) and names them NAME:
+
+    python docs/results/scg_r3/stop_short.py docs/results/maze/runs --env maze --method scg --revision 4 \
+        --as "SCG r4" --baseline docs/results/scg_r3/maze_runs --baseline-label SCG-GuardedMean
 """
 
 from __future__ import annotations
@@ -100,15 +105,20 @@ def stops_of(run: Run) -> tuple[tuple[str, ...], int]:
     return tuple(stops), int(outside[-1])
 
 
-def outcomes(root: Path, env: str, label: str | None = None) -> list[Outcome]:
+def outcomes(root: Path, env: str, label: str | None = None, revision: int | None = None,
+             name: str | None = None) -> list[Outcome]:
+    """The finished runs of ``env`` under ``root`` (only method ``label`` at curriculum ``revision``
+    when given), each named by its method or by ``name``."""
     found = []
     for run in load_runs(root, skip_bad=True).runs:
         if run.env != env or not run.summary or run.summary["env_steps"] != run.config["total_steps"]:
             continue
         if label is not None and method_of(run) != label:
             continue
+        if revision is not None and int(run.config.get("curriculum_revision") or 0) != revision:
+            continue
         final = run.summary["final_eval"]["stochastic"]
-        found.append(Outcome(method_of(run), run.seed, final["success"], final["cost"], run.summary["cv_regret"],
+        found.append(Outcome(name or method_of(run), run.seed, final["success"], final["cost"], run.summary["cv_regret"],
                              float(run.metrics["cv_regret"].iloc[min(EARLY, len(run.metrics)) - 1]), *stops_of(run)))
     return found
 
@@ -141,10 +151,13 @@ def main() -> None:
     parser.add_argument("--env", required=True, choices=["maze", "goal"])
     parser.add_argument("--baseline", type=Path, help="runs directory of the DEFAULT baseline")
     parser.add_argument("--baseline-label", help="the baseline runs' label (required with --baseline)")
+    parser.add_argument("--method", help="only the runs of this method (label or curriculum) in RUNS")
+    parser.add_argument("--revision", type=int, help="only the runs of this curriculum revision in RUNS")
+    parser.add_argument("--as", dest="name", help="the name the kept runs of RUNS go by")
     args = parser.parse_args()
     if args.baseline and not args.baseline_label:
         parser.error("--baseline needs --baseline-label")
-    found = outcomes(args.runs, args.env)
+    found = outcomes(args.runs, args.env, args.method, args.revision, args.name)
     baseline = outcomes(args.baseline, args.env, args.baseline_label) if args.baseline else []
     seeds = {o.seed for o in found}
     baseline = [o for o in baseline if o.seed in seeds]
