@@ -17,7 +17,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Collection, Sequence
@@ -28,7 +27,7 @@ import yaml
 
 from safe_curricula.errors import BadRunError, SnapshotError, StorageError, UserError
 from safe_curricula.experiment.integrity import log_problem
-from safe_curricula.experiment.io import log_path, read_log
+from safe_curricula.experiment.io import read_log_text
 from safe_curricula.experiment.lock import live_holder
 from safe_curricula.experiment.manifest import check_manifest
 from safe_curricula.experiment.snapshots import Snapshot, run_snapshots
@@ -274,12 +273,7 @@ def _numbers(column: pd.Series, filename: str) -> pd.Series:
 
 def _read_text(path: Path) -> str:
     """A file's text; a log kept gzipped (``<name>.gz``) is read as well."""
-    try:
-        return read_log(path).decode()
-    except FileNotFoundError:
-        raise RunDataError(f"{path.name} is missing") from None
-    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as exc:
-        raise RunDataError(f"cannot read {log_path(path).name} ({exc})") from None
+    return read_log_text(path, RunDataError)
 
 
 def _read_config(path: Path) -> dict[str, Any]:

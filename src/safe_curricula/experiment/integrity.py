@@ -18,7 +18,6 @@ import csv
 import io
 import json
 import math
-import zlib
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +25,7 @@ from typing import Any, Mapping, Sequence
 
 from safe_curricula.errors import UserError
 from safe_curricula.experiment.config import RunConfig, read_run_config
-from safe_curricula.experiment.io import read_log
+from safe_curricula.experiment.io import read_log_text
 
 #: summary.json's values that metrics.csv's last row logs too
 SUMMARY_OF_METRICS = ("env_steps", "cv_regret", "cv_regret_reference")
@@ -213,9 +212,4 @@ def _log(path: Path) -> _Log:
 
 def _text(path: Path) -> str:
     """A file's text, a log kept gzipped read as well."""
-    try:
-        return read_log(path).decode()
-    except FileNotFoundError:
-        raise _Unreadable(f"{path.name} is missing") from None
-    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as exc:
-        raise _Unreadable(f"cannot read {path.name} ({exc})") from None
+    return read_log_text(path, _Unreadable)

@@ -12,6 +12,7 @@ import gzip
 import io
 import os
 import tempfile
+import zlib
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator, Mapping
@@ -159,6 +160,17 @@ def read_log(path: Path) -> bytes:
     kept = log_path(path)
     data = kept.read_bytes()
     return gzip.decompress(data) if kept != path else data
+
+
+def read_log_text(path: Path, error: type[Exception]) -> str:
+    """The text of log ``path``, kept plain or gzipped; a missing or unreadable one raises ``error``
+    with a one-line message naming the file (readers of a run's files each have their own error)."""
+    try:
+        return read_log(path).decode()
+    except FileNotFoundError:
+        raise error(f"{path.name} is missing") from None
+    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as exc:
+        raise error(f"cannot read {log_path(path).name} ({exc})") from None
 
 
 def _fmt(value: Any) -> Any:
