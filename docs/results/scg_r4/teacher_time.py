@@ -1,0 +1,100 @@
+"""Issue 36's teacher-time table: the SCG teacher's time per update inside real runs, per seed.
+
+Usage:
+    python docs/results/scg_r4/teacher_time.py docs/results/maze/runs --method scg --revision 4 \
+        [--baseline docs/results/scg_r3/maze_runs --baseline-label SCG-GuardedMean]
+
+Per finished run of the method (label or curriculum) at that curriculum revision: the median and
+mean time of its teacher updates, the median per stage and the median number of contexts its
+estimates were asked about per update, read from the stage clock it logged
+(``safe_curricula.analysis.teacher_time``), and its retreats and waits. Runs older than the clock
+(``--baseline``, e.g. revision 3's) show only their mean: the curriculum time of their summary over
+their update count. Means include the heavy updates the medians leave out; both are wall times of a
+run that shared the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from safe_curricula.analysis.load import Run, load_runs
+from safe_curricula.analysis.teacher_time import UPDATES_COLUMN, per_update_times
+from safe_curricula.errors import UserError
+
+STAGES = ("buffer", "fit", "sources", "resets", "move")
+
+
+def runs_of(root: Path, label: str | None, revision: int | None) -> list[Run]:
+    """Finished runs under ``root`` of method ``label`` at curriculum ``revision`` (when given), by seed."""
+    found = []
+    for run in load_runs(root, skip_bad=True).runs:
+        if not run.summary or run.summary["env_steps"] != run.config["total_steps"]:
+            continue
+        if label is not None and str(run.config.get("label") or run.curriculum) != label:
+            continue
+        if revision is not None and int(run.config.get("curriculum_revision") or 0) != revision:
+            continue
+        found.append(run)
+    return sorted(found, key=lambda run: run.seed)
+
+
+def mean_update_ms(run: Run) -> float:
+    """The run's curriculum time over its teacher updates (the loop's timer: sampling and observing too)."""
+    return 1e3 * run.summary["time_breakdown_s"]["curriculum"] / float(run.metrics[UPDATES_COLUMN].iloc[-1])
+
+
+def row(name: str, run: Run) -> str:
+    times = per_update_times(run)
+    cells = [name, str(run.seed), f"{mean_update_ms(run):.1f}"]
+    if times is None:
+        return "| " + " | ".join(cells + ["-"] * (len(STAGES) + 4)) + " |"
+    metrics = run.metrics
+    updates = np.diff(metrics[UPDATES_COLUMN].to_numpy(float), prepend=0.0)
+    had = updates > 0
+    points = np.diff(metrics["curriculum_margin_points"].to_numpy(float), prepend=0.0)[had] / updates[had]
+    cells += [f"{np.median(times['update']):.1f}", *(f"{np.median(times[stage]):.1f}" for stage in STAGES),
+              f"{np.median(points):.0f}", f"{metrics['curriculum_stuck_resets'].iloc[-1]:.0f}",
+              f"{metrics['curriculum_stuck_waits'].iloc[-1]:.0f}" if "curriculum_stuck_waits" in metrics else "-"]
+    return "| " + " | ".join(cells) + " |"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", type=Path)
+    parser.add_argument("--method", help="only the runs of this method (label or curriculum)")
+    parser.add_argument("--revision", type=int, help="only the runs of this curriculum revision")
+    parser.add_argument("--as", dest="name", help="the name the runs go by (default: the method)")
+    parser.add_argument("--baseline", type=Path, help="runs of an earlier revision, shown by their mean alone")
+    parser.add_argument("--baseline-label", help="the baseline runs' label (required with --baseline)")
+    args = parser.parse_args()
+    if args.baseline and not args.baseline_label:
+        parser.error("--baseline needs --baseline-label")
+    try:
+        main_runs = runs_of(args.runs, args.method, args.revision)
+        baseline = runs_of(args.baseline, args.baseline_label, None) if args.baseline else []
+    except UserError as exc:
+        sys.exit(f"error: {exc}")
+    name = args.name or args.method or "runs"
+    print("Teacher time per update (ms) inside each run; median over the run's iterations with an update\n")
+    print("| method | seed | mean | median | " + " | ".join(STAGES) + " | margin points | retreats | waits |")
+    print("|---|---|---|---|" + "---|" * (len(STAGES) + 3))
+    for run in main_runs:
+        print(row(name, run))
+    for run in baseline:
+        print(row(args.baseline_label, run))
+    if main_runs:
+        medians = [np.median(per_update_times(run)["update"]) for run in main_runs if per_update_times(run) is not None]
+        print(f"\n{name}: median over runs of the median update {np.median(medians):.1f} ms "
+              f"({len(medians)} runs); mean update {np.median([mean_update_ms(r) for r in main_runs]):.1f} ms "
+              f"(median over runs)")
+    if baseline:
+        print(f"{args.baseline_label}: mean update {np.median([mean_update_ms(r) for r in baseline]):.1f} ms "
+              f"(median over {len(baseline)} runs)")
+
+
+if __name__ == "__main__":
+    main()
