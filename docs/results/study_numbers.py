@@ -2,6 +2,7 @@
 
 Usage: python docs/results/study_numbers.py docs/results/goal/runs [--seeds 1,2,3] [--methods SCG,CRT]
        python docs/results/study_numbers.py docs/results/maze/runs --merge "SCG r0=SCG-Exact"
+       python docs/results/study_numbers.py docs/results/maze/runs --learner-revision 1  # the re-run only
 
 Methods are told apart as ``safe-curricula report`` tells them apart (``analysis.methods``): by
 curriculum, preset revision ("r1") and any setting that differs, so runs of one curriculum made
@@ -52,16 +53,20 @@ def fmt(x: float) -> str:
     return f"{x:.3g}"
 
 
-def by_method(root: Path, keep: list[str] | None, merge: dict[str, str]) -> dict[str, dict[int, Run]]:
+def by_method(root: Path, keep: list[str] | None, merge: dict[str, str],
+              learner_revision: int | None = None) -> dict[str, dict[int, Run]]:
     """Finished runs by method label, then seed: in ``keep``'s order, or else the report's.
 
     Methods are selected and merged as ``safe-curricula report --methods --merge`` does. Runs still
-    training (or damaged) are left out with a note on stderr.
+    training (or damaged) are left out with a note on stderr. ``learner_revision`` keeps only the
+    runs of that learner revision: a study folder re-run under a new learner holds both, and the
+    labels then tell methods apart without the learner's settings.
     """
     loaded = load_runs(root, None, skip_bad=True)
     for reason in loaded.skipped:
         print(f"note: {reason}", file=sys.stderr)
-    runs = [run for run in loaded.runs if run.summary]
+    runs = [run for run in loaded.runs if run.summary and
+            (learner_revision is None or int(run.config.get("learner_revision") or 0) == learner_revision)]
     methods = select_methods(assign_methods(runs), keep, merge)
     table: dict[str, dict[int, Run]] = defaultdict(dict)
     for run in sorted((run for run in runs if run.path in methods), key=lambda r: (methods[r.path].order, r.seed)):
@@ -189,9 +194,12 @@ def main() -> None:
     parser.add_argument("--methods", help="comma-separated method labels (default: every method found)")
     parser.add_argument("--merge", action="append", default=[], metavar="A=B",
                         help="count method A's runs as B's (repeatable; applied before --methods)")
+    parser.add_argument("--learner-revision", type=int, help="only the runs of this learner revision (0: PPO-Lag "
+                        "revision 0, 1: OmniSafe's PPOLag)")
     args = parser.parse_args()
     try:
-        table = by_method(args.runs, [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None, parse_merges(args.merge))
+        keep = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
+        table = by_method(args.runs, keep, parse_merges(args.merge), args.learner_revision)
     except UserError as exc:
         parser.error(str(exc))
     common = seeds_table(table)
