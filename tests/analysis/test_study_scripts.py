@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from analysis_support import EXPECTED, write_run
 
 from safe_curricula.experiment import packed, snapshots
 from safe_curricula.experiment.compact import compact_runs
@@ -95,3 +96,30 @@ def test_cost_by_context_refuses_a_run_on_an_env_without_a_car_layout(tmp_path):
     result = run_script(str(tmp_path), script=COST_BY_CONTEXT)
     assert result.returncode == 1
     assert f"{source.name}: env 'maze' is not a Car layout" in result.stderr
+
+
+HEADLINE = ROOT / "docs" / "results" / "headline.py"
+
+
+def test_the_headline_table_and_figure_come_from_the_study_folders(tmp_path):
+    for seed, scale in ((1, 1.0), (2, 2.0)):
+        write_run(tmp_path / "maze", "scg", seed, scale=scale)
+    for seed, scale in ((1, 3.0), (2, 5.0)):
+        write_run(tmp_path / "maze", "default", seed, scale=scale, particles=False)
+    figure = tmp_path / "headline.png"
+    result = run_script("--learner-revision", "0", "--study", f"maze={tmp_path / 'maze'}", "--figure", str(figure),
+                        script=HEADLINE)
+    assert result.returncode == 0, result.stderr
+    rows = table_rows(result.stdout)
+    success = {label: [min(EXPECTED["success"] * s, 1.0) for s in scales]
+               for label, scales in (("SCG", (1.0, 2.0)), ("DEF", (3.0, 5.0)))}
+    for label, scales in (("SCG", (1.0, 2.0)), ("DEF", (3.0, 5.0))):
+        solved = sum(value >= 0.95 for value in success[label])  # every run is at zero target cost
+        assert rows[label][0] == f"{solved} of 2"
+        assert rows[label][3] == f"{EXPECTED['cv_regret'] * np.median(scales):.3g}"
+    # Table 1 on the medians: both at zero cost; DEF's success (1.0) is the best, SCG's (0.875) more than
+    # 0.05 below it, so DEF alone qualifies for the lowest regret
+    assert rows["SCG"][-3:] == ["yes", "no", "no"] and rows["DEF"][-3:] == ["yes", "yes", "yes"]
+    assert figure.stat().st_size > 10_000
+    bad = run_script("--study", "maze", script=HEADLINE)
+    assert bad.returncode == 1 and bad.stderr.strip() == "error: --study 'maze': give ENV=RUNS_DIR"
