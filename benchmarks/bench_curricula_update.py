@@ -15,10 +15,12 @@ curriculum's updates shows where the time goes.
 ``--replay RUN_DIR`` times the state of a real run instead: each curriculum is fed, in order, the
 training episodes (context, teacher return and cost) of a finished run's snapshots, on that run's
 env and seed, and every update is timed, with the teacher's own stage clock
-(``curriculum_time_<stage>_s``) split per stage. The GPs then see the run's training sets; the
-particles are the replaying teacher's own (its samples are not what the run trained on), so a
-replay of the run's own curriculum is close to, not equal to, the run's teacher. When the run
-logged its teacher's stage clock, its own per-update times are printed beside the replay's.
+(``curriculum_time_<stage>_s``) split per stage. The GPs then see the run's training sets, and at
+every snapshot (5 iterations) the particles are put back where the run's were, so that the path
+searches start from the run's state rather than drifting off on the replaying teacher's own
+(left alone, the replay's scans were 10-20x the run's). A replay of the run's own curriculum is so
+close to, not equal to, the run's teacher. When the run logged its teacher's stage clock, its own
+per-update times are printed beside the replay's.
 
     python benchmarks/bench_curricula_update.py --replay docs/results/scg_r3/maze_runs/maze-scg-ppo_lag-s1-5ede0a69 \
         --curricula scg,scg_gated [--updates 200]
@@ -146,6 +148,8 @@ def replay(name: str, run_dir: Path, params: dict, updates: int) -> dict[str, np
                 break
         if len(rows) == updates:
             break
+        if "curriculum_particles" in arrays and len(arrays["curriculum_particles"]) == len(cur.particles):
+            cur.particles = arrays["curriculum_particles"].copy()  # back onto the run's own particles
     return {key: np.array([row[key] for row in rows]) for key in rows[0]}
 
 
