@@ -393,3 +393,22 @@ def test_frontier_fits_take_the_points_where_the_last_estimate_is_nearest_the_th
     assert np.sum(np.abs(contexts[chosen, 0] - 5.0) < 2.5) >= 8  # around it (the ends shrink toward the prior)
     strided = make_curriculum("scg_gated", TOY_TASK, 0, {**SMALL, "gp_fit_points": 10}).estimates
     assert strided._frontier_subset(estimates.gp_return, contexts, 0.6) is None
+
+
+#: sha256 prefixes as in ``fingerprint``, on 80 particles so that the GPs train on more than the 100
+#: points their hyper-parameter steps take (the frontier subsets run), recorded with revision 4 as its
+#: evidence runs ran it (commit 4df9bf96): savings that keep results bit for bit must keep these.
+REVISION_4_FINGERPRINTS = {"scg": "eea082d612d2abea", "naive_safe_currot": "260502ad888d6593",
+                           "scg_nops": "97f4aa5c9c4f9f8a"}
+
+
+@pytest.mark.parametrize("name", sorted(REVISION_4_FINGERPRINTS))
+def test_revision_4_is_unchanged_bit_for_bit(name):
+    cur = make_curriculum(name, TOY_TASK, 3, {"num_particles": 80, "episodes_per_update": 20, "eps": 1.0})
+    run_updates(cur, fingerprint_scenario(), 20)
+    digest = hashlib.sha256(cur.particles.tobytes())
+    for gp in (cur.estimates.gp_return, cur.estimates.gp_cost):
+        if gp is not None:
+            digest.update(gp.raw.tobytes())
+    digest.update(cur.sample(5).tobytes())
+    assert digest.hexdigest()[:16] == REVISION_4_FINGERPRINTS[name]

@@ -244,7 +244,7 @@ class ExactGP:
 
     @single_threaded_blas
     def fit(self, inputs: np.ndarray, targets: np.ndarray, fit_targets: np.ndarray | None = None,
-            subset: np.ndarray | None = None) -> None:
+            subset: np.ndarray | None = None, sq_dist: np.ndarray | None = None) -> None:
         """Train the hyper-parameters for ``adam_steps`` steps, then condition on the data.
 
         ``fit_targets`` (default ``targets``): the values the hyper-parameter steps see. The
@@ -252,13 +252,14 @@ class ExactGP:
         of noise to output scale, so parameters learned on a monotonically compressed copy of the
         signal still give a mean of the signal itself, with a smoothness its extremes cannot set.
         ``subset``: indices of the points the hyper-parameter steps use, chosen by the caller
-        (default: ``fit_points`` of them evenly strided, see :class:`GPOptions`).
+        (default: ``fit_points`` of them evenly strided, see :class:`GPOptions`). ``sq_dist``:
+        ``squared_distances(inputs, inputs)`` if the caller has it (two GPs fitted on the same contexts).
         """
         inputs = np.asarray(inputs, dtype=np.float64)
         targets = np.asarray(targets, dtype=np.float64)
         seen = targets if fit_targets is None else np.asarray(fit_targets, dtype=np.float64)
         normalised, _, _ = self.options.normalise(seen)
-        sq_dist = squared_distances(inputs, inputs)
+        sq_dist = squared_distances(inputs, inputs) if sq_dist is None else sq_dist
         subset = self._fit_subset(len(targets)) if subset is None else subset
         if subset is None:
             self.raw = self._adam(self.raw, sq_dist, normalised)

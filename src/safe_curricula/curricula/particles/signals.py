@@ -114,20 +114,27 @@ class SignalEstimates:
         """Refit the GPs on ``data`` (kept as they are while there is none)."""
         if len(data) == 0:
             return
+        contexts = np.asarray(data.contexts, dtype=np.float64)
+        # both GPs train on the same contexts, and before this fit both conditioned on the same ones:
+        # the distances among the new contexts, and to the old ones (for the frontier subsets), serve both
+        among = squared_distances(contexts, contexts)
+        to_old = self._shared_squared_distances(contexts) if self.fit_subset == "frontier" else None
         if self.gp_return is not None:
-            self._fit(self.gp_return, data.contexts, data.returns, self.rules.delta)
+            self._fit(self.gp_return, contexts, data.returns, self.rules.delta, among, to_old)
         if self.gp_cost is not None:
-            self._fit(self.gp_cost, data.contexts, data.costs, self.rules.delta_c)
+            self._fit(self.gp_cost, contexts, data.costs, self.rules.delta_c, among, to_old)
 
-    def _fit(self, gp: ExactGP, contexts: np.ndarray, signal: np.ndarray, threshold: float) -> None:
+    def _fit(self, gp: ExactGP, contexts: np.ndarray, signal: np.ndarray, threshold: float,
+             among: np.ndarray, to_old: np.ndarray | None) -> None:
         robust = compress(signal, threshold, self.robust_scale)
-        subset = self._frontier_subset(gp, contexts, threshold)
+        subset = self._frontier_subset(gp, contexts, threshold, to_old)
         if self.robust_mode == "hyperparameters":
-            gp.fit(contexts, signal, fit_targets=robust, subset=subset)
+            gp.fit(contexts, signal, fit_targets=robust, subset=subset, sq_dist=among)
         else:
-            gp.fit(contexts, robust, subset=subset)
+            gp.fit(contexts, robust, subset=subset, sq_dist=among)
 
-    def _frontier_subset(self, gp: ExactGP, contexts: np.ndarray, threshold: float) -> np.ndarray | None:
+    def _frontier_subset(self, gp: ExactGP, contexts: np.ndarray, threshold: float,
+                         sq_dist: np.ndarray | None = None) -> np.ndarray | None:
         """With ``gp_fit_subset = "frontier"``: ``gp_fit_points`` training contexts around the last
         fit's threshold crossing, in their order (None: the GP's evenly strided ones).
 
@@ -142,7 +149,7 @@ class SignalEstimates:
         limit = gp.options.fit_points
         if self.fit_subset != "frontier" or limit == 0 or len(contexts) <= limit or not gp.is_fitted:
             return None
-        offset = self.in_signal_units(gp.predict(contexts), threshold) - threshold
+        offset = self.in_signal_units(gp.predict(contexts, sq_dist), threshold) - threshold
         above, below = (np.flatnonzero(side)[np.argsort(np.abs(offset[side]), kind="stable")]
                         for side in (offset >= 0, offset < 0))
         half = max(limit // 2, limit - len(below))
