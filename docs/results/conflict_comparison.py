@@ -37,12 +37,13 @@ def main() -> None:
     parser.add_argument("--methods", default="SCG,CRT", help="the two method labels, e.g. SCG,CRT (the default)")
     parser.add_argument("--seeds", help="comma-separated seeds (default: those both methods finished in both studies)")
     parser.add_argument("--merge", action="append", default=[], metavar="A=B", help="as in study_numbers.py")
+    parser.add_argument("--learner-revision", type=int, help="only the runs of this learner revision (as in study_numbers.py)")
     args = parser.parse_args()
     labels = [m.strip() for m in args.methods.split(",") if m.strip()]
     if len(labels) != 2:
         parser.error(f"--methods: give exactly two labels, got {len(labels)}")
     try:
-        tables = [by_method(root, labels, parse_merges(args.merge)) for root in args.studies]
+        tables = [by_method(root, labels, parse_merges(args.merge), args.learner_revision) for root in args.studies]
     except UserError as exc:
         parser.error(str(exc))
     finished = set.intersection(*(set(table[label]) for table in tables for label in labels))

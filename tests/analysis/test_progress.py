@@ -27,6 +27,7 @@ def test_a_stall_anywhere_outside_the_target_is_a_freeze():
 
 def test_committed_runs_scg_seed_3_froze_and_seed_1_did_not():
     target = curriculum_task("maze").target
-    frozen, moving = (run_progress(next(RUNS.glob(f"maze-scg-ppo_lag-s{s}-*")), target) for s in (3, 1))
+    study = [run for run in RUNS.glob("maze-scg-ppo_lag-s*") if "learner_revision" not in (run / "config.yaml").read_text()]
+    frozen, moving = (run_progress(next(r for r in study if f"-s{s}-" in r.name), target) for s in (3, 1))
     assert frozen.froze() and frozen.in_target[-1] == 0.0
     assert not moving.froze() and moving.in_target[-1] == 1.0

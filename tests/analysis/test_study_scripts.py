@@ -35,8 +35,11 @@ def copy_run(source: Path, parent: Path) -> Path:
 
 
 def regrets(curriculum: str, seeds: list[int]) -> list[float]:
+    """The committed Goal study's CV regrets (learner revision 0: the re-run's runs sit beside them)."""
     found = {}
     for path in GOAL_RUNS.glob(f"goal-{curriculum}-ppo_lag-s*/summary.json"):
+        if "learner_revision: 1" in (path.parent / "config.yaml").read_text():
+            continue
         summary = json.loads(path.read_text())
         found[summary["seed"]] = summary["cv_regret"]
     return [found[seed] for seed in seeds]
@@ -45,7 +48,7 @@ def regrets(curriculum: str, seeds: list[int]) -> list[float]:
 def test_the_conflict_comparison_pairs_scg_and_currot_by_seed():
     seeds = [1, 2, 3]
     # the study ran SCG revision 2, labelled "SCG r2" since revision 3 became the default
-    result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--seeds", "1,2,3", "--merge", "SCG r2=SCG")
+    result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--seeds", "1,2,3", "--merge", "SCG r2=SCG", "--learner-revision", "0")
     assert result.returncode == 0, result.stderr[-2000:]
     rows = [line for line in result.stdout.splitlines() if line.startswith("| goal |")]
     assert len(rows) == 2 and rows[0] == rows[1]
@@ -61,7 +64,8 @@ def test_the_conflict_comparison_pairs_scg_and_currot_by_seed():
 def test_the_conflict_comparison_needs_two_known_labels():
     result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG")
     assert result.returncode == 2 and "--methods: give exactly two labels, got 1" in result.stderr
-    result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG,Nope", "--merge", "SCG r2=SCG")
+    result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG,Nope", "--merge", "SCG r2=SCG",
+                        "--learner-revision", "0")
     assert result.returncode == 2 and "no method labelled 'Nope'" in result.stderr
 
 

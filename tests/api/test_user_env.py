@@ -73,7 +73,9 @@ def user_module(tmp_path, monkeypatch):
 
 
 def rows(path):
-    return [{k: v for k, v in row.items() if k not in ("wall_time", "steps_per_s")} for row in csv.DictReader(path.open())]
+    """A log's rows without wall-clock columns (the loop's and the teacher's stage clock)."""
+    return [{k: v for k, v in row.items() if k not in ("wall_time", "steps_per_s") and not k.startswith("curriculum_time_")}
+            for row in csv.DictReader(path.open())]
 
 
 def test_a_user_env_trains_with_scg_and_resumes_bit_exactly(user_module, tmp_path):

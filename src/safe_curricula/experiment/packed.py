@@ -68,9 +68,12 @@ def write(path: Path, snapshots: Mapping[int, Mapping[str, np.ndarray]]) -> None
     packed: dict[str, np.ndarray] = {ITERATIONS: np.asarray(iterations, dtype=np.int32)}
     for name in names:
         present = [snapshots[it][name] for it in iterations if name in snapshots[it]]
-        if len({(a.dtype, a.shape[1:]) for a in present}) > 1:
+        filled = [a for a in present if a.size] or present
+        if len({(a.dtype, a.shape[1:]) for a in filled}) > 1:
             raise SnapshotError(f"cannot pack '{name}': its snapshots differ in dtype or row shape")
-        packed[name] = np.concatenate(present)
+        # a snapshot without episodes saved its trace as empty float arrays: as rows of the others' kind
+        like = filled[0]
+        packed[name] = np.concatenate([a if a.size else np.zeros((0, *like.shape[1:]), like.dtype) for a in present])
         packed[name + ROWS] = np.asarray([len(snapshots[it][name]) if name in snapshots[it] else -1
                                           for it in iterations], dtype=np.int32)
     buffer = io.BytesIO()

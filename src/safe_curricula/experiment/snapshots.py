@@ -305,6 +305,8 @@ def _same(original: dict[str, np.ndarray], stored: dict[str, np.ndarray], widen:
     if list(original) != list(stored):
         return False
     for a, b in zip(original.values(), stored.values()):
+        if widen and a.size == 0 == b.size:
+            continue  # an empty trace is stored as rows of its kind in the other snapshots
         a = a.astype(np.float64) if widen and a.dtype.kind == "f" else a
         if a.dtype != b.dtype or a.shape != b.shape or a.tobytes() != b.tobytes():
             return False

@@ -121,7 +121,6 @@ class Trainer:
         # nothing appends to a finished run's logs any more: its largest log is gzipped, its snapshots packed
         gzip_log(self.eval_context_log.path)
         snapshots.pack(self.run_dir)
-        manifest.write_manifest(self.run_dir)  # the files as they finished: verify proves them whole
         return summary
 
     # ------------------------------------------------------------------ rollout
@@ -421,7 +420,9 @@ def _train_locked(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool) -
     trainer = Trainer(cfg, run_dir, progress=progress)
     if resume:
         trainer.restore()
-    return trainer.run()
+    summary = trainer.run()
+    manifest.write_manifest(run_dir)  # the files as they finished (beside their config): verify proves them whole
+    return summary
 
 
 def checkpoint_lost(run_dir: Path, cfg: RunConfig) -> bool:
