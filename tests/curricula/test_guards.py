@@ -290,17 +290,23 @@ UNGUARDED = {"gp_robust_scale": 0.0, "stuck_patience": 0, "gp_fit_points": 0, "g
              "stuck_progress": 0.0, "gp_fit_subset": "strided", "frontier_bisections": 20, "direction_bisections": None}
 
 
-def fingerprint(name, params=None):
-    cur = make_curriculum(name, TOY_TASK, 3, {"num_particles": 30, "episodes_per_update": 10, "eps": 1.0,
-                                              **(params or {})})
+def state_digest(cur):
+    """sha256 prefix of the particles, the GP parameters and the next samples after the scenario."""
     run_updates(cur, fingerprint_scenario(), 20)
     digest = hashlib.sha256(cur.particles.tobytes())
     for gp in (cur.estimates.gp_return, cur.estimates.gp_cost):
         if gp is not None:
             digest.update(gp.raw.tobytes())
     digest.update(cur.sample(5).tobytes())
-    assert not {"stuck_resets", "stuck_updates"} & set(cur.diagnostics())  # their metrics columns too
     return digest.hexdigest()[:16]
+
+
+def fingerprint(name, params=None):
+    cur = make_curriculum(name, TOY_TASK, 3, {"num_particles": 30, "episodes_per_update": 10, "eps": 1.0,
+                                              **(params or {})})
+    found = state_digest(cur)
+    assert not {"stuck_resets", "stuck_updates"} & set(cur.diagnostics())  # their metrics columns too
+    return found
 
 
 @pytest.mark.parametrize("name", sorted(PRE_GUARD_FINGERPRINTS))
@@ -405,10 +411,4 @@ REVISION_4_FINGERPRINTS = {"scg": "eea082d612d2abea", "naive_safe_currot": "2605
 @pytest.mark.parametrize("name", sorted(REVISION_4_FINGERPRINTS))
 def test_revision_4_is_unchanged_bit_for_bit(name):
     cur = make_curriculum(name, TOY_TASK, 3, {"num_particles": 80, "episodes_per_update": 20, "eps": 1.0})
-    run_updates(cur, fingerprint_scenario(), 20)
-    digest = hashlib.sha256(cur.particles.tobytes())
-    for gp in (cur.estimates.gp_return, cur.estimates.gp_cost):
-        if gp is not None:
-            digest.update(gp.raw.tobytes())
-    digest.update(cur.sample(5).tobytes())
-    assert digest.hexdigest()[:16] == REVISION_4_FINGERPRINTS[name]
+    assert state_digest(cur) == REVISION_4_FINGERPRINTS[name]
