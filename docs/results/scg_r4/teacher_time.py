@@ -87,7 +87,8 @@ def main() -> None:
     for run in baseline:
         print(row(args.baseline_label, run))
     if main_runs:
-        medians = [np.median(per_update_times(run)["update"]) for run in main_runs if per_update_times(run) is not None]
+        clocked = [times for times in map(per_update_times, main_runs) if times is not None]
+        medians = [np.median(times["update"]) for times in clocked]
         print(f"\n{name}: median over runs of the median update {np.median(medians):.1f} ms "
               f"({len(medians)} runs); mean update {np.median([mean_update_ms(r) for r in main_runs]):.1f} ms "
               f"(median over runs)")
