@@ -33,7 +33,7 @@ OTHER_LABELS = {
     "scg_noann": "SCG-NoAnn", "scg_nopp": "SCG-NoPP", "scg_nops": "SCG-NoPS", "scg_noppps": "SCG-NoPPPS",
     "scg_exact": "SCG-Exact", "scg_reference": "SCG-Reference", "scg_slack": "SCG-Slack", "scg_ucb": "SCG-UCB",
     "scg_detour": "SCG-Detour", "scg_axes": "SCG-Axes", "scg_gated": "SCG-Gated",
-    "scg_guarded": "SCG-Guarded", "scg_guarded_mean": "SCG-GuardedMean",
+    "scg_guarded": "SCG-Guarded", "scg_guarded_mean": "SCG-GuardedMean", "scg_frontier_fit": "SCG-FrontierFit",
     "naive_safe_currot_exact": "NSCRT-Exact", "naive_safe_currot_gated": "NSCRT-Gated",
     "naive_safe_currot_guarded": "NSCRT-Guarded", "naive_safe_currot_guarded_mean": "NSCRT-GuardedMean",
     "naive_safe_currot_detour": "NSCRT-Detour",

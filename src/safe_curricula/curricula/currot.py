@@ -62,7 +62,7 @@ CURROT_DEFAULTS: dict[str, dict[str, Any]] = {
 #: compression feeding only the GP hyper-parameter steps). The opt-in ``currot_guarded`` and
 #: ``currot4cost_guarded`` took the same form in their revision 1 (revision 0 compressed the GP
 #: targets, which loosens the constraint: ``gp_robust_mode=targets`` still runs it). Revision 3 takes
-#: SCG revision 4's retreat, which waits while the learner improves (``PATIENT_RETREAT``).
+#: SCG's retreat (revisions 4 and 5), which waits while the learner improves (``PATIENT_RETREAT``).
 NAIVE = {**DETOUR, "cost_penalty": 1.0}
 CURROT_PRESETS: dict[str, Preset] = {
     "currot": Preset("CURROT: particles interpolated toward the target under a return constraint"),

@@ -32,8 +32,8 @@ BUILTIN_REVISIONS: dict[str, int] = {
     "currot_detour": 0, "currot_guarded": 1, "default": 0, "fixed": 0, "goal_gan": 0,
     "naive_safe_currot": 3, "naive_safe_currot_detour": 0, "naive_safe_currot_exact": 0,
     "naive_safe_currot_gated": 0, "naive_safe_currot_guarded": 0, "naive_safe_currot_guarded_mean": 0, "plr": 0,
-    "scg": 4, "scg_axes": 0, "scg_detour": 0, "scg_exact": 0, "scg_gated": 0, "scg_guarded": 0, "scg_guarded_mean": 0,
-    "scg_noann": 4, "scg_nopp": 4, "scg_noppps": 4, "scg_nops": 4,
+    "scg": 5, "scg_axes": 0, "scg_detour": 0, "scg_exact": 0, "scg_frontier_fit": 0, "scg_gated": 0, "scg_guarded": 0,
+    "scg_guarded_mean": 0, "scg_noann": 5, "scg_nopp": 5, "scg_noppps": 5, "scg_nops": 5,
     "scg_reference": 0, "scg_slack": 0, "scg_ucb": 0, "spdl": 0, "uniform": 0,
 }
 #: installed packages name modules here whose import registers their curricula (``register_curriculum``)

@@ -86,18 +86,22 @@ GATED = {**DETOUR, **STALL_GATE}
 #: hyper-parameter steps, and the 100-point GP fits (``MEAN_GUARDS``, ``FAST_FIT``); the evidence
 #: is in docs/results/scg_r3/README.md.
 REVISION_3 = {**GATED, **MEAN_GUARDS, **FAST_FIT}
-#: The default (revision 4) retreats only when the learner has stopped improving where the
-#: particles wait, fits the GP hyper-parameters around the frontier and refines its path searches
-#: less finely (``PATIENT_RETREAT``, ``FRONTIER_FIT``, ``FAST_SCAN``). The ablations take the same
-#: mechanisms, so that each differs from ``scg`` in its one switch.
+#: Revision 4 also retreated only once the learner stopped improving where the particles wait,
+#: fitted the GP hyper-parameters around the frontier and refined its path searches less finely
+#: (``PATIENT_RETREAT``, ``FRONTIER_FIT``, ``FAST_SCAN``). It raised early CV regret on the maze and
+#: solved fewer Goal seeds; the fits and the coarse scan were to blame (docs/results/scg_r4/README.md).
 REVISION_4 = {**REVISION_3, **PATIENT_RETREAT, **FRONTIER_FIT, **FAST_SCAN}
+#: The default (revision 5) is revision 3 with revision 4's retreat alone: the teacher waits while
+#: the learner improves where the particles are (docs/results/scg_r5/README.md). The ablations take
+#: the same mechanisms, so that each differs from ``scg`` in its one switch.
+REVISION_5 = {**REVISION_3, **PATIENT_RETREAT}
 
 SCG_PRESETS: dict[str, Preset] = {
     "scg": Preset("SCG: safety- then performance-prioritising particle curriculum under return and cost "
                   "constraints, exploring along detours and past the estimated frontier while stalled, with GP "
-                  "fits robust to extreme episodes and around the frontier, and a retreat when no particle may "
-                  "move and the learner stopped improving there", REVISION_4,
-                  revision=4, scaled_slack=SLACK, former={0: "scg_exact", 2: "scg_gated", 3: "scg_guarded_mean"}),
+                  "fits robust to extreme episodes, and a retreat when no particle may move and the learner stopped "
+                  "improving there", REVISION_5, revision=5, scaled_slack=SLACK,
+                  former={0: "scg_exact", 2: "scg_gated", 3: "scg_guarded_mean", 4: "scg_frontier_fit"}),
     "scg_exact": Preset("SCG, exact solve of the stated interpolation problem, no exploration (scg before revision 1)"),
     "scg_reference": Preset(
         "SCG as the reference code computes it: capped NLP solve at the pre-reset positions, defects D1/D2/D4/D5",
@@ -118,15 +122,17 @@ SCG_PRESETS: dict[str, Preset] = {
     "scg_guarded_mean": Preset("SCG revision 3 (its evidence study's name): scg_guarded with the compression "
                                "feeding only the GP hyper-parameter steps, so that every estimate stays a mean of "
                                "the raw signal", REVISION_3, scaled_slack=SLACK),
+    "scg_frontier_fit": Preset("SCG revision 4: revision 5 with GP hyper-parameter fits around the frontier and "
+                               "coarser path refinement", REVISION_4, scaled_slack=SLACK),
     "scg_ucb": Preset("SCG candidate: optimistic return constraint, GP mean + 1 std >= delta", {"return_optimism": 1.0}),
-    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**REVISION_4, "alpha": 1.0}, 4, SLACK),
+    "scg_noann": Preset("SCG-NoAnn: SCG without annealing (alpha = 1)", {**REVISION_5, "alpha": 1.0}, 5, SLACK),
     "scg_nopp": Preset("SCG-NoPP: SCG without the performance-prioritising phase",
-                       {**REVISION_4, "prioritise_performance": False, "alpha": 1.0}, 4, SLACK),
+                       {**REVISION_5, "prioritise_performance": False, "alpha": 1.0}, 5, SLACK),
     "scg_nops": Preset("SCG-NoPS: SCG without the safety-prioritising phase",
-                       {**REVISION_4, "prioritise_safety": False, "alpha": 1.0}, 4, SLACK),
+                       {**REVISION_5, "prioritise_safety": False, "alpha": 1.0}, 5, SLACK),
     "scg_noppps": Preset("SCG-NoPPPS: SCG without either prioritising phase",
-                         {**REVISION_4, "prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0},
-                         4, SLACK),
+                         {**REVISION_5, "prioritise_safety": False, "prioritise_performance": False, "alpha": 1.0},
+                         5, SLACK),
 }
 
 

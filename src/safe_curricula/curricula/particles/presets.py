@@ -44,14 +44,15 @@ MEAN_GUARDS = {**GUARDS, "gp_robust_mode": "hyperparameters"}
 #: machine). It changes the fitted parameters, so it ran in revision 3's evidence study rather than
 #: as a silent speed-up.
 FAST_FIT = {"gp_fit_points": 100}
-#: Revision 4 of SCG (issue 36). The retreat waits while the learner improves where the particles
-#: wait: after the 10 stuck updates it retreats only if the estimates at the contexts where they
-#: began fell short of the thresholds by no less than 90 % of what they did then, and accepted no
-#: more of them (``stuck_progress``; NaiveSafeCURROT revision 3 takes it too). The 100 GP
-#: hyper-parameter points are the ones around the last estimate's threshold crossing, half on each
-#: side, instead of a stride through the buffers (``gp_fit_subset``). The path searches refine the
-#: candidate directions' frontiers by 6 bisections and the chosen path's by 12 (from 20 and 20; a
-#: grid cell's 1/64 and 1/4096): the scans were most of a real run's teacher time.
+#: Issue 36's mechanisms. The retreat waits while the learner improves where the particles wait:
+#: after the 10 stuck updates it retreats only if the estimates at the contexts where they began
+#: fell short of the thresholds by no less than 90 % of what they did then, and accepted no more of
+#: them (``stuck_progress``; SCG revisions 4 and 5, NaiveSafeCURROT revision 3). SCG revision 4
+#: alone also took the other two, which raised its early CV regret: the 100 GP hyper-parameter
+#: points around the last estimate's threshold crossing, half on each side, instead of a stride
+#: through the buffers (``gp_fit_subset``), and path searches that refine the candidate directions'
+#: frontiers by 6 bisections and the chosen path's by 12 (from 20 and 20; a grid cell's 1/64 and
+#: 1/4096).
 PATIENT_RETREAT = {"stuck_progress": 0.1}
 FRONTIER_FIT = {"gp_fit_subset": "frontier"}
 FAST_SCAN = {"direction_bisections": 6, "frontier_bisections": 12}
