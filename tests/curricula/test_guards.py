@@ -324,6 +324,7 @@ def test_the_guarded_presets_are_their_base_plus_the_guards():
     and NaiveSafeCURROT's, and the opt-in CURROT ones, compress only what the hyper-parameter steps
     see; scg_guarded and naive_safe_currot_guarded compress the GP targets (the loosened form)."""
     pairs = {"scg": ("scg_gated", 100), "scg_guarded_mean": ("scg_gated", 100), "scg_guarded": ("scg_gated", 100),
+             "scg_frontier_fit": ("scg_gated", 100),
              "naive_safe_currot": ("naive_safe_currot_detour", 0),
              "naive_safe_currot_guarded": ("naive_safe_currot_detour", 0),
              "naive_safe_currot_guarded_mean": ("naive_safe_currot_detour", 0),
@@ -337,13 +338,13 @@ def test_the_guarded_presets_are_their_base_plus_the_guards():
             targets = guarded in ("scg_guarded", "naive_safe_currot_guarded")
             assert config.gp_robust_mode == ("targets" if targets else "hyperparameters")
             assert config.__class__(**{**vars(config), **UNGUARDED}) == reference
-            patient = guarded in ("scg", "naive_safe_currot")  # revision 4 and NaiveSafeCURROT revision 3
+            patient = guarded in ("scg", "scg_frontier_fit", "naive_safe_currot")  # SCG r5, r4, NaiveSafeCURROT r3
             assert config.stuck_progress == (0.1 if patient else 0.0)
             assert (config.gp_fit_subset, config.direction_bisections) == (
-                ("frontier", 6) if guarded == "scg" else ("strided", None))
+                ("frontier", 6) if guarded == "scg_frontier_fit" else ("strided", None))
 
 
-# ---- revision 4: a retreat only when the learner is stuck, GP fits that keep the frontier --------
+# ---- issue 36: a retreat only when the learner is stuck (revisions 4, 5), frontier fits (revision 4) -----
 
 
 def test_a_stuck_window_counts_as_improving_when_the_estimates_there_come_closer_or_accept_more():
@@ -356,11 +357,12 @@ def test_a_stuck_window_counts_as_improving_when_the_estimates_there_come_closer
     assert not StuckWindow.opened(contexts[:0], lambda x: -x[:, 0]).improved(lambda x: x[:, 0], 0.1)
 
 
-@pytest.mark.parametrize("name, retreats_while_improving", [("scg_guarded_mean", True), ("scg", False)])
-def test_revision_4_waits_while_the_learner_improves_where_revision_3_retreats(name, retreats_while_improving):
+@pytest.mark.parametrize("name, retreats_while_improving",
+                         [("scg_guarded_mean", True), ("scg_frontier_fit", False), ("scg", False)])
+def test_revision_5_waits_while_the_learner_improves_where_revision_3_retreats(name, retreats_while_improving):
     """Ten stuck updates (nothing movable, particles outside the box) under estimates that rise at the
     particles update by update: revision 3 (``scg_guarded_mean``) retreats and undoes the particles'
-    progress; revision 4 sees the shortfall shrink and waits. Under estimates that stay put both retreat."""
+    progress; revisions 4 and 5 see the shortfall shrink and wait. Under estimates that stay put all retreat."""
     improving, flat = (make_curriculum(name, TOY_TASK, 0, SMALL) for _ in range(2))
     for cur in (improving, flat):
         cur.particles = np.full_like(cur.particles, 5.0)  # all outside the target box, nothing movable
@@ -402,13 +404,16 @@ def test_frontier_fits_take_the_points_where_the_last_estimate_is_nearest_the_th
 
 
 #: sha256 prefixes as in ``fingerprint``, on 80 particles so that the GPs train on more than the 100
-#: points their hyper-parameter steps take (the frontier subsets run), recorded with revision 4 as its
-#: evidence runs ran it (commit 4df9bf96): savings that keep results bit for bit must keep these.
-REVISION_4_FINGERPRINTS = {"scg": "eea082d612d2abea", "naive_safe_currot": "260502ad888d6593",
-                           "scg_nops": "97f4aa5c9c4f9f8a"}
+#: points their hyper-parameter steps take (the frontier subsets run). SCG revision 4 (now
+#: ``scg_frontier_fit``) and NaiveSafeCURROT revision 3 as their evidence runs ran them (commit
+#: 4df9bf96, when revision 4 was ``scg``), SCG revision 5 and its NoPS as they were introduced (no
+#: retreat comes due here, so ``scg`` matches revision 3): savings that keep results bit for bit
+#: must keep these.
+FINGERPRINTS_80 = {"scg_frontier_fit": "eea082d612d2abea", "naive_safe_currot": "260502ad888d6593",
+                   "scg": "7cee4076fbbfa5bb", "scg_guarded_mean": "7cee4076fbbfa5bb", "scg_nops": "4d7764ee3d1ab307"}
 
 
-@pytest.mark.parametrize("name", sorted(REVISION_4_FINGERPRINTS))
-def test_revision_4_is_unchanged_bit_for_bit(name):
+@pytest.mark.parametrize("name", sorted(FINGERPRINTS_80))
+def test_revisions_4_and_5_are_unchanged_bit_for_bit(name):
     cur = make_curriculum(name, TOY_TASK, 3, {"num_particles": 80, "episodes_per_update": 20, "eps": 1.0})
-    assert state_digest(cur) == REVISION_4_FINGERPRINTS[name]
+    assert state_digest(cur) == FINGERPRINTS_80[name]

@@ -81,10 +81,11 @@ def test_a_run_of_an_older_curriculum_revision_is_refused(tmp_path):
     from safe_curricula.experiment.train import Trainer
 
     revised = resolve_config({"env": "maze", "curriculum": "scg", "total_steps": 4000})
-    assert revised.curriculum_revision == 4
-    for revision, preset in ((0, "scg_exact"), (2, "scg_gated"), (3, "scg_guarded_mean"), (1, None)):
+    assert revised.curriculum_revision == 5
+    for revision, preset in ((0, "scg_exact"), (2, "scg_gated"), (3, "scg_guarded_mean"), (4, "scg_frontier_fit"),
+                             (1, None)):
         old = replace(revised, curriculum_revision=revision)  # a committed run of an earlier revision
         assert old.run_name() != revised.run_name()
         remedy = f"'{preset}' reproduces revision {revision}" if preset else "no preset reproduces that revision"
-        with pytest.raises(ConfigError, match=f"revision {revision}, but .* is revision 4.*{remedy}"):
+        with pytest.raises(ConfigError, match=f"revision {revision}, but .* is revision 5.*{remedy}"):
             Trainer(old, tmp_path)
