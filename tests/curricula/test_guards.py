@@ -417,3 +417,24 @@ FINGERPRINTS_80 = {"scg_frontier_fit": "eea082d612d2abea", "naive_safe_currot": 
 def test_revisions_4_and_5_are_unchanged_bit_for_bit(name):
     cur = make_curriculum(name, TOY_TASK, 3, {"num_particles": 80, "episodes_per_update": 20, "eps": 1.0})
     assert state_digest(cur) == FINGERPRINTS_80[name]
+
+
+@pytest.mark.parametrize("name", ["scg", "scg_nops", "naive_safe_currot"])
+def test_the_sign_margin_agrees_with_the_margin_on_every_comparison_with_zero(name):
+    """The scans ask the return GP only where the cost GP accepts: the signs must be the margin's,
+    anywhere in the context space, and so must the values where it is >= 0 (to round-off: a GP
+    mean over fewer rows is a matrix-vector product of another shape, which may round otherwise)."""
+    cur = make_curriculum(name, TOY_TASK, 3, {"num_particles": 80, "episodes_per_update": 20, "eps": 1.0})
+    run_updates(cur, fingerprint_scenario(), 20)
+    points = np.random.default_rng(1).uniform(0.0, WIDTH, (4000, 3))
+    exact = cur.estimates.margin(points)
+    second = cur.estimates.gp_return  # asked after the cost GP, where there is one
+    asked, predict = [], second.predict
+    second.predict = lambda x, sq_dist=None: asked.append(len(x)) or predict(x, sq_dist)
+    signed = cur.estimates.sign_margin(points)
+    two_gps = cur.estimates.gp_cost is not None  # NaiveSafeCURROT has one GP, of R - C
+    assert 0 < asked[0] < len(points) if two_gps else asked == [len(points)]
+    for compare in (np.less, np.greater, np.greater_equal):
+        assert np.array_equal(compare(exact, 0.0), compare(signed, 0.0))
+    accepted = exact >= 0.0
+    assert np.allclose(exact[accepted], signed[accepted], rtol=1e-12, atol=0) and 0 < accepted.sum() < len(points)

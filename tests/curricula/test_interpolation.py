@@ -4,7 +4,14 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from safe_curricula.curricula.particles.interpolation import frontier_fractions, grid_sizes, interpolate, water_fill
+from safe_curricula.curricula.particles.interpolation import (
+    axis_subsets,
+    choose_directions,
+    frontier_fractions,
+    grid_sizes,
+    interpolate,
+    water_fill,
+)
 
 
 def slsqp_fractions(weights, budget, constraints, n):
@@ -123,3 +130,30 @@ def test_unconstrained_large_budget_reaches_the_partners():
     particles, displacement = np.zeros((5, 3)), np.eye(5, 3)
     moved = interpolate(particles, displacement, np.ones(5, bool), lambda p: np.ones(len(p)), 10.0)
     np.testing.assert_allclose(moved, displacement)
+
+
+def exhaustive_directions(margin, particles, displacement, grid_size, bisection_steps):
+    """Every candidate walked to its frontier with the full bisection; the earliest best one wins."""
+    masks = axis_subsets(particles.shape[1])
+    remaining = np.stack([np.sum((displacement - frontier_fractions(
+        margin, particles, mask * displacement, None, np.inf, grid_size, bisection_steps)[:, None]
+        * mask * displacement) ** 2, axis=1) for mask in masks])
+    return displacement * masks[np.argmin(remaining, axis=0)]  # argmin takes the first of equal ones
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_choosing_directions_from_coarse_brackets_picks_what_the_full_search_picks(seed):
+    """The ranking refines only the candidates that may still win; the steps must be those of
+    walking every candidate with every bisection step, bit for bit."""
+    rng = np.random.default_rng(seed)
+    centres, radii = rng.uniform(-4, 4, (6, 3)), rng.uniform(0.5, 2.0, 6)
+
+    def margin(points):  # feasible outside a few balls: walls a straight path may meet, a detour may not
+        return np.min(np.linalg.norm(points[:, None, :] - centres[None], axis=2) - radii[None], axis=1)
+
+    particles = rng.uniform(-5, 5, (60, 3))
+    particles = particles[margin(particles) > 0]
+    displacement = rng.uniform(-6, 6, particles.shape)
+    chosen = choose_directions(margin, particles, displacement, 16, 20, None)
+    assert np.array_equal(chosen, exhaustive_directions(margin, particles, displacement, 16, 20))
+    assert not np.array_equal(chosen, displacement)  # some particle took a detour

@@ -63,14 +63,18 @@ def _budget_binds(weights: np.ndarray, caps: np.ndarray, alive: np.ndarray, t: f
 
 def _refine_crossings(
     margin: Margin, starts: np.ndarray, directions: np.ndarray, lo: np.ndarray, hi: np.ndarray, steps: int
-) -> np.ndarray:
-    """Bisect between feasible ``lo`` and infeasible ``hi`` fractions; returns the feasible side."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bisect between feasible ``lo`` and infeasible ``hi`` fractions; returns the bracket ``(lo, hi)``.
+
+    Each path's bracket depends on that path alone, and ``k`` steps then ``m`` more give what
+    ``k + m`` steps give, bit for bit: a search may refine a coarse bracket later, where it matters.
+    """
     for _ in range(steps if lo.size else 0):
         mid = 0.5 * (lo + hi)
         feasible = margin(starts + mid[:, None] * directions) >= 0.0
         lo = np.where(feasible, mid, lo)
         hi = np.where(feasible, hi, mid)
-    return lo
+    return lo, hi
 
 
 def grid_sizes(directions: np.ndarray, grid_size: int, max_spacing: float | None) -> np.ndarray:
@@ -103,12 +107,28 @@ def frontier_fractions(
     still-unblocked path; those keep ``u_i = 1``, which is exact for ``water_fill`` because their
     step is then the common fraction anyway.
     """
+    return frontier_brackets(margin, starts, directions, weights, budget, grid_size, bisection_steps, max_spacing)[0]
+
+
+def frontier_brackets(
+    margin: Margin,
+    starts: np.ndarray,
+    directions: np.ndarray,
+    weights: np.ndarray | None = None,
+    budget: float = np.inf,
+    grid_size: int = 64,
+    bisection_steps: int = 20,
+    max_spacing: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`frontier_fractions` ``u`` together with the infeasible side of each bracket (``u`` where
+    the path is not blocked): refining ``(u, upper)`` further gives what more bisection steps give."""
     n, dim = starts.shape
     weights = np.zeros(n) if weights is None else weights
     sizes = grid_sizes(directions, grid_size, max_spacing)
     caps = np.ones(n)
+    upper = np.ones(n)
     alive = np.ones(n, dtype=bool)
-    for first_k in range(1, int(sizes.max()) + 1, SCAN_CHUNK):
+    for first_k in range(1, int(sizes.max(initial=0)) + 1, SCAN_CHUNK):
         idx = np.flatnonzero(alive)
         if idx.size == 0:
             break
@@ -122,14 +142,14 @@ def frontier_fractions(
         hit_idx = idx[hit]
         hi = fractions[hit, np.argmax(violated[hit], axis=1)]
         lo = hi - 1.0 / sizes[hit_idx]
-        caps[hit_idx] = _refine_crossings(
+        caps[hit_idx], upper[hit_idx] = _refine_crossings(
             margin, starts[hit_idx], directions[hit_idx], lo, hi, bisection_steps
         )
         alive[hit_idx] = False
         alive[idx[~hit & (sizes[idx] <= ks[-1])]] = False  # scanned to t = 1 without violation
         if alive.any() and _budget_binds(weights, caps, alive, float(np.min(ks[-1] / sizes[alive])), budget):
             break
-    return caps
+    return caps, upper
 
 
 #: context dimensions up to which every coordinate subset is a candidate (2^d - 1 of them).
@@ -149,6 +169,18 @@ def axis_subsets(dim: int) -> np.ndarray:
     return np.concatenate([np.ones((1, dim)), 1.0 - eye, eye])
 
 
+#: bisection steps every candidate direction's frontier gets before the candidates are ranked.
+RANKING_BISECTIONS = 6
+#: relative slack on the best remaining distance below which a coarse candidate may still win
+#: (round-off in the distances is some 1e-16 of them).
+RANKING_TOLERANCE = 1e-9
+
+
+def _remaining(displacement: np.ndarray, steps: np.ndarray, caps: np.ndarray) -> np.ndarray:
+    """Squared distance to the partner left after taking ``caps`` of each step."""
+    return np.sum((displacement - caps[:, None] * steps) ** 2, axis=1)
+
+
 def choose_directions(
     margin: Margin, particles: np.ndarray, displacement: np.ndarray, grid_size: int,
     bisection_steps: int, max_spacing: float | None,
@@ -161,24 +193,35 @@ def choose_directions(
     A particle whose straight path is blocked by an estimated wall in one coordinate can so
     still advance in the others.
 
-    A candidate that leaves out coordinates leaves at least their share of the distance, however
-    far it gets, so it is walked only for the particles where that share is below the best
-    distance found so far. Each path's frontier depends on that path alone, so this gives the
-    same choice as walking every candidate, with a fraction of the frontier scans (the scans
-    were most of a real run's teacher time).
+    The answer is that of walking every candidate to its frontier with ``bisection_steps``, for a
+    fraction of the margin evaluations (the path searches were most of a real run's teacher
+    time). A candidate that leaves out coordinates leaves at least their share of the distance,
+    however far it gets, so it is walked only where that share is below the best distance found
+    so far. The walked ones first get ``RANKING_BISECTIONS`` steps: a bracket ``[lo, hi)`` of the
+    frontier bounds the distance the candidate leaves, and only the candidates whose bound can
+    still beat the best candidate's get the remaining steps. Bisection is deterministic per path,
+    so those end exactly where the full search ends.
     """
     masks = axis_subsets(particles.shape[1])
+    coarse = min(RANKING_BISECTIONS, bisection_steps)
+    bound = np.full(particles.shape[0], np.inf)  # at least the best candidate's remaining distance
+    walked = []
+    for mask in masks:
+        floor = np.sum((displacement * (1.0 - mask)) ** 2, axis=1)  # what the candidate leaves at best
+        idx = np.flatnonzero(floor < bound)
+        steps = mask * displacement[idx]
+        lo, hi = frontier_brackets(margin, particles[idx], steps, None, np.inf, grid_size, coarse, max_spacing)
+        bound[idx] = np.minimum(bound[idx], _remaining(displacement[idx], steps, lo))
+        walked.append((idx, steps, lo, hi))
     best = np.zeros(particles.shape[0], dtype=int)
     best_remaining = np.full(particles.shape[0], np.inf)
-    for index, mask in enumerate(masks):
-        floor = np.sum((displacement * (1.0 - mask)) ** 2, axis=1)  # what the candidate leaves at best
-        idx = np.flatnonzero(floor < best_remaining)
-        if idx.size == 0:
-            continue
-        candidates = mask * displacement[idx]
-        caps = frontier_fractions(margin, particles[idx], candidates, None, np.inf, grid_size, bisection_steps, max_spacing)
-        remaining = np.sum((displacement[idx] - caps[:, None] * candidates) ** 2, axis=1)
-        better = remaining < best_remaining[idx]
+    for index, (idx, steps, lo, hi) in enumerate(walked):
+        may_win = _remaining(displacement[idx], steps, hi) <= bound[idx] * (1.0 + RANKING_TOLERANCE)
+        refine = np.flatnonzero(may_win & (lo < hi))  # unblocked paths (lo = hi = 1) are exact already
+        lo[refine] = _refine_crossings(margin, particles[idx[refine]], steps[refine], lo[refine], hi[refine],
+                                       bisection_steps - coarse)[0]
+        remaining = _remaining(displacement[idx], steps, lo)
+        better = may_win & (remaining < best_remaining[idx])
         best[idx[better]], best_remaining[idx[better]] = index, remaining[better]
     return displacement * masks[best]
 

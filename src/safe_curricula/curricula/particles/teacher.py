@@ -293,7 +293,7 @@ class ParticleCurriculum(Curriculum):
         ``batch_succeeded``: some episode of the update's batch met the thresholds (for the stuck
         guard, :meth:`_stuck`).
         """
-        margin = self.clock.counted(self.estimates.margin)
+        margin = self.clock.counted(self.estimates.sign_margin)  # compared with 0 only
         with self.clock.stage("resets"):
             unsatisfied = margin(self.particles) < 0.0
             particles = reset_onto_sources(self.particles, sources, unsatisfied, self.config.sinkhorn_reg)
