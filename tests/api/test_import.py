@@ -33,4 +33,5 @@ def test_import_registers_every_env_id_and_loads_nothing_heavy():
         "safe_curricula/SafetyCarPassage-v0": [75],
         "safe_curricula/SafetyCarPush-v0": [91],
         "safe_curricula/SafetyMaze-v0": [5],
+        "safe_curricula/SafetyMazeHighDim-v0": [33],
     }

@@ -107,7 +107,9 @@ def test_samples_stay_in_bounds_including_both_fallbacks():
 
 
 def test_presets_follow_the_spec_tables():
-    assert set(PRESETS) == set(env_names())
+    tasks = [curriculum_task(name) for name in env_names()]
+    assert set(PRESETS) == {task.name for task in tasks if task.settings_from is None}
+    assert {task.settings_from.name for task in tasks if task.settings_from is not None} <= set(PRESETS)
     assert PRESETS["push"] == {"episodes_per_update": 40, "std_lower_bound": 0.1, "kl_threshold": 8000.0}
     maze = make_curriculum("spdl", MAZE, seed=0)
     goal = make_curriculum("spdl", GOAL_TASK, seed=0)

@@ -65,6 +65,24 @@ def _default(value: float | None, fallback: float) -> float:
     return fallback if value is None else value
 
 
+@dataclass(frozen=True)
+class SettingsSource:
+    """The curriculum settings of a task that generalises a built-in one (a member of an env family).
+
+    Methods take the per-env preset of the built-in task ``name`` (e.g. Safety-Maze's 200 particles,
+    ``delta_c`` 0.25) instead of the box-scaled defaults of a user's task, with one change: the step
+    budget ``eps`` (a bound on the mean squared particle step) is multiplied by ``eps_scale``, which
+    the family derives from its own context box (see :mod:`safe_curricula.envs.maze`).
+    """
+
+    name: str
+    eps_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not self.eps_scale > 0:
+            raise ValueError(f"SettingsSource.eps_scale must be > 0, got {self.eps_scale}")
+
+
 @dataclass(frozen=True, kw_only=True)
 class CurriculumTask:
     """What a curriculum is told about the task: its context space and target distribution.
@@ -83,6 +101,8 @@ class CurriculumTask:
       Gymnasium's usual time limit and the Car tasks' horizon.
     * ``gamma`` 0.99 (the paper's discount); ``name`` ``"custom"`` (the built-in envs' names select
       their presets, see :mod:`safe_curricula.curricula.task_defaults`).
+    * ``settings_from`` (:class:`SettingsSource`): ``None``, or the built-in task whose presets a
+      family member's curricula take when its own ``name`` has none.
     """
 
     name: str = "custom"
@@ -94,6 +114,7 @@ class CurriculumTask:
     obs_dim: int | None = None
     horizon: int = 1000
     gamma: float = 0.99
+    settings_from: SettingsSource | None = None
 
     def __post_init__(self) -> None:
         bounds = self.space.bounds

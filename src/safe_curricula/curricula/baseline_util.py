@@ -25,11 +25,25 @@ TASK_NAMES = ("maze", "goal", "goal_noconflict", "passage", "push")
 def build_config(cls: type[T], presets: Mapping[str, Mapping[str, Any]], task: CurriculumTask, params: Mapping[str, Any]) -> T:
     """``cls`` from the preset of ``task`` overridden by ``params`` (errors name the bad key).
 
-    A task without a preset (a user's env) gets defaults scaled to its context box instead
+    A family member (``task.settings_from``) takes the preset of the built-in task it generalises,
+    its ``eps`` scaled by the source's ``eps_scale``. A task without a preset (a user's env) gets
+    defaults scaled to its context box instead
     (:func:`~safe_curricula.curricula.task_defaults.task_defaults`).
     """
-    preset = presets[task.name] if task.name in presets else task_defaults(cls, task)
-    return build_dataclass(cls, {**preset, **params}, prefix="curriculum.")
+    return build_dataclass(cls, {**task_preset(presets, task, cls), **params}, prefix="curriculum.")
+
+
+def task_preset(presets: Mapping[str, Mapping[str, Any]], task: CurriculumTask, cls: type) -> dict[str, Any]:
+    """The preset ``task`` starts from (see :func:`build_config`)."""
+    if task.name in presets:
+        return dict(presets[task.name])
+    source = task.settings_from
+    if source is None or source.name not in presets:
+        return task_defaults(cls, task)
+    preset = dict(presets[source.name])
+    if "eps" in preset:
+        preset["eps"] = preset["eps"] * source.eps_scale
+    return preset
 
 
 class PendingContexts:

@@ -34,6 +34,9 @@ from safe_curricula.errors import ConfigError
 VectorEnvFactory = Callable[..., "object"]
 ENTRY_POINT_GROUP = "safe_curricula.envs"
 MAZE_GYM_ID = "safe_curricula/SafetyMaze-v0"
+#: the maze family of higher-dimensional contexts; ``gymnasium.make(id, context_dim=d)`` picks d
+MAZE_FAMILY_GYM_ID = "safe_curricula/SafetyMazeHighDim-v0"
+MAZE_FAMILY_GYM_DIM = 17
 
 
 def accept_all(contexts: np.ndarray) -> np.ndarray:
@@ -46,7 +49,9 @@ class EnvSpec:
     """A registered contextual task.
 
     ``make_vector(num_envs, seed, **env_kwargs)`` builds its vector env. ``feasible(contexts)``
-    is the eval/default sampler's feasibility test (goal reachable by the agent).
+    is the eval/default sampler's feasibility test (goal reachable by the agent). ``preset`` names
+    the env preset (``experiment/presets/<preset>.yaml``) its runs start from; empty means its own
+    name (the members of an env family share one).
     """
 
     name: str
@@ -57,6 +62,7 @@ class EnvSpec:
     #: fixed seed of the published set of evaluation target contexts (same for every run).
     eval_context_seed: int = 20250101
     num_eval_contexts: int = 20
+    preset: str = ""
 
     @classmethod
     def from_env(
@@ -97,6 +103,8 @@ class EnvSpec:
 
 _ENVS: dict[str, EnvSpec] = {}
 _USER_ENVS: dict[str, EnvSpec] = {}  # loaded by entry point or module:attribute, keyed by that name
+#: env families: name prefix -> the spec of member ``<prefix><k>`` for an integer k
+_FAMILIES: dict[str, Callable[[int], EnvSpec]] = {}
 
 
 def register_env(spec: EnvSpec) -> None:
@@ -104,6 +112,28 @@ def register_env(spec: EnvSpec) -> None:
     if spec.name in _ENVS:
         raise RuntimeError(f"environment '{spec.name}' registered twice")
     _ENVS[spec.name] = spec
+
+
+def register_env_family(prefix: str, member: Callable[[int], EnvSpec]) -> None:
+    """Make every ``<prefix><k>`` (k an integer) an env: ``member(k)`` builds its spec on first use.
+
+    A family's presets are registered by name (so ``list`` shows them); other members exist once
+    asked for, e.g. ``--env highdim_d7``. ``member`` raises a ConfigError for a k it does not take.
+    """
+    if prefix in _FAMILIES:
+        raise RuntimeError(f"environment family '{prefix}' registered twice")
+    _FAMILIES[prefix] = member
+
+
+def _family_member(name: str) -> EnvSpec | None:
+    """The spec of family member ``name`` (registered now), or None if no family has that name."""
+    for prefix, member in _FAMILIES.items():
+        suffix = name[len(prefix):]
+        if name.startswith(prefix) and suffix.isdigit() and str(int(suffix)) == suffix:
+            spec = member(int(suffix))
+            register_env(spec)
+            return spec
+    return None
 
 
 def env_names() -> list[str]:
@@ -117,6 +147,9 @@ def get_env_spec(name: str) -> EnvSpec:
     _load_builtin()
     if name in _ENVS:
         return _ENVS[name]
+    member = _family_member(name)
+    if member is not None:
+        return member
     if name not in _USER_ENVS:
         _USER_ENVS[name] = _load_user_env(name)
     return _USER_ENVS[name]
@@ -136,7 +169,10 @@ def builtin_gym_ids() -> dict[str, tuple[str, dict[str, Any]]]:
     """Gymnasium id -> (entry point ``module:Class``, kwargs) of every built-in env."""
     from safe_curricula.envs.car.layouts import LAYOUTS, gym_id
 
-    ids: dict[str, tuple[str, dict[str, Any]]] = {MAZE_GYM_ID: ("safe_curricula.envs.maze:SafetyMazeEnv", {})}
+    maze = "safe_curricula.envs.maze:SafetyMazeEnv"
+    ids: dict[str, tuple[str, dict[str, Any]]] = {
+        MAZE_GYM_ID: (maze, {}), MAZE_FAMILY_GYM_ID: (maze, {"context_dim": MAZE_FAMILY_GYM_DIM}),
+    }
     for layout in LAYOUTS:
         ids[gym_id(layout)] = ("safe_curricula.envs.car.tasks:CarEnv", {"task": layout})
     return ids
