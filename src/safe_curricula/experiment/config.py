@@ -161,8 +161,8 @@ def resolve_config(
 
     raw = _merge(dict(base or {}), dict(overrides or {}))
     env = coerce(str, raw.get("env", RunConfig.env), "env")
-    get_env_spec(env)  # unknown env -> clear error before anything else
-    preset = env_preset(env)
+    spec = get_env_spec(env)  # unknown env -> clear error before anything else
+    preset = env_preset(spec.preset or env)
     learner_defaults = preset.pop("learner_defaults", {})
     entry = learner_entry(coerce(str, raw.get("learner", preset.get("learner", RunConfig.learner)), "learner"))
     section = learner_defaults.get(entry.preset_section, {})
