@@ -10,6 +10,7 @@ from safe_curricula.curricula.particles.interpolation import (
     frontier_fractions,
     grid_sizes,
     interpolate,
+    walk_frontiers,
     water_fill,
 )
 
@@ -144,7 +145,9 @@ def exhaustive_directions(margin, particles, displacement, grid_size, bisection_
 @pytest.mark.parametrize("seed", range(4))
 def test_choosing_directions_from_coarse_brackets_picks_what_the_full_search_picks(seed):
     """The ranking refines only the candidates that may still win; the steps must be those of
-    walking every candidate with every bisection step, bit for bit."""
+    walking every candidate with every bisection step, bit for bit. The winners' walks then give
+    the budgeted walk along the chosen steps without a margin evaluation (more bisections: from
+    their brackets), as a fresh walk would end."""
     rng = np.random.default_rng(seed)
     centres, radii = rng.uniform(-4, 4, (6, 3)), rng.uniform(0.5, 2.0, 6)
 
@@ -154,6 +157,13 @@ def test_choosing_directions_from_coarse_brackets_picks_what_the_full_search_pic
     particles = rng.uniform(-5, 5, (60, 3))
     particles = particles[margin(particles) > 0]
     displacement = rng.uniform(-6, 6, particles.shape)
-    chosen = choose_directions(margin, particles, displacement, 16, 20, None)
+    chosen, walks = choose_directions(margin, particles, displacement, 16, 20, None)
     assert np.array_equal(chosen, exhaustive_directions(margin, particles, displacement, 16, 20))
     assert not np.array_equal(chosen, displacement)  # some particle took a detour
+    weights = np.sum(chosen**2, axis=1)
+    for budget, steps in ((np.inf, 20), (0.3 * np.sum(weights), 20), (0.3 * np.sum(weights), 26)):
+        fresh = walk_frontiers(margin, particles, chosen, weights, budget, 16, steps)
+        replayed = walk_frontiers(lambda points: pytest.fail("asked the margin"), particles, chosen, weights,
+                                  budget, 16, steps, known=walks) if steps == 20 else walk_frontiers(
+                                  margin, particles, chosen, weights, budget, 16, steps, known=walks)
+        assert np.array_equal(fresh.lo, replayed.lo) and np.array_equal(fresh.hi, replayed.hi)

@@ -89,6 +89,18 @@ def grid_sizes(directions: np.ndarray, grid_size: int, max_spacing: float | None
     return np.clip(needed, 1, grid_size)
 
 
+@dataclass(frozen=True)
+class Frontiers:
+    """What a walk found per path: the grid index of its first violated point (0: none, the path is
+    free up to ``t = 1``, or was still being scanned when a budget stopped the walk) and its frontier
+    bracket ``[lo, hi)`` after ``steps`` bisections (``lo = hi = 1`` where nothing was violated)."""
+
+    first_violation: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    steps: int
+
+
 def frontier_fractions(
     margin: Margin,
     starts: np.ndarray,
@@ -107,10 +119,10 @@ def frontier_fractions(
     still-unblocked path; those keep ``u_i = 1``, which is exact for ``water_fill`` because their
     step is then the common fraction anyway.
     """
-    return frontier_brackets(margin, starts, directions, weights, budget, grid_size, bisection_steps, max_spacing)[0]
+    return walk_frontiers(margin, starts, directions, weights, budget, grid_size, bisection_steps, max_spacing).lo
 
 
-def frontier_brackets(
+def walk_frontiers(
     margin: Margin,
     starts: np.ndarray,
     directions: np.ndarray,
@@ -119,12 +131,18 @@ def frontier_brackets(
     grid_size: int = 64,
     bisection_steps: int = 20,
     max_spacing: float | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`frontier_fractions` ``u`` together with the infeasible side of each bracket (``u`` where
-    the path is not blocked): refining ``(u, upper)`` further gives what more bisection steps give."""
+    known: Frontiers | None = None,
+) -> Frontiers:
+    """The walk of :func:`frontier_fractions`, with what it found on each path.
+
+    ``known``: an unbudgeted walk of the same paths with at most ``bisection_steps`` bisections.
+    The walk then asks the margin nothing: the scan's violations are known, and the brackets are
+    refined from where that walk left them, which ends where a fresh walk ends, bit for bit.
+    """
     n, dim = starts.shape
     weights = np.zeros(n) if weights is None else weights
     sizes = grid_sizes(directions, grid_size, max_spacing)
+    first_violation = np.zeros(n, dtype=int)
     caps = np.ones(n)
     upper = np.ones(n)
     alive = np.ones(n, dtype=bool)
@@ -135,21 +153,28 @@ def frontier_brackets(
         ks = np.arange(first_k, min(first_k + SCAN_CHUNK, int(sizes.max()) + 1))
         fractions = ks[None, :] / sizes[idx, None]
         on_grid = ks[None, :] <= sizes[idx, None]
-        points = starts[idx, None, :] + fractions[..., None] * directions[idx, None, :]
-        violated = np.zeros(on_grid.shape, dtype=bool)
-        violated[on_grid] = margin(points[on_grid].reshape(-1, dim)) < 0.0
+        if known is None:
+            points = starts[idx, None, :] + fractions[..., None] * directions[idx, None, :]
+            violated = np.zeros(on_grid.shape, dtype=bool)
+            violated[on_grid] = margin(points[on_grid].reshape(-1, dim)) < 0.0
+        else:
+            violated = ks[None, :] == known.first_violation[idx, None]
         hit = np.any(violated, axis=1)
         hit_idx = idx[hit]
-        hi = fractions[hit, np.argmax(violated[hit], axis=1)]
+        first = np.argmax(violated[hit], axis=1)
+        first_violation[hit_idx] = ks[first]
+        hi = fractions[hit, first]
         lo = hi - 1.0 / sizes[hit_idx]
-        caps[hit_idx], upper[hit_idx] = _refine_crossings(
-            margin, starts[hit_idx], directions[hit_idx], lo, hi, bisection_steps
-        )
+        if known is not None:
+            lo, hi, steps = known.lo[hit_idx], known.hi[hit_idx], bisection_steps - known.steps
+        else:
+            steps = bisection_steps
+        caps[hit_idx], upper[hit_idx] = _refine_crossings(margin, starts[hit_idx], directions[hit_idx], lo, hi, steps)
         alive[hit_idx] = False
         alive[idx[~hit & (sizes[idx] <= ks[-1])]] = False  # scanned to t = 1 without violation
         if alive.any() and _budget_binds(weights, caps, alive, float(np.min(ks[-1] / sizes[alive])), budget):
             break
-    return caps, upper
+    return Frontiers(first_violation, caps, upper, bisection_steps)
 
 
 #: context dimensions up to which every coordinate subset is a candidate (2^d - 1 of them).
@@ -184,8 +209,8 @@ def _remaining(displacement: np.ndarray, steps: np.ndarray, caps: np.ndarray) ->
 def choose_directions(
     margin: Margin, particles: np.ndarray, displacement: np.ndarray, grid_size: int,
     bisection_steps: int, max_spacing: float | None,
-) -> np.ndarray:
-    """Per particle, the candidate step that ends closest to its OT partner.
+) -> tuple[np.ndarray, Frontiers]:
+    """Per particle, the candidate step that ends closest to its OT partner, and its walk.
 
     Candidates are the OT displacement restricted to each non-empty subset of the coordinates
     (e.g. "only move the goal sideways"). Each is walked to its own frontier; the one whose
@@ -200,7 +225,8 @@ def choose_directions(
     so far. The walked ones first get ``RANKING_BISECTIONS`` steps: a bracket ``[lo, hi)`` of the
     frontier bounds the distance the candidate leaves, and only the candidates whose bound can
     still beat the best candidate's get the remaining steps. Bisection is deterministic per path,
-    so those end exactly where the full search ends.
+    so those end exactly where the full search ends. The winners' walks are returned, so that
+    the budgeted walk along the chosen steps need not ask the margin again.
     """
     masks = axis_subsets(particles.shape[1])
     coarse = min(RANKING_BISECTIONS, bisection_steps)
@@ -210,20 +236,25 @@ def choose_directions(
         floor = np.sum((displacement * (1.0 - mask)) ** 2, axis=1)  # what the candidate leaves at best
         idx = np.flatnonzero(floor < bound)
         steps = mask * displacement[idx]
-        lo, hi = frontier_brackets(margin, particles[idx], steps, None, np.inf, grid_size, coarse, max_spacing)
-        bound[idx] = np.minimum(bound[idx], _remaining(displacement[idx], steps, lo))
-        walked.append((idx, steps, lo, hi))
+        found = walk_frontiers(margin, particles[idx], steps, None, np.inf, grid_size, coarse, max_spacing)
+        bound[idx] = np.minimum(bound[idx], _remaining(displacement[idx], steps, found.lo))
+        walked.append((idx, steps, found))
     best = np.zeros(particles.shape[0], dtype=int)
     best_remaining = np.full(particles.shape[0], np.inf)
-    for index, (idx, steps, lo, hi) in enumerate(walked):
+    winners = Frontiers(np.zeros(particles.shape[0], dtype=int), np.ones(particles.shape[0]),
+                        np.ones(particles.shape[0]), bisection_steps)
+    for index, (idx, steps, found) in enumerate(walked):
+        lo, hi = found.lo, found.hi
         may_win = _remaining(displacement[idx], steps, hi) <= bound[idx] * (1.0 + RANKING_TOLERANCE)
         refine = np.flatnonzero(may_win & (lo < hi))  # unblocked paths (lo = hi = 1) are exact already
-        lo[refine] = _refine_crossings(margin, particles[idx[refine]], steps[refine], lo[refine], hi[refine],
-                                       bisection_steps - coarse)[0]
+        lo[refine], hi[refine] = _refine_crossings(margin, particles[idx[refine]], steps[refine], lo[refine],
+                                                   hi[refine], bisection_steps - coarse)
         remaining = _remaining(displacement[idx], steps, lo)
         better = may_win & (remaining < best_remaining[idx])
         best[idx[better]], best_remaining[idx[better]] = index, remaining[better]
-    return displacement * masks[best]
+        for mine, theirs in ((winners.first_violation, found.first_violation), (winners.lo, lo), (winners.hi, hi)):
+            mine[idx[better]] = theirs[better]
+    return displacement * masks[best], winners
 
 
 def interpolate(
@@ -255,14 +286,17 @@ def interpolate(
     if idx.size == 0:
         return particles.copy()
     steps = displacement.copy()
+    known = None
     if axis_candidates:
         ranking_steps = bisection_steps if candidate_bisection_steps is None else candidate_bisection_steps
-        steps[idx] = choose_directions(margin, particles[idx], displacement[idx], grid_size, ranking_steps, max_spacing)
+        steps[idx], known = choose_directions(margin, particles[idx], displacement[idx], grid_size, ranking_steps,
+                                              max_spacing)
+        known = known if known.steps <= bisection_steps else None  # a finer walk cannot be made coarser
     weights = np.sum(steps[idx] ** 2, axis=1)
     budget = 2.0 * particles.shape[0] * eps
-    caps = frontier_fractions(
-        margin, particles[idx], steps[idx], weights, budget, grid_size, bisection_steps, max_spacing
-    )
+    caps = walk_frontiers(
+        margin, particles[idx], steps[idx], weights, budget, grid_size, bisection_steps, max_spacing, known
+    ).lo
     if slack > 0:
         blocked = caps < 1.0
         extra = slack / np.maximum(np.sqrt(weights[blocked]), 1e-12)
