@@ -1,4 +1,4 @@
-"""Time particle-curriculum updates (Safety-Maze settings: 200 particles, 3-D contexts).
+"""Time particle-curriculum updates (Safety-Maze settings: 200 particles, 3-D contexts; any env by ``--env``).
 
 Not a test. Each curriculum is first driven to its steady state — full success buffer (200) and
 full fail buffer (200), so both GPs train on 400 points, final phase — and then timed over
@@ -11,6 +11,18 @@ curriculum's updates shows where the time goes.
 
     python benchmarks/bench_curricula_update.py [--curricula scg,scg_guarded] [--updates 30] [--num-particles 200]
         [--set gp_fit_points=100 ...]   # config overrides, applied to every curriculum timed
+
+``--dims 3,5,9,17,33`` times the curricula on the Safety-Maze family ``highdim_d<d>`` at each context
+dimension instead, at each of ``--num-particles 200,1000``, and prints one table row per curriculum,
+dimension and particle count: the median CPU and wall time of an update, the peak memory the updates
+allocate (tracemalloc, measured on extra updates after the timed ones, so that tracing does not
+slow the timed ones), and the teacher's own stage clock (``StageClock``) per stage, its largest
+stage named. The steady state needs full success and fail buffers, i.e. 2n episodes that met and
+missed the thresholds, so the outcome model fails half the episodes there (it changes which
+episodes the GPs see, not the size of any step).
+
+    python benchmarks/bench_curricula_update.py --dims 3,5,9,17,33 --num-particles 200,1000 \
+        --curricula scg,currot,naive_safe_currot
 
 ``--replay RUN_DIR`` times the state of a real run instead: each curriculum is fed, in order, the
 training episodes (context, teacher return and cost) of a finished run's snapshots, on that run's
@@ -33,6 +45,7 @@ import cProfile
 import os
 import pstats
 import time
+import tracemalloc
 
 import numpy as np
 
@@ -62,9 +75,9 @@ STAGES = {
 }
 
 
-def outcome(contexts: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def outcome(contexts: np.ndarray, rng: np.random.Generator, success_rate: float = 0.8) -> tuple[np.ndarray, np.ndarray]:
     """Mostly successful and safe, with enough failures to keep the fail buffer full."""
-    success = rng.random(len(contexts)) < 0.8
+    success = rng.random(len(contexts)) < success_rate
     cost = np.where(rng.random(len(contexts)) < 0.1, 0.5, 0.0)
     return success.astype(float), cost
 
@@ -74,30 +87,33 @@ def episode(context: np.ndarray, ret: float, cost: float) -> EpisodeResult:
                          learner_return=0.0, learner_cost=0.0, length=1)
 
 
-def steady_state(name: str, seed: int, params: dict) -> tuple[ParticleCurriculum, np.random.Generator]:
-    cur = make_curriculum(name, curriculum_task("maze"), seed, params)
+def steady_state(name: str, seed: int, params: dict, env: str = "maze",
+                 success_rate: float = 0.8) -> tuple[ParticleCurriculum, np.random.Generator]:
+    cur = make_curriculum(name, curriculum_task(env), seed, params)
     rng = np.random.default_rng(seed)
     while len(cur.buffer) < cur.config.num_particles or len(cur.failures) < cur.config.num_particles:
-        next_batch(cur, rng, observe=True)
+        next_batch(cur, rng, observe=True, success_rate=success_rate)
     return cur, rng
 
 
-def next_batch(cur: ParticleCurriculum, rng: np.random.Generator, observe: bool = False) -> Entries:
+def next_batch(cur: ParticleCurriculum, rng: np.random.Generator, observe: bool = False,
+               success_rate: float = 0.8) -> Entries:
     """One update's worth of episodes from the outcome model (observed one by one if ``observe``)."""
     contexts = cur.sample(cur.config.episodes_per_update)
-    returns, costs = outcome(contexts, rng)
+    returns, costs = outcome(contexts, rng, success_rate)
     if observe:
         for c, r, k in zip(contexts, returns, costs):
             cur.observe(episode(c, r, k))
     return Entries(contexts, returns, costs)
 
 
-def time_updates(cur: ParticleCurriculum, rng: np.random.Generator, updates: int) -> tuple[np.ndarray, np.ndarray]:
+def time_updates(cur: ParticleCurriculum, rng: np.random.Generator, updates: int,
+                 success_rate: float = 0.8) -> tuple[np.ndarray, np.ndarray]:
     """Wall-clock and process CPU times (ms) of consecutive updates; CPU time is less distorted by
     other load on the machine."""
     wall, cpu = [], []
     for _ in range(updates):
-        batch = next_batch(cur, rng)
+        batch = next_batch(cur, rng, success_rate=success_rate)
         start_wall, start_cpu = time.perf_counter(), time.process_time()
         cur.update(batch)
         wall.append(time.perf_counter() - start_wall)
@@ -167,6 +183,43 @@ def print_replay(names: list[str], run_dir: Path, overrides: dict, updates: int)
               f"margin points {np.median(found['margin points']):.0f}; load average {os.getloadavg()[0]:.2f}")
 
 
+#: the outcome model's success rate in the --dims table (half the episodes fail: see the docstring)
+SCALING_SUCCESS_RATE = 0.5
+
+
+def scaling_row(name: str, dim: int, particles: int, updates: int, seed: int, overrides: dict) -> str:
+    """One row of the ``--dims`` table: ``name`` at its steady state on ``highdim_d<dim>``."""
+    cur, rng = steady_state(name, seed, {"num_particles": particles, **overrides}, f"highdim_d{dim}",
+                            SCALING_SUCCESS_RATE)
+    before = cur.clock.state_dict()["stage_seconds"]
+    wall, cpu = time_updates(cur, rng, updates, SCALING_SUCCESS_RATE)
+    stage_ms = 1e3 * (cur.clock.state_dict()["stage_seconds"] - before) / updates
+    tracemalloc.start()
+    time_updates(cur, rng, max(2, updates // 5), SCALING_SUCCESS_RATE)
+    peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    stages = " ".join(f"{stage} {ms:6.1f}" for stage, ms in zip(TEACHER_STAGES, stage_ms))
+    top = TEACHER_STAGES[int(np.argmax(stage_ms))]
+    return (f"| {name:<18s} | {dim:>3d} | {particles:>5d} | {np.median(cpu):8.1f} | {np.median(wall):8.1f} | "
+            f"{peak:7.1f} | {top:<7s} | {stages} |")
+
+
+def print_scaling(names: list[str], dims: list[int], particle_counts: list[int], updates: int, seed: int,
+                  overrides: dict) -> None:
+    print(f"| curriculum | d | particles | CPU ms (median) | wall ms (median) | peak MiB | largest stage | "
+          f"stage clock ms per update ({' '.join(TEACHER_STAGES)}) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for particles in particle_counts:
+        for dim in dims:
+            for name in names:
+                print(scaling_row(name, dim, particles, updates, seed, overrides), flush=True)
+    print(f"{updates} consecutive updates each after the steady state; load average {os.getloadavg()[0]:.2f}")
+
+
+def integers(text: str) -> list[int]:
+    return [int(part) for part in text.split(",") if part.strip()]
+
+
 def describe(times: np.ndarray) -> str:
     return (f"median {np.median(times):.1f} ms, mean {np.mean(times):.1f} "
             f"(min {np.min(times):.1f}, p90 {np.percentile(times, 90):.1f})")
@@ -177,7 +230,11 @@ def main() -> None:
     parser.add_argument("--curricula", default="scg", help="comma-separated particle curricula, timed in turn")
     parser.add_argument("--updates", type=int, help="updates timed (default: 30; with --replay, all of the run's)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--num-particles", type=int, default=200, help="100 = the Car tasks' setting")
+    parser.add_argument("--num-particles", type=integers, default=[200],
+                        help="100 = the Car tasks' setting; a comma-separated list with --dims")
+    parser.add_argument("--env", default="maze", help="the env whose task the curricula are built for")
+    parser.add_argument("--dims", type=integers, metavar="D,D,...",
+                        help="time the Safety-Maze family highdim_d<D> at these context dimensions (a table)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a curriculum config override (YAML value), e.g. gp_fit_points=100; repeatable")
     parser.add_argument("--replay", type=Path, metavar="RUN_DIR",
@@ -197,8 +254,11 @@ def main() -> None:
             raise SystemExit(f"--replay: {exc}") from None
         return
     args.updates = args.updates or 30
+    if args.dims:
+        print_scaling(names, args.dims, args.num_particles, args.updates, args.seed, overrides)
+        return
     for index, name in enumerate(names):
-        cur, rng = steady_state(name, args.seed, {"num_particles": args.num_particles, **overrides})
+        cur, rng = steady_state(name, args.seed, {"num_particles": args.num_particles[0], **overrides}, args.env)
         diag = cur.diagnostics()
         wall, cpu = time_updates(cur, rng, args.updates)
         print(f"{name}: {cur.config.num_particles} particles, phase {diag['phase']}, buffer {diag['buffer_size']}, "
