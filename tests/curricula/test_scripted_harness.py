@@ -1,7 +1,7 @@
 """The scripted Safety-Maze learner: particle-teacher dynamics in seconds (no RL, no env steps).
 
 The freeze of the Safety-Maze study (particles stalled below the inner block) shows up here with
-the pre-revision SCG (``scg_exact``) in seed 2, and the revised default ``scg`` does not freeze.
+the pre-revision SCG (``scg_exact``, ``scg@0``) in seed 2, and the revised default ``scg`` does not freeze.
 """
 
 import hashlib
@@ -54,8 +54,9 @@ def test_competence_grows_only_where_trained_and_lava_costs():
     assert skilled.multiplier > 0
 
 
-def test_scg_exact_reproduces_the_pre_revision_scg_bit_for_bit():
-    cur = make_curriculum("scg_exact", MAZE, 2)
+@pytest.mark.parametrize("name", ["scg_exact", "scg@0"])
+def test_scg_exact_and_revision_0_reproduce_the_pre_revision_scg_bit_for_bit(name):
+    cur = make_curriculum(name, MAZE, 2)
     run_harness(cur, ScriptedMazeLearner(2), 25)
     assert hashlib.sha256(cur.particles.tobytes()).hexdigest()[:16] == PRE_REVISION_FINGERPRINT
 
@@ -73,19 +74,39 @@ def test_the_freeze_of_scg_exact_is_for_good_and_the_default_reaches_the_target(
     assert not revised.froze(window) and revised.w2[-1] < 0.1 * exact.w2[-1] and revised.in_target[-1] >= 0.5
 
 
-def test_a_run_of_an_older_curriculum_revision_is_refused(tmp_path):
-    from dataclasses import replace
-
+def test_a_run_of_an_older_curriculum_revision_runs_that_revision_and_a_config_of_it_is_refused(tmp_path):
+    """A run of revision r continues as ``scg@r`` (its run name is what ``scg@r`` resolves to); a
+    config that records revision r but spells ``scg`` is refused, naming ``scg@r``."""
     from safe_curricula.errors import ConfigError
-    from safe_curricula.experiment.config import resolve_config
+    from safe_curricula.experiment.config import resolve_config, to_plain
     from safe_curricula.experiment.train import Trainer
 
     revised = resolve_config({"env": "maze", "curriculum": "scg", "total_steps": 4000})
     assert revised.curriculum_revision == 5
-    for revision, preset in ((0, "scg_exact"), (2, "scg_gated"), (3, "scg_guarded_mean"), (4, "scg_frontier_fit"),
-                             (1, None)):
-        old = replace(revised, curriculum_revision=revision)  # a committed run of an earlier revision
-        assert old.run_name() != revised.run_name()
-        remedy = f"'{preset}' reproduces revision {revision}" if preset else "no preset reproduces that revision"
-        with pytest.raises(ConfigError, match=f"revision {revision}, but .* is revision 5.*{remedy}"):
-            Trainer(old, tmp_path)
+    for revision in (0, 1, 2, 3, 4):
+        old = resolve_config({"env": "maze", "curriculum": f"scg@{revision}", "total_steps": 4000})
+        assert (old.curriculum, old.curriculum_revision) == ("scg", revision) and old.run_name() != revised.run_name()
+        recorded = {**to_plain(old), "curriculum": "scg"}  # an old run's config.yaml, given as --config
+        with pytest.raises(ConfigError, match=f"revision {revision}, but 'scg' runs revision 5; spell the "
+                                              f"curriculum 'scg@{revision}'"):
+            resolve_config(recorded)
+        assert resolve_config({**recorded, "curriculum": f"scg@{revision}"}).run_name() == old.run_name()
+    old = resolve_config({"env": "maze", "curriculum": "scg@2", "total_steps": 4000})
+    assert Trainer(old, tmp_path).curriculum.config == make_curriculum("scg@2", MAZE, 0).config
+
+
+def test_a_learner_that_needs_practice_is_waited_for_by_revision_5_and_retreated_from_by_revision_3():
+    """A learner that starts short of every context (reach -3) and gains 0.1 of reach per update in
+    which it practised just beyond its reach: for many updates no particle may move while the
+    learner gets better where they wait. Revision 3 retreats after each 10 such updates and undoes
+    the particles' progress (8 retreats in 80 updates; squared W2 to the target 191 at the start,
+    227 at the end); revision 5 sees the estimates there close in, waits 3 times, never retreats,
+    and ends at 107 (the learner's success in the last 10 updates 0.72 against 0.52)."""
+    runs = {}
+    for name in ("scg@3", "scg"):
+        cur = make_curriculum(name, MAZE, 2)
+        trace = run_harness(cur, ScriptedMazeLearner(2, initial_reach=-3.0, practice_rate=0.1), 80)
+        runs[name] = (trace, cur.stuck_resets, cur.stuck_waits)
+    (old, old_resets, _), (new, new_resets, new_waits) = runs["scg@3"], runs["scg"]
+    assert old_resets >= 5 and old.w2[-1] > 0.9 * old.w2[0]  # it kept retreating, back where it began
+    assert new_resets == 0 and new_waits >= 1 and new.w2[-1] < 0.6 * old.w2[-1]
