@@ -17,6 +17,8 @@ from pathlib import Path
 from safe_curricula.errors import RunWarning, StorageError, UserError
 
 EXIT_USER_ERROR = 2
+#: the name column of ``list`` where names run long (``currot4cost_guarded@0``)
+WIDE = 22
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -135,18 +137,40 @@ def _verify(args: argparse.Namespace) -> int:
 
 
 def _list(args: argparse.Namespace) -> int:
-    from safe_curricula.curricula import curriculum_entries
     from safe_curricula.envs.registry import env_names, get_env_spec
     from safe_curricula.experiment.config import preset_names
     from safe_curricula.experiment.studies import study_description, study_names
-    from safe_curricula.learners import LEARNERS
 
     _section("envs", [(name, get_env_spec(name).summary) for name in env_names()])
-    _section("curricula", [(entry.name, entry.summary) for entry in curriculum_entries()])
-    _section("learners", [(entry.name, entry.summary) for entry in LEARNERS.values()])
+    _list_curricula()
+    _list_learners()
     _section("env presets (paper settings per env)", [(name, "") for name in preset_names()])
-    _section("studies (safe-curricula grid NAME)", [(name, study_description(name)) for name in study_names()], width=22)
+    _section("studies (safe-curricula grid NAME)", [(name, study_description(name)) for name in study_names()], width=WIDE)
     return 0
+
+
+def _list_curricula() -> None:
+    """The curricula by group, then every former revision as the ``NAME@REVISION`` that runs it."""
+    from safe_curricula.curricula import curriculum_entries
+    from safe_curricula.curricula.catalogue import Group
+
+    entries = curriculum_entries()
+    for group in Group:
+        rows = [(entry.name, entry.summary) for entry in entries if entry.group is group]
+        if rows:
+            _section(f"curricula: {group.value}", rows, width=WIDE)
+    _section("curricula: former revisions (NAME@REVISION runs one bit for bit)",
+             [(f"{entry.name}@{revision}", former.summary) for entry in entries
+              for revision, former in sorted(entry.former.items())], width=WIDE)
+
+
+def _list_learners() -> None:
+    from safe_curricula.learners import LEARNERS
+
+    _section("learners", [(entry.name, entry.summary) for entry in LEARNERS.values()], width=WIDE)
+    _section("learners: former revisions", [(f"{entry.name}@{revision}", former.summary)
+                                            for entry in LEARNERS.values()
+                                            for revision, former in sorted(entry.former.items())], width=WIDE)
 
 
 def _section(title: str, rows: list[tuple[str, str]], width: int = 18) -> None:
@@ -165,8 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
                                        "e.g. learner.update_iters=10 curriculum.alpha=0.5 eval_every=10.")
     train.add_argument("--env", help="environment: a name from `safe-curricula list` (built-in or an installed "
                                       "package's safe_curricula.envs entry point) or module:factory")
-    train.add_argument("--curriculum", help="curriculum name")
-    train.add_argument("--learner", help="learner name (default ppo_lag)")
+    train.add_argument("--curriculum", help="curriculum name, or NAME@REVISION for a former revision (e.g. scg@2)")
+    train.add_argument("--learner", help="learner name (default ppo_lag), or NAME@REVISION (e.g. ppo_lag@0)")
     train.add_argument("--seed", type=int)
     train.add_argument("--total-steps", type=int, dest="total_steps", help="env steps across all sub-envs")
     train.add_argument("--num-envs", type=int, dest="num_envs", help="sub-envs stepped together")

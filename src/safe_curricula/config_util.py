@@ -111,3 +111,16 @@ def check(condition: bool, field: str, message: str) -> None:
     """Raise a :class:`FieldError` naming ``field`` unless ``condition`` holds (for ``__post_init__``)."""
     if not condition:
         raise FieldError(field, message)
+
+
+def split_spelling(spelling: str, what: str = "curriculum") -> tuple[str, int | None]:
+    """``"scg@2"`` -> ``("scg", 2)``; ``"scg"`` -> ``("scg", None)`` (its current revision).
+
+    Curricula and learners are spelled ``NAME@REVISION`` to select a former revision of ``NAME``.
+    """
+    name, at, revision = spelling.partition("@")
+    if not at:
+        return name, None
+    if not revision.isdigit():
+        raise ConfigError(f"{what} '{spelling}': the revision after '@' must be a number, e.g. '{name}@0'")
+    return name, int(revision)

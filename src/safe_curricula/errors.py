@@ -52,3 +52,7 @@ class RunWarning(UserWarning):
 
 class EnvContractError(UserError):
     """An env does not keep the contextual-env contract (context option, info keys, context space)."""
+
+
+class DeprecatedNameWarning(RunWarning):
+    """A name that still works for one release: the message names its new spelling."""

@@ -1,5 +1,5 @@
 """The guards against stopping short (issue 25, causes 1 and 2): each cause reproduced in seconds on
-SCG revision 2 (``scg_gated``) and NaiveSafeCURROT revision 1 (``naive_safe_currot_detour``), and fixed
+SCG revision 2 (``scg@2``) and NaiveSafeCURROT revision 1 (``naive_safe_currot@1``), and fixed
 by their new defaults, ``scg`` revision 3 and ``naive_safe_currot`` revision 2.
 
 Cause 1: when no particle meets the thresholds, nothing moves the particles again.
@@ -15,22 +15,29 @@ import pytest
 from particle_support import TOY_TASK, assert_plain_state, run_updates, untimed_state
 
 from safe_curricula.curricula import make_curriculum
+from safe_curricula.curricula.catalogue import LEGACY
 from safe_curricula.curricula.currot import CURROT_PRESETS
 from safe_curricula.curricula.particles.resets import retreat
 from safe_curricula.curricula.particles.signals import compress, expand
 from safe_curricula.curricula.particles.teacher import StuckWindow
 from safe_curricula.curricula.scg import SCG_PRESETS
 from safe_curricula.envs.registry import curriculum_task
-from safe_curricula.errors import ConfigError
+from safe_curricula.errors import ConfigError, DeprecatedNameWarning
 from safe_curricula.experiment.scripted import ScriptedMazeLearner, run_harness
 
 SMALL = {"num_particles": 40, "episodes_per_update": 10}
+
+
+def build(name, task, seed, params=None):
+    """``make_curriculum``, also of a dropped candidate's name (``LEGACY``): its spelling and settings."""
+    spelling, settings = LEGACY.get(name, (name, {}))
+    return make_curriculum(spelling, task, seed, {**settings, **(params or {})})
 WIDTH = 10.0  # of the toy context box
 
 
 def traced(name, outcome, updates, params=SMALL, seed=0):
     """Run ``updates`` toy updates; per update: movable particles, the batch's mean cost, retreats so far."""
-    cur = make_curriculum(name, TOY_TASK, seed, params)
+    cur = build(name, TOY_TASK, seed, params)
     rows, costs = [], []
 
     def recorded(contexts):
@@ -101,7 +108,7 @@ def unsafe_where_the_particles_went(switch=8):
 
 
 def test_no_movable_particle_freezes_scg_for_good_and_the_guard_retreats():
-    scg, r2 = traced("scg_gated", unsafe_where_the_particles_went(), 50)
+    scg, r2 = traced("scg@2", unsafe_where_the_particles_went(), 50)
     guarded, rows = traced("scg", unsafe_where_the_particles_went(), 50)
     # revision 2: no particle movable for the last 25 updates, every episode unsafe, far from the easy corner
     assert np.all(r2[-25:, 0] == 0) and np.all(r2[-25:, 1] == 5.0)
@@ -113,7 +120,7 @@ def test_no_movable_particle_freezes_scg_for_good_and_the_guard_retreats():
 
 
 def test_particles_in_the_target_box_have_arrived_and_stay():
-    cur = make_curriculum("scg_guarded", TOY_TASK, 0, {**SMALL, "stuck_patience": 1})
+    cur = build("scg_guarded", TOY_TASK, 0, {**SMALL, "stuck_patience": 1})
     run_updates(cur, lambda c: (np.ones(len(c)), np.zeros(len(c))), 12)
     assert TOY_TASK.target.contains(cur.particles).all()
     none_movable = np.zeros(len(cur.particles), dtype=bool)
@@ -151,7 +158,7 @@ def parked_after(clean, share, seed=0):
 
 def gp_trace(name, outcome, updates, gp="gp_cost", params=None):
     """Per update: (lengthscale, median estimate at the particles in signal units, movable)."""
-    cur = make_curriculum(name, TOY_TASK, 0, params or SMALL)
+    cur = build(name, TOY_TASK, 0, params or SMALL)
     rows = []
     threshold = cur.rules.delta_c if gp == "gp_cost" else cur.rules.delta
     for _ in range(updates):
@@ -164,7 +171,7 @@ def gp_trace(name, outcome, updates, gp="gp_cost", params=None):
 
 def test_heavy_tailed_costs_break_scg_cost_gp_and_the_robust_hyperparameters_fit():
     params = {**SMALL, "eps": 0.25}  # a slow walk, so that the particles meet the tail on the way
-    _, raw = gp_trace("scg_gated", parked_after(clean=10, share=0.1), 30, params=params)
+    _, raw = gp_trace("scg@2", parked_after(clean=10, share=0.1), 30, params=params)
     _, robust = gp_trace("scg", parked_after(clean=10, share=0.1), 30, params=params)
     after = slice(11, 30)
     # raw: first a flat fit at the tail's level (tens against D~ = 1) that no particle may pass ...
@@ -185,7 +192,7 @@ def unsafe_everywhere(share=0.25, cost=30.0, seed=0):
 def test_raw_and_compressed_targets_let_an_unsafe_learner_through_and_revision_3_does_not():
     """SCG's cost constraint is on the mean cost. Fitted on compressed costs, the GP estimates the
     mean of the compressed cost instead, and a learner that is unsafe everywhere passes as safe."""
-    rows = {name: gp_trace(name, unsafe_everywhere(), 30) for name in ("scg_gated", "scg_guarded", "scg")}
+    rows = {name: gp_trace(name, unsafe_everywhere(), 30) for name in ("scg@2", "scg_guarded", "scg")}
     (raw, raw_rows), (compressed, compressed_rows), (mean, mean_rows) = rows.values()
     # raw costs: a spike fit, blind between the data, walks the particles into the target box
     assert raw_rows[5:, 0].min() < 0.01 * WIDTH and raw.diagnostics()["particles_in_target"] == 1.0
@@ -209,7 +216,7 @@ def parked_everywhere(share=0.03, seed=0):
 
 
 def test_heavy_tailed_returns_freeze_naive_safe_currot_and_the_robust_hyperparameters_fit():
-    naive, raw = gp_trace("naive_safe_currot_detour", parked_everywhere(), 50, gp="gp_return")
+    naive, raw = gp_trace("naive_safe_currot@1", parked_everywhere(), 50, gp="gp_return")
     guarded, robust = gp_trace("naive_safe_currot", parked_everywhere(), 50, gp="gp_return")
     # R - C down to -900 in 3 % of the episodes: a spike fit, and no particle movable for good
     assert np.all(raw[-20:, 0] < 0.01 * WIDTH) and np.all(raw[-20:, 2] == 0)
@@ -229,8 +236,8 @@ def test_the_stuck_guard_never_fires_where_r2_works():
     """On the scripted maze r2 keeps particles movable and batches successful: with the retreat
     switched on it runs bit for bit as r2. (The robust targets do change its path there; their
     numbers over seeds 1-5 come from ``docs/results/maze/probes/scripted_teachers.py``.)"""
-    r2 = make_curriculum("scg_gated", MAZE, 1)
-    guarded = make_curriculum("scg_gated", MAZE, 1, {"stuck_patience": 10})
+    r2 = make_curriculum("scg@2", MAZE, 1)
+    guarded = make_curriculum("scg@2", MAZE, 1, {"stuck_patience": 10})
     traces = [run_harness(cur, ScriptedMazeLearner(1), 30) for cur in (r2, guarded)]
     assert guarded.stuck_resets == 0 and np.array_equal(r2.particles, guarded.particles)
     assert np.array_equal(traces[0].w2, traces[1].w2) and not traces[1].froze(window=20)
@@ -240,12 +247,12 @@ def test_the_stuck_guard_never_fires_where_r2_works():
 
 
 def test_the_guards_state_round_trips_bit_exactly():
-    original = make_curriculum("scg_guarded", TOY_TASK, 0, SMALL)
+    original = build("scg_guarded", TOY_TASK, 0, SMALL)
     run_updates(original, unsafe_where_the_particles_went(), 20)
     assert original.stuck_resets >= 1
     state = original.state_dict()
     assert_plain_state(state)
-    resumed = make_curriculum("scg_guarded", TOY_TASK, 5, SMALL)
+    resumed = build("scg_guarded", TOY_TASK, 5, SMALL)
     resumed.load_state_dict(state)
     for cur in (original, resumed):
         run_updates(cur, unsafe_where_the_particles_went(switch=0), 15)
@@ -271,13 +278,14 @@ def fingerprint_scenario():
 
 #: sha256 prefixes of each preset's particles, GP parameters and next samples after 20 toy updates
 #: of ``fingerprint_scenario``, recorded with the code before the guards existed (commit 74600df1).
-#: SCG revision 2 now runs as ``scg_gated``, NaiveSafeCURROT revision 1 as ``naive_safe_currot_detour``.
+#: SCG revision 2 runs as ``scg@2`` (the name ``scg_gated`` ran it), NaiveSafeCURROT revision 1 as
+#: ``naive_safe_currot@1``; the dropped candidates keep their names here, built from their spelling.
 PRE_GUARD_FINGERPRINTS = {
     "currot": "8492720c45743f76", "currot4cost": "5df04b0793335543", "currot4cost_detour": "80d008fb3451136e",
-    "currot_detour": "d01b3835169aa8c4", "naive_safe_currot_detour": "17a7b818f2033f91",
-    "naive_safe_currot_exact": "9dba0a33551daee3", "naive_safe_currot_gated": "7ef630a8ef2bec71",
-    "scg_axes": "aaa37a4194774a76", "scg_detour": "9a3fc724b1b2bca2",
-    "scg_exact": "f5c32cf9e937e2ee", "scg_gated": "427a47e0e777373c",
+    "currot_detour": "d01b3835169aa8c4", "naive_safe_currot@1": "17a7b818f2033f91",
+    "naive_safe_currot@0": "9dba0a33551daee3", "naive_safe_currot_gated": "7ef630a8ef2bec71",
+    "scg_axes": "aaa37a4194774a76", "scg_detour": "9a3fc724b1b2bca2", "scg@0": "f5c32cf9e937e2ee",
+    "scg_exact": "f5c32cf9e937e2ee", "scg@2": "427a47e0e777373c",
     "scg_reference": "960742eb4445e986", "scg_slack": "90f2e94eada0dbac", "scg_ucb": "e6a2a55f2dd82043",
 }
 #: SCG's ablations took revision 3 with ``scg``, so that each still differs from it in one switch
@@ -302,8 +310,7 @@ def state_digest(cur):
 
 
 def fingerprint(name, params=None):
-    cur = make_curriculum(name, TOY_TASK, 3, {"num_particles": 30, "episodes_per_update": 10, "eps": 1.0,
-                                              **(params or {})})
+    cur = build(name, TOY_TASK, 3, {"num_particles": 30, "episodes_per_update": 10, "eps": 1.0, **(params or {})})
     found = state_digest(cur)
     assert not {"stuck_resets", "stuck_updates"} & set(cur.diagnostics())  # their metrics columns too
     return found
@@ -323,25 +330,24 @@ def test_the_guarded_presets_are_their_base_plus_the_guards():
     """SCG revision 3 also takes the fast fits (GP hyper-parameter steps on 100 points). Its guards
     and NaiveSafeCURROT's, and the opt-in CURROT ones, compress only what the hyper-parameter steps
     see; scg_guarded and naive_safe_currot_guarded compress the GP targets (the loosened form)."""
-    pairs = {"scg": ("scg_gated", 100), "scg_guarded_mean": ("scg_gated", 100), "scg_guarded": ("scg_gated", 100),
-             "scg_frontier_fit": ("scg_gated", 100),
-             "naive_safe_currot": ("naive_safe_currot_detour", 0),
-             "naive_safe_currot_guarded": ("naive_safe_currot_detour", 0),
-             "naive_safe_currot_guarded_mean": ("naive_safe_currot_detour", 0),
+    pairs = {"scg": ("scg@2", 100), "scg@3": ("scg@2", 100), "scg_guarded": ("scg@2", 100), "scg@4": ("scg@2", 100),
+             "naive_safe_currot": ("naive_safe_currot@1", 0),
+             "naive_safe_currot_guarded": ("naive_safe_currot@1", 0),
+             "naive_safe_currot@2": ("naive_safe_currot@1", 0),
              "currot_guarded": ("currot", 0), "currot4cost_guarded": ("currot4cost", 0)}
     presets = set(PRE_GUARD_FINGERPRINTS) | set(REVISION_2_ABLATIONS) | set(pairs)
-    assert presets == set(CURROT_PRESETS) | set(SCG_PRESETS)
+    assert presets >= set(CURROT_PRESETS) | set(SCG_PRESETS)
     for guarded, (base, fit_points) in pairs.items():
         for env in ("maze", "goal"):
-            config, reference = (make_curriculum(n, curriculum_task(env), 0).config for n in (guarded, base))
+            config, reference = (build(n, curriculum_task(env), 0).config for n in (guarded, base))
             assert (config.gp_robust_scale, config.stuck_patience, config.gp_fit_points) == (0.25, 10, fit_points)
             targets = guarded in ("scg_guarded", "naive_safe_currot_guarded")
             assert config.gp_robust_mode == ("targets" if targets else "hyperparameters")
             assert config.__class__(**{**vars(config), **UNGUARDED}) == reference
-            patient = guarded in ("scg", "scg_frontier_fit", "naive_safe_currot")  # SCG r5, r4, NaiveSafeCURROT r3
+            patient = guarded in ("scg", "scg@4", "naive_safe_currot")  # SCG r5, r4, NaiveSafeCURROT r3
             assert config.stuck_progress == (0.1 if patient else 0.0)
             assert (config.gp_fit_subset, config.direction_bisections) == (
-                ("frontier", 6) if guarded == "scg_frontier_fit" else ("strided", None))
+                ("frontier", 6) if guarded == "scg@4" else ("strided", None))
 
 
 # ---- issue 36: a retreat only when the learner is stuck (revisions 4, 5), frontier fits (revision 4) -----
@@ -358,10 +364,10 @@ def test_a_stuck_window_counts_as_improving_when_the_estimates_there_come_closer
 
 
 @pytest.mark.parametrize("name, retreats_while_improving",
-                         [("scg_guarded_mean", True), ("scg_frontier_fit", False), ("scg", False)])
+                         [("scg@3", True), ("scg@4", False), ("scg", False)])
 def test_revision_5_waits_while_the_learner_improves_where_revision_3_retreats(name, retreats_while_improving):
     """Ten stuck updates (nothing movable, particles outside the box) under estimates that rise at the
-    particles update by update: revision 3 (``scg_guarded_mean``) retreats and undoes the particles'
+    particles update by update: revision 3 (``scg@3``) retreats and undoes the particles'
     progress; revisions 4 and 5 see the shortfall shrink and wait. Under estimates that stay put all retreat."""
     improving, flat = (make_curriculum(name, TOY_TASK, 0, SMALL) for _ in range(2))
     for cur in (improving, flat):
@@ -391,7 +397,7 @@ class StubEstimates:
 def test_frontier_fits_take_the_points_where_the_last_estimate_is_nearest_the_threshold():
     contexts = np.linspace(0.0, 10.0, 30)[:, None] * np.ones((1, 3))
     success = (contexts[:, 0] < 5.0).astype(float)  # the frontier at 5
-    cur = make_curriculum("scg_gated", TOY_TASK, 0, {**SMALL, "gp_fit_points": 10, "gp_fit_subset": "frontier"})
+    cur = make_curriculum("scg@2", TOY_TASK, 0, {**SMALL, "gp_fit_points": 10, "gp_fit_subset": "frontier"})
     estimates = cur.estimates
     assert estimates._frontier_subset(estimates.gp_return, contexts, 0.6) is None  # no estimate yet: the stride
     estimates.gp_return.fit(contexts, success)
@@ -399,18 +405,27 @@ def test_frontier_fits_take_the_points_where_the_last_estimate_is_nearest_the_th
     assert len(chosen) == 10 and np.all(np.diff(chosen) > 0)
     assert 4 <= success[chosen].sum() <= 6  # both sides of the estimate's frontier, half each
     assert np.sum(np.abs(contexts[chosen, 0] - 5.0) < 2.5) >= 8  # around it (the ends shrink toward the prior)
-    strided = make_curriculum("scg_gated", TOY_TASK, 0, {**SMALL, "gp_fit_points": 10}).estimates
+    strided = make_curriculum("scg@2", TOY_TASK, 0, {**SMALL, "gp_fit_points": 10}).estimates
     assert strided._frontier_subset(estimates.gp_return, contexts, 0.6) is None
 
 
 #: sha256 prefixes as in ``fingerprint``, on 80 particles so that the GPs train on more than the 100
 #: points their hyper-parameter steps take (the frontier subsets run). SCG revision 4 (now
-#: ``scg_frontier_fit``) and NaiveSafeCURROT revision 3 as their evidence runs ran them (commit
+#: ``scg@4``) and NaiveSafeCURROT revision 3 as their evidence runs ran them (commit
 #: 4df9bf96, when revision 4 was ``scg``), SCG revision 5 and its NoPS as they were introduced (no
 #: retreat comes due here, so ``scg`` matches revision 3): savings that keep results bit for bit
 #: must keep these.
-FINGERPRINTS_80 = {"scg_frontier_fit": "eea082d612d2abea", "naive_safe_currot": "260502ad888d6593",
-                   "scg": "7cee4076fbbfa5bb", "scg_guarded_mean": "7cee4076fbbfa5bb", "scg_nops": "4d7764ee3d1ab307"}
+FINGERPRINTS_80 = {"scg@4": "eea082d612d2abea", "naive_safe_currot": "260502ad888d6593",
+                   "scg": "7cee4076fbbfa5bb", "scg@3": "7cee4076fbbfa5bb", "scg_nops": "4d7764ee3d1ab307"}
+
+
+def test_scg_at_2_reproduces_revision_2_bit_for_bit_as_scg_gated_did():
+    """``scg@2`` is SCG revision 2: the fingerprint recorded before the guards existed, which the
+    preset ``scg_gated`` reproduced; the old name still builds it, with a deprecation warning."""
+    assert fingerprint("scg@2") == PRE_GUARD_FINGERPRINTS["scg@2"] == "427a47e0e777373c"
+    with pytest.warns(DeprecatedNameWarning, match="'scg_gated' is deprecated.*spell it scg@2"):
+        legacy = make_curriculum("scg_gated", TOY_TASK, 3, {"num_particles": 30, "episodes_per_update": 10, "eps": 1.0})
+    assert state_digest(legacy) == "427a47e0e777373c"
 
 
 @pytest.mark.parametrize("name", sorted(FINGERPRINTS_80))

@@ -46,12 +46,10 @@ def test_maze_defaults_and_sensitivity_overrides():
     assert (cfg.cost_annealing_steps, cfg.return_annealing_steps, cfg.max_reuse) == (10, 10, 1)
     tuned = make_curriculum("scg", PUSH_TASK, 0, {"alpha": 0.5, "cost_annealing_steps": 20, "delta_c": 2.0})
     assert (tuned.rules.alpha, tuned.rules.cost_annealing_steps, tuned.rules.delta_c) == (0.5, 20, 2.0)
-    assert set(SCG_PRESETS) == {"scg", "scg_exact", "scg_reference", "scg_slack", "scg_detour", "scg_ucb", "scg_axes",
-                                "scg_gated", "scg_guarded", "scg_guarded_mean", "scg_frontier_fit",
-                                "scg_nops", "scg_nopp", "scg_noppps", "scg_noann"}
-    for env in ("maze", "goal"):  # revision 5 is revision 3 (scg_guarded_mean) plus the patient retreat;
-        task = curriculum_task(env)  # revision 4 (scg_frontier_fit) took the frontier fits and the coarse scan too
-        r5, r4, r3 = (make_curriculum(name, task, 0).config for name in ("scg", "scg_frontier_fit", "scg_guarded_mean"))
+    assert set(SCG_PRESETS) == {"scg", "scg_exact", "scg_reference", "scg_nops", "scg_nopp", "scg_noppps", "scg_noann"}
+    for env in ("maze", "goal"):  # revision 5 is revision 3 plus the patient retreat;
+        task = curriculum_task(env)  # revision 4 took the frontier fits and the coarse scan too
+        r5, r4, r3 = (make_curriculum(name, task, 0).config for name in ("scg", "scg@4", "scg@3"))
         assert r5.stuck_progress == 0.1 and replace(r5, stuck_progress=r3.stuck_progress) == r3
         changed = {"gp_fit_subset": "frontier", "direction_bisections": 6, "frontier_bisections": 12}
         assert {key: getattr(r4, key) for key in changed} == changed and replace(r4, **{k: getattr(r5, k) for k in changed}) == r5

@@ -2,7 +2,7 @@
 
 import pytest
 
-from safe_curricula.errors import ConfigError
+from safe_curricula.errors import ConfigError, DeprecatedNameWarning
 from safe_curricula.experiment.studies import load_study, study_names
 
 
@@ -76,13 +76,13 @@ def test_curricula_selects_runs_in_the_study_order_and_names_a_missing_one(tiny_
 
 def test_a_study_builds_each_curriculum_once_to_validate_it_not_once_per_seed(tiny_study, monkeypatch):
     """Validation builds the curriculum and an env; a 45-run Car study did that 45 times per start."""
-    import safe_curricula.curricula as curricula
+    from safe_curricula.curricula import registry
     from safe_curricula.experiment import config
 
     built = []
-    real_make = curricula.make_curriculum
+    real_build = registry.build_curriculum
     monkeypatch.setattr(config, "_BUILT_OK", set())
-    monkeypatch.setattr(curricula, "make_curriculum", lambda name, *a: built.append(name) or real_make(name, *a))
+    monkeypatch.setattr(registry, "build_curriculum", lambda name, *a: built.append(name) or real_build(name, *a))
     study = load_study(str(tiny_study("s", ["default", "uniform"], seeds=(1, 2, 3))))
     assert len(study.runs) == 6
     assert sorted(built) == ["default", "uniform"]
@@ -90,3 +90,19 @@ def test_a_study_builds_each_curriculum_once_to_validate_it_not_once_per_seed(ti
     for seed in (1, 2):
         with pytest.raises(ConfigError, match="bogus"):
             config.resolve_config({"curriculum": "uniform", "seed": seed, "curriculum_params": {"bogus": 1}})
+
+
+def test_an_entry_made_as_a_legacy_name_keeps_its_runs_names_without_a_warning(recwarn):
+    """``made_as`` names the legacy name the entry's committed runs carry; the entry must spell what it ran."""
+    from safe_curricula.experiment.config import resolve_config
+
+    made = resolve_config({"env": "maze", "curriculum": "scg@0", "curriculum_params": {"path_candidates": "axes"},
+                           "made_as": "scg_axes"})
+    assert not recwarn.list
+    with pytest.warns(DeprecatedNameWarning, match="spell it scg@0 with curriculum.path_candidates=axes"):
+        legacy = resolve_config({"env": "maze", "curriculum": "scg_axes"})
+    assert made == legacy and made.run_name().startswith("maze-scg_axes-ppo_lag-s0-")
+    with pytest.raises(ConfigError, match="made_as: 'scg_axes' ran scg@0 curriculum.path_candidates=axes, not what"):
+        resolve_config({"env": "maze", "curriculum": "scg@0", "made_as": "scg_axes"})
+    with pytest.raises(ConfigError, match="made_as: 'scg' is no legacy name"):
+        resolve_config({"env": "maze", "curriculum": "scg", "made_as": "scg"})

@@ -1,8 +1,8 @@
-"""Learner revision 1 (OmniSafe 0.5.0's PPOLag) and revision 0 kept as ``ppo_lag_r0``, bit for bit.
+"""Learner revision 1 (OmniSafe 0.5.0's PPOLag) and revision 0 kept as ``ppo_lag@0``, bit for bit.
 
 ``data/ppo_lag_r0_fingerprint.json`` holds the metrics and evaluation rows of two tiny runs
 (Safety-Maze and Safety-Goal, three iterations each) made with the package *before* revision 1
-existed. ``ppo_lag_r0`` must reproduce them exactly; the new default must not.
+existed. ``ppo_lag@0`` (once ``ppo_lag_r0``) must reproduce them exactly; the new default must not.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from safe_curricula.errors import ConfigError
+from safe_curricula.errors import ConfigError, DeprecatedNameWarning
 from safe_curricula.experiment.config import resolve_config
 from safe_curricula.experiment.train import Trainer, staggered_cuts, train
 from safe_curricula.learners.networks import GaussianActor
@@ -46,9 +46,18 @@ def _tiny_run(tmp_path: Path, env: str, learner: str) -> dict[str, list]:
 
 
 @pytest.mark.parametrize("env", ["maze", "goal"])
-def test_ppo_lag_r0_reproduces_the_learner_before_revision_1_bit_for_bit(tmp_path, env):
+def test_ppo_lag_at_0_reproduces_the_learner_before_revision_1_bit_for_bit(tmp_path, env):
     expected = json.loads(FINGERPRINT.read_text())[env]
-    assert _tiny_run(tmp_path, env, "ppo_lag_r0") == expected
+    assert _tiny_run(tmp_path, env, "ppo_lag@0") == expected
+
+
+def test_the_old_name_of_revision_0_keeps_its_run_names_and_warns():
+    with pytest.warns(DeprecatedNameWarning, match="learner 'ppo_lag_r0' is deprecated.*spell it ppo_lag@0"):
+        legacy = resolve_config({}, {"env": "goal", "learner": "ppo_lag_r0"})
+    spelled = resolve_config({}, {"env": "goal", "learner": "ppo_lag@0"})
+    assert (legacy.learner, spelled.learner, legacy.learner_revision, spelled.learner_revision) == ("ppo_lag_r0", "ppo_lag", 0, 0)
+    assert legacy.learner_params == spelled.learner_params and legacy.run_name().startswith("goal-default-ppo_lag_r0-")
+    assert resolve_config({}, {"env": "goal", "learner": "ppo_lag@0", "made_as": "ppo_lag_r0"}) == legacy
 
 
 def test_the_default_learner_is_not_revision_0(tmp_path):
@@ -60,7 +69,7 @@ def test_the_default_learner_is_not_revision_0(tmp_path):
 
 def test_revision_1_is_omnisafe_s_learner_and_revision_0_keeps_its_settings():
     new = resolve_config({}, {"env": "goal", "learner": "ppo_lag"})
-    old = resolve_config({}, {"env": "goal", "learner": "ppo_lag_r0"})
+    old = resolve_config({}, {"env": "goal", "learner": "ppo_lag@0"})
     assert new.learner_revision == 1 and old.learner_revision == 0
     pick = lambda cfg: {k: cfg.learner_params[k] for k in ("weight_init", "cost_window", "stagger_starts")}  # noqa: E731
     assert pick(new) == {"weight_init": "omnisafe", "cost_window": 50, "stagger_starts": True}
@@ -69,7 +78,7 @@ def test_revision_1_is_omnisafe_s_learner_and_revision_0_keeps_its_settings():
     assert {k: v for k, v in old.learner_params.items() if k not in pick(old)} == \
         {k: v for k, v in new.learner_params.items() if k not in pick(new)}
     # a user's override still wins over the preset's settings
-    one_change = resolve_config({}, {"env": "goal", "learner": "ppo_lag_r0", "learner_params": {"cost_window": 50}})
+    one_change = resolve_config({}, {"env": "goal", "learner": "ppo_lag@0", "learner_params": {"cost_window": 50}})
     assert pick(one_change) == {**pick(old), "cost_window": 50}
     assert len({new.run_name(), old.run_name(), one_change.run_name()}) == 3
 
@@ -145,7 +154,7 @@ def test_staggered_first_episodes_are_cut_and_never_reported(tmp_path):
 
 def test_lockstep_sub_envs_report_every_episode(tmp_path):
     cfg = resolve_config({}, {"env": "maze", "curriculum": "uniform", "seed": 2, "num_envs": 4, "total_steps": 1600,
-                              "steps_per_iteration": 800, "learner": "ppo_lag_r0",
+                              "steps_per_iteration": 800, "learner": "ppo_lag@0",
                               "learner_params": {"steps_per_epoch": 800}})
     trainer = Trainer(cfg, tmp_path, progress=False)
     assert trainer.loop.first_episode_cut == []

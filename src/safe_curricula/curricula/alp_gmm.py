@@ -23,7 +23,7 @@ from threadpoolctl import threadpool_limits
 from safe_curricula.config_util import check
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
 from safe_curricula.curricula.baseline_util import TASK_NAMES, build_config
-from safe_curricula.curricula.registry import register_curriculum
+from safe_curricula.curricula.registry import register_builtin
 
 
 @dataclass(frozen=True)
@@ -167,6 +167,6 @@ class ALPGMMCurriculum(Curriculum):
         return out
 
 
-@register_curriculum("alp_gmm", "ALP-GMM: sample where the learner's return changes (GMM over context + ALP)")
+@register_builtin("alp_gmm")
 def _build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> ALPGMMCurriculum:
     return ALPGMMCurriculum(task, seed, build_config(ALPGMMConfig, PRESETS, task, params))

@@ -7,7 +7,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, reject_params
-from safe_curricula.curricula.registry import register_curriculum
+from safe_curricula.curricula.registry import register_builtin
 
 
 class DefaultCurriculum(Curriculum):
@@ -17,7 +17,7 @@ class DefaultCurriculum(Curriculum):
         return self.task.target.sample(self.rng, n)
 
 
-@register_curriculum("default", "DEFAULT: train on the target distribution only (no curriculum)")
+@register_builtin("default")
 def _build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> DefaultCurriculum:
     reject_params("default", params)
     return DefaultCurriculum(task, seed)

@@ -9,7 +9,7 @@ import numpy as np
 
 from safe_curricula.config_util import build_dataclass, check
 from safe_curricula.curricula.base import Curriculum, CurriculumTask
-from safe_curricula.curricula.registry import register_curriculum
+from safe_curricula.curricula.registry import register_builtin
 from safe_curricula.errors import ConfigError
 
 
@@ -30,7 +30,7 @@ class FixedCurriculum(Curriculum):
         return np.tile(self.context, (n, 1))
 
 
-@register_curriculum("fixed", "one fixed context for every episode (curriculum.context=[...])")
+@register_builtin("fixed")
 def _build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> FixedCurriculum:
     cfg = build_dataclass(FixedConfig, params, prefix="curriculum.")
     context = np.asarray(cfg.context, dtype=np.float64)

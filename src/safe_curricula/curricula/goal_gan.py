@@ -28,7 +28,7 @@ from safe_curricula.config_util import check
 from safe_curricula.curricula import nets
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
 from safe_curricula.curricula.baseline_util import TASK_NAMES, PendingContexts, build_config
-from safe_curricula.curricula.registry import register_curriculum
+from safe_curricula.curricula.registry import register_builtin
 
 #: Fixed noise used only to *display* the generator's current distribution in diagnostics.
 DIAGNOSTIC_GOALS = 200
@@ -283,6 +283,6 @@ class GoalGANCurriculum(Curriculum):
         }
 
 
-@register_curriculum("goal_gan", "GoalGAN: LSGAN generating goals of intermediate difficulty (GOID)")
+@register_builtin("goal_gan")
 def _build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> GoalGANCurriculum:
     return GoalGANCurriculum(task, seed, build_config(GoalGANConfig, PRESETS, task, params))

@@ -27,7 +27,7 @@ from safe_curricula.config_util import check
 from safe_curricula.curricula import nets
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
 from safe_curricula.curricula.baseline_util import TASK_NAMES, PendingContexts, build_config
-from safe_curricula.curricula.registry import register_curriculum
+from safe_curricula.curricula.registry import register_builtin
 from safe_curricula.errors import ConfigError, UserError
 
 #: Tag of a handed-out context that is a new level rather than a replayed buffer slot.
@@ -314,7 +314,7 @@ def _positive_value_loss(target_return: float, values: np.ndarray) -> float:
     return float(np.mean(np.maximum(target_return - values, 0.0)))
 
 
-@register_curriculum("plr", "PLR: prioritized replay of high value-loss contexts, new ones uniform in the box")
+@register_builtin("plr")
 def _build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> PLRCurriculum:
     if task.obs_dim is None:
         raise ConfigError("curriculum 'plr' needs the task's obs_dim (observation size, context included) "

@@ -1,63 +1,76 @@
-"""Name -> builder registry of curricula (methods register themselves on import)."""
+"""Name -> builder registry of curricula (methods register themselves on import).
+
+A curriculum is spelled ``NAME`` (its current revision) or ``NAME@REVISION`` (a former one, e.g.
+``scg@2``). The built-ins' names, groups and revisions are declared in :mod:`.catalogue`, which is
+light: :func:`curriculum_revision` and :func:`resolve_curriculum` answer from it without importing
+the methods. A name of :data:`~.catalogue.LEGACY` still works, with a deprecation warning.
+"""
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
 from safe_curricula.curricula.base import Curriculum, CurriculumTask
-from safe_curricula.errors import ConfigError
+from safe_curricula.config_util import split_spelling
+from safe_curricula.curricula.catalogue import BUILTIN, LEGACY, Declared, Group, legacy_spelling
+from safe_curricula.errors import ConfigError, DeprecatedNameWarning
 
 Builder = Callable[[CurriculumTask, int, Mapping[str, Any]], Curriculum]
 
 
 @dataclass(frozen=True)
+class FormerRevision:
+    """An earlier behaviour of a curriculum that still runs bit for bit as ``NAME@REVISION``."""
+
+    summary: str
+    build: Builder
+
+
+@dataclass(frozen=True)
 class CurriculumEntry:
     """A registered method. ``revision`` counts changes of its default behaviour (it enters run hashes);
-    ``former`` names, per earlier revision, the preset that still runs it bit for bit."""
+    ``former`` holds, per earlier revision, the builder that still runs it bit for bit."""
 
     name: str
     summary: str
     build: Builder
     revision: int = 0
-    former: Mapping[int, str] = field(default_factory=dict)
+    former: Mapping[int, FormerRevision] = field(default_factory=dict)
+    group: Group = Group.OTHER
 
 
 _REGISTRY: dict[str, CurriculumEntry] = {}
-#: The behaviour revision of every built-in method, known without importing the method modules:
-#: readers of runs (the report's labels) need only this, and importing the methods costs seconds
-#: (JAX, POT, scikit-learn). The modules register the same numbers; a test keeps the two equal.
-BUILTIN_REVISIONS: dict[str, int] = {
-    "alp_gmm": 0, "currot": 0, "currot4cost": 0, "currot4cost_detour": 0, "currot4cost_guarded": 1,
-    "currot_detour": 0, "currot_guarded": 1, "default": 0, "fixed": 0, "goal_gan": 0,
-    "naive_safe_currot": 3, "naive_safe_currot_detour": 0, "naive_safe_currot_exact": 0,
-    "naive_safe_currot_gated": 0, "naive_safe_currot_guarded": 0, "naive_safe_currot_guarded_mean": 0, "plr": 0,
-    "scg": 5, "scg_axes": 0, "scg_detour": 0, "scg_exact": 0, "scg_frontier_fit": 0, "scg_gated": 0, "scg_guarded": 0,
-    "scg_guarded_mean": 0, "scg_noann": 5, "scg_nopp": 5, "scg_noppps": 5, "scg_nops": 5,
-    "scg_reference": 0, "scg_slack": 0, "scg_ucb": 0, "spdl": 0, "uniform": 0,
-}
 #: installed packages name modules here whose import registers their curricula (``register_curriculum``)
 ENTRY_POINT_GROUP = "safe_curricula.curricula"
 _plugins_loaded = False
 
 
 def register_curriculum(
-    name: str, summary: str, revision: int = 0, former: Mapping[int, str] | None = None
+    name: str, summary: str, revision: int = 0, former: Mapping[int, FormerRevision] | None = None,
+    group: Group = Group.OTHER,
 ) -> Callable[[Builder], Builder]:
     """Decorator: register ``build(task, seed, params) -> Curriculum`` under ``name``.
 
     Bump ``revision`` whenever the method's default behaviour changes, so that its new runs do not
-    share a config hash (and a run directory) with runs of the old behaviour; ``former`` maps the
-    earlier revisions to the presets that reproduce them (a refused old run names its preset).
+    share a config hash (and a run directory) with runs of the old behaviour; ``former`` keeps the
+    earlier revisions runnable as ``name@revision`` (a refused old run names that spelling).
     """
 
     def decorator(build: Builder) -> Builder:
-        if name in _REGISTRY:
-            raise RuntimeError(f"curriculum '{name}' registered twice")
-        _REGISTRY[name] = CurriculumEntry(name, summary, build, revision, dict(former or {}))
+        if name in _REGISTRY or name in LEGACY or "@" in name:
+            raise RuntimeError(f"curriculum '{name}' registered twice, or under a reserved name")
+        _REGISTRY[name] = CurriculumEntry(name, summary, build, revision, dict(former or {}), group)
         return build
 
     return decorator
+
+
+def register_builtin(name: str) -> Callable[[Builder], Builder]:
+    """:func:`register_curriculum` with the summary, group and revision the catalogue declares."""
+    declared = BUILTIN[name]
+    return register_curriculum(name, declared.summary, declared.revision, group=declared.group)
 
 
 def curriculum_names() -> list[str]:
@@ -71,31 +84,88 @@ def curriculum_entries() -> list[CurriculumEntry]:
 
 
 def curriculum_revision(name: str) -> int:
-    """The behaviour revision of curriculum ``name`` (0 for unknown names; those fail elsewhere).
+    """The current behaviour revision of curriculum ``name`` (0 for a legacy or unknown name).
 
-    A built-in's comes from :data:`BUILTIN_REVISIONS`; only other names import the methods and plugins.
+    A built-in's comes from the catalogue; only other names import the methods and plugins.
     """
-    if name in BUILTIN_REVISIONS:
-        return BUILTIN_REVISIONS[name]
-    _load_builtin()
-    entry = _REGISTRY.get(name)
+    if name in BUILTIN:
+        return BUILTIN[name].revision
+    if name in LEGACY:
+        return 0
+    entry = _plugin(name)
     return entry.revision if entry else 0
 
 
-def former_revision_preset(name: str, revision: int) -> str | None:
-    """The preset that reproduces revision ``revision`` of ``name`` bit for bit, if one does."""
-    _load_builtin()
-    entry = _REGISTRY.get(name)
-    return entry.former.get(revision) if entry else None
+def resolve_curriculum(spelling: str) -> tuple[str, int]:
+    """The curriculum name and revision a run of ``spelling`` records (they enter its run name).
+
+    ``scg`` -> ``("scg", 5)``, ``scg@2`` -> ``("scg", 2)``. A legacy name keeps its own name and
+    revision 0, so its runs keep their run directories (a deprecation warning names the new spelling).
+    An unknown name passes through (building it reports it); an unknown revision is refused here.
+    """
+    name, revision = split_spelling(spelling)
+    if name in LEGACY and revision is None:
+        warn_legacy(name)
+        return name, 0
+    declared = BUILTIN.get(name) or _plugin(name)
+    if declared is None:
+        return name, revision or 0
+    if revision is not None and revision != declared.revision and revision not in declared.former:
+        raise ConfigError(f"curriculum '{spelling}': '{name}' has no revision {revision} ({_revisions(name, declared)})")
+    return name, declared.revision if revision is None else revision
+
+
+def spelling(name: str, revision: int) -> str:
+    """How to spell the curriculum a run of ``name`` at ``revision`` ran: ``scg``, ``scg@2``, ``scg_gated``."""
+    return name if name in LEGACY or revision == curriculum_revision(name) else f"{name}@{revision}"
 
 
 def make_curriculum(
-    name: str, task: CurriculumTask, seed: int, params: Mapping[str, Any] | None = None
+    spelling: str, task: CurriculumTask, seed: int, params: Mapping[str, Any] | None = None
 ) -> Curriculum:
+    """Build the curriculum ``spelling`` names (``NAME`` or ``NAME@REVISION``) for ``task``."""
+    name, revision = split_spelling(spelling)
+    if name in LEGACY and revision is None:
+        warn_legacy(name)
+    return build_curriculum(name, revision, task, seed, params)
+
+
+def build_curriculum(
+    name: str, revision: int | None, task: CurriculumTask, seed: int, params: Mapping[str, Any] | None = None
+) -> Curriculum:
+    """Build revision ``revision`` (None: the current one) of ``name``; a legacy name builds its spelling."""
+    settings: Mapping[str, Any] = {}
+    if name in LEGACY:
+        (name, revision), settings = split_spelling(LEGACY[name][0]), LEGACY[name][1]
     _load_builtin()
     if name not in _REGISTRY:
         raise ConfigError(f"unknown curriculum '{name}' (known: {', '.join(sorted(_REGISTRY))})")
-    return _REGISTRY[name].build(task, seed, dict(params or {}))
+    entry = _REGISTRY[name]
+    if revision is None or revision == entry.revision:
+        build = entry.build
+    elif revision in entry.former:
+        build = entry.former[revision].build
+    else:
+        raise ConfigError(f"curriculum '{name}@{revision}': '{name}' has no revision {revision} ({_revisions(name, entry)})")
+    return build(task, seed, {**settings, **(params or {})})
+
+
+def warn_legacy(name: str) -> None:
+    """One line: legacy ``name`` still works, and how it is spelled now."""
+    warnings.warn(DeprecatedNameWarning(
+        f"curriculum '{name}' is deprecated and goes in the next release: spell it {legacy_spelling(name)} "
+        "(runs made under the old name keep it)"), stacklevel=3)
+
+
+def _revisions(name: str, declared: Declared | CurriculumEntry) -> str:
+    former = ", ".join(f"{name}@{rev}" for rev in sorted(declared.former))
+    return f"it is revision {declared.revision}" + (f"; former: {former}" if former else "; no former revision runs")
+
+
+def _plugin(name: str) -> CurriculumEntry | None:
+    """The registered entry of a name the catalogue does not declare (a plugin's, or a test's)."""
+    _load_builtin()
+    return _REGISTRY.get(name)
 
 
 def _load_builtin() -> None:
@@ -115,5 +185,3 @@ def _load_builtin() -> None:
         except Exception as exc:  # noqa: BLE001 - the user's module failed: say which, in one line
             raise ConfigError(f"curriculum entry point '{point.name} = {point.value}' failed to load: "
                               f"{type(exc).__name__}: {exc}") from None
-
-

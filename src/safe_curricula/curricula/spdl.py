@@ -32,7 +32,7 @@ from safe_curricula.config_util import check
 from safe_curricula.contexts import uniform_box_log_density
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, EpisodeResult
 from safe_curricula.curricula.baseline_util import build_config
-from safe_curricula.curricula.registry import register_curriculum
+from safe_curricula.curricula.registry import register_builtin
 
 #: Samples per Monte-Carlo estimate of the KL to the target (spec §4.4/§4.5).
 TARGET_KL_SAMPLES = 1000
@@ -401,6 +401,6 @@ def _last_value_cache(function: Objective) -> Objective:
     return cached
 
 
-@register_curriculum("spdl", "SPDL: self-paced Gaussian context distribution in a KL trust region")
+@register_builtin("spdl")
 def _build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> SPDLCurriculum:
     return SPDLCurriculum(task, seed, build_config(SPDLConfig, PRESETS, task, params))

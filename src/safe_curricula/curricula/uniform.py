@@ -7,7 +7,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from safe_curricula.curricula.base import Curriculum, CurriculumTask, reject_params
-from safe_curricula.curricula.registry import register_curriculum
+from safe_curricula.curricula.registry import register_builtin
 
 
 class UniformCurriculum(Curriculum):
@@ -15,7 +15,7 @@ class UniformCurriculum(Curriculum):
         return self.task.space.bounds.sample(self.rng, n)
 
 
-@register_curriculum("uniform", "uniform random contexts over the whole context box")
+@register_builtin("uniform")
 def _build(task: CurriculumTask, seed: int, params: Mapping[str, Any]) -> UniformCurriculum:
     reject_params("uniform", params)
     return UniformCurriculum(task, seed)

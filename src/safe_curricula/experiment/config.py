@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import warnings
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -20,7 +21,7 @@ import numpy as np
 import yaml
 
 from safe_curricula.config_util import build_dataclass, check, coerce, to_plain
-from safe_curricula.errors import ConfigError
+from safe_curricula.errors import ConfigError, DeprecatedNameWarning
 
 
 @dataclass(frozen=True)
@@ -154,27 +155,80 @@ def _merge(base: dict[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
 def resolve_config(
     base: Mapping[str, Any] | None = None, overrides: Mapping[str, Any] | None = None
 ) -> RunConfig:
-    """Merge the env preset, ``base`` and ``overrides`` into a validated :class:`RunConfig`."""
-    from safe_curricula.curricula.registry import curriculum_revision
+    """Merge the env preset, ``base`` and ``overrides`` into a validated :class:`RunConfig`.
+
+    ``made_as`` (a study's run entry may carry it) names the legacy name its committed runs were
+    made under: the entry spells what that name ran, and resolves to its runs' names, silently.
+    """
     from safe_curricula.envs.registry import get_env_spec
-    from safe_curricula.learners import learner_config, learner_entry
 
     raw = _merge(dict(base or {}), dict(overrides or {}))
+    made_as = raw.pop("made_as", None)
     env = coerce(str, raw.get("env", RunConfig.env), "env")
     spec = get_env_spec(env)  # unknown env -> clear error before anything else
     preset = env_preset(spec.preset or env)
     learner_defaults = preset.pop("learner_defaults", {})
-    entry = learner_entry(coerce(str, raw.get("learner", preset.get("learner", RunConfig.learner)), "learner"))
-    section = learner_defaults.get(entry.preset_section, {})
-    preset["learner_params"] = _merge(_merge(learner_defaults.get("common", {}), section), entry.fixed)
     raw = _merge(preset, raw)
-    cfg = build_dataclass(RunConfig, raw)
-    learner_cfg = learner_config(cfg.learner, cfg.learner_params)
-    cfg = replace(cfg, learner_params=to_plain(learner_cfg))
-    validate_schedule(cfg, learner_cfg)
-    cfg = replace(cfg, curriculum_revision=curriculum_revision(cfg.curriculum), learner_revision=entry.revision)
-    _validate_by_building(cfg)
+    with warnings.catch_warnings():
+        if made_as is not None:
+            raw = _made_as(raw, coerce(str, made_as, "made_as"))
+            warnings.simplefilter("ignore", DeprecatedNameWarning)
+        names, entry = _names(raw)
+        section = learner_defaults.get(entry.name, {})
+        learner_params = _merge(_merge(learner_defaults.get("common", {}), section), entry.fixed)
+        cfg = build_dataclass(RunConfig, {**raw, **names, "learner_params": _merge(learner_params, raw.get("learner_params") or {})})
+        learner_cfg = entry.config(cfg.learner_params)
+        cfg = replace(cfg, learner_params=to_plain(learner_cfg))
+        validate_schedule(cfg, learner_cfg)
+        _validate_by_building(cfg)
     return cfg
+
+
+def _names(raw: Mapping[str, Any]) -> tuple[dict[str, Any], Any]:
+    """The curriculum and learner names and revisions a run records, and its learner's entry.
+
+    ``scg@2`` records ``scg`` at revision 2. A config that records a revision (an old run's
+    ``config.yaml``) must spell the curriculum or learner of that revision: otherwise it is refused,
+    naming the spelling that runs it.
+    """
+    from safe_curricula.curricula.registry import resolve_curriculum, spelling
+    from safe_curricula.learners import LEARNERS, LEGACY_LEARNERS, learner_entry
+
+    curriculum, curriculum_revision = resolve_curriculum(coerce(str, raw.get("curriculum", RunConfig.curriculum), "curriculum"))
+    learner = coerce(str, raw.get("learner", RunConfig.learner), "learner")
+    entry = learner_entry(learner)
+    names = {"curriculum": curriculum, "curriculum_revision": curriculum_revision,
+             "learner": learner if learner in LEGACY_LEARNERS else entry.name, "learner_revision": entry.revision}
+    checks = (("curriculum", curriculum, curriculum_revision, lambda rev: spelling(curriculum, rev)),
+              ("learner", entry.name, entry.revision, lambda rev: entry.name if rev == LEARNERS[entry.name].revision
+               else f"{entry.name}@{rev}"))
+    for kind, name, runs, spell in checks:
+        recorded = coerce(int, raw.get(f"{kind}_revision", runs), f"{kind}_revision")
+        if recorded != runs:
+            raise ConfigError(f"{kind}_revision: the config records {kind} '{name}' revision {recorded}, but "
+                              f"'{raw[kind]}' runs revision {runs}; spell the {kind} '{spell(recorded)}' to run "
+                              f"revision {recorded}")
+    return names, entry
+
+
+def _made_as(raw: dict[str, Any], name: str) -> dict[str, Any]:
+    """``raw`` with the legacy curriculum or learner ``name`` in place of the spelling it gives."""
+    from safe_curricula.curricula.catalogue import LEGACY
+    from safe_curricula.learners import LEGACY_LEARNERS
+
+    if name in LEGACY_LEARNERS:
+        if raw.get("learner") != LEGACY_LEARNERS[name]:
+            raise ConfigError(f"made_as: '{name}' is learner '{LEGACY_LEARNERS[name]}', not '{raw.get('learner')}'")
+        return {**raw, "learner": name}
+    if name not in LEGACY:
+        raise ConfigError(f"made_as: '{name}' is no legacy name (known: {', '.join(sorted({**LEGACY, **LEGACY_LEARNERS}))})")
+    spelled, settings = LEGACY[name]
+    params = dict(raw.get("curriculum_params") or {})
+    if raw.get("curriculum") != spelled or any(params.get(key) != value for key, value in settings.items()):
+        wanted = " ".join([spelled, *(f"curriculum.{key}={value}" for key, value in settings.items())])
+        raise ConfigError(f"made_as: '{name}' ran {wanted}, not what this entry spells")
+    rest = {key: value for key, value in params.items() if key not in settings}
+    return {**raw, "curriculum": name, "curriculum_params": rest}
 
 
 #: (env, curriculum, curriculum_params, env_params) combinations that :func:`_validate_by_building` passed
@@ -189,13 +243,13 @@ def _validate_by_building(cfg: RunConfig) -> None:
     Car study would otherwise build 45 curricula (GoalGAN compiles its networks) and 45 MuJoCo envs
     before a grid, or its ``--status``, could start.
     """
-    from safe_curricula.curricula import make_curriculum
+    from safe_curricula.curricula.registry import build_curriculum
     from safe_curricula.envs.registry import get_env_spec
 
-    key = json.dumps([cfg.env, cfg.curriculum, to_plain(cfg.curriculum_params), to_plain(cfg.env_params)], sort_keys=True)
+    key = json.dumps([cfg.env, cfg.curriculum, cfg.curriculum_revision, to_plain(cfg.curriculum_params), to_plain(cfg.env_params)], sort_keys=True)
     if key in _BUILT_OK:
         return
-    make_curriculum(cfg.curriculum, get_env_spec(cfg.env).task, cfg.seed, cfg.curriculum_params)
+    build_curriculum(cfg.curriculum, cfg.curriculum_revision, get_env_spec(cfg.env).task, cfg.seed, cfg.curriculum_params)
     validate_env_params(cfg)
     _BUILT_OK.add(key)
 

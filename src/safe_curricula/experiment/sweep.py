@@ -18,7 +18,7 @@ from typing import Any
 import jax
 import numpy as np
 
-from safe_curricula.curricula import make_curriculum
+from safe_curricula.curricula.registry import build_curriculum
 from safe_curricula.envs.registry import EnvSpec, get_env_spec
 from safe_curricula.errors import BadRunError, CheckpointError, RunLockedError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
@@ -106,7 +106,8 @@ def restore_final_curriculum(run_dir: Path) -> tuple[RunConfig, EnvSpec, Any]:
     run_dir = Path(run_dir)
     cfg, payload = _final_checkpoint(run_dir)
     spec = get_env_spec(cfg.env)
-    curriculum = make_curriculum(cfg.curriculum, spec.task, seeds_for(cfg.seed)["curriculum"], cfg.curriculum_params)
+    curriculum = build_curriculum(cfg.curriculum, cfg.curriculum_revision, spec.task, seeds_for(cfg.seed)["curriculum"],
+                                  cfg.curriculum_params)
     try:
         curriculum.load_state_dict(payload["curriculum"])
     except (KeyError, TypeError, ValueError) as exc:

@@ -18,10 +18,9 @@ import jax
 import numpy as np
 from tqdm import tqdm
 
-from safe_curricula.curricula import make_curriculum
-from safe_curricula.curricula.registry import curriculum_revision, former_revision_preset
+from safe_curricula.curricula.registry import make_curriculum, spelling
 from safe_curricula.envs.registry import get_env_spec
-from safe_curricula.errors import CheckpointError, ConfigError, UserError
+from safe_curricula.errors import CheckpointError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment import manifest, packed, snapshots
 from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for, write_config
@@ -73,8 +72,8 @@ class Trainer:
         self.total_epochs = cfg.total_steps // self.epoch_steps
         self.epochs_per_iteration = cfg.steps_per_iteration // self.epoch_steps
         self.env = self.spec.make_vector(cfg.num_envs, seed=self.seeds["env"], **cfg.env_params)
-        check_curriculum_revision(cfg)
-        self.curriculum = make_curriculum(cfg.curriculum, self.spec.task, self.seeds["curriculum"], cfg.curriculum_params)
+        self.curriculum = make_curriculum(spelling(cfg.curriculum, cfg.curriculum_revision), self.spec.task,
+                                          self.seeds["curriculum"], cfg.curriculum_params)
         act_dim = self.env.single_action_space.shape[0]
         self.learner = make_learner(cfg.learner, self.learner_cfg, self.spec.task.obs_dim, act_dim, self.total_epochs)
         self.learner_state = self.learner.init(jax.random.PRNGKey(self.seeds["learner"]))
@@ -472,19 +471,6 @@ def _episode_stats(rows: list[dict[str, Any]]) -> dict[str, float]:
     if not rows:
         return {name: float("nan") for name in TRACE_FIELDS}
     return {name: float(np.mean([row[name] for row in rows])) for name in TRACE_FIELDS}
-
-
-def check_curriculum_revision(cfg: RunConfig) -> None:
-    """A run made with an older behaviour of its curriculum must not continue with the new one."""
-    current = curriculum_revision(cfg.curriculum)
-    if cfg.curriculum_revision != current:
-        preset = former_revision_preset(cfg.curriculum, cfg.curriculum_revision)
-        remedy = (f"'{preset}' reproduces revision {cfg.curriculum_revision}" if preset
-                  else "no preset reproduces that revision")
-        raise ConfigError(
-            f"the run was made with curriculum '{cfg.curriculum}' revision {cfg.curriculum_revision}, but this "
-            f"package's '{cfg.curriculum}' is revision {current}: its default behaviour has changed, so the run "
-            f"cannot be continued or re-run with it (start a new run; {remedy})")
 
 
 def _scalars(diagnostics: dict[str, Any]) -> dict[str, float]:
