@@ -27,7 +27,7 @@ _PUBLIC = {
     "Box": "safe_curricula.contexts",
     "ContextSpace": "safe_curricula.contexts",
     "Curriculum": "safe_curricula.curricula.base",
-    "CurriculumTask": "safe_curricula.curricula.base",
+    "CurriculumTask": "safe_curricula.task",
     "EpisodeResult": "safe_curricula.curricula.base",
     "curriculum_names": "safe_curricula.curricula.registry",
     "make_curriculum": "safe_curricula.curricula.registry",

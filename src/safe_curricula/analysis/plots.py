@@ -27,9 +27,9 @@ from matplotlib.ticker import EngFormatter, MaxNLocator
 from safe_curricula.analysis.aggregate import aggregate_curve
 from safe_curricula.analysis.methods import Method
 from safe_curricula.analysis.metrics import CURVES, ContextSnapshot
-from safe_curricula.curricula.base import CurriculumTask
 from safe_curricula.envs import maze
 from safe_curricula.envs.registry import env_slug
+from safe_curricula.task import CurriculumTask
 
 DPI = 100
 CURVE_SIZE = (8.0, 4.5)  # inches

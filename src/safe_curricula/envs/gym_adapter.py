@@ -18,10 +18,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from safe_curricula.curricula.base import CurriculumTask, rng_state, set_rng_state
 from safe_curricula.envs.contract import SIGNALS, checked_context, env_label, reset_with_context, step_signals
 from safe_curricula.envs.single import masked_reset_request
 from safe_curricula.errors import EnvContractError
+from safe_curricula.rng import rng_state, set_rng_state
+from safe_curricula.task import CurriculumTask
 
 
 def flat_size(env: gym.Env) -> int:

@@ -16,7 +16,7 @@ short route) or goes round the ring (the long, cost-free one), whatever ``d`` is
 coordinate, so each one moves the goal the agent must learn to reach. One step moves at most 0.5
 in norm over all coordinates, as in the maze. At ``d = 3`` this *is* Safety-Maze, step for step.
 
-Its curricula take Safety-Maze's settings (:class:`~safe_curricula.curricula.base.SettingsSource`)
+Its curricula take Safety-Maze's settings (:class:`~safe_curricula.task.SettingsSource`)
 with the step budget ``eps`` scaled by the sum of the squared widths of the context box over the
 maze's: ``eps`` bounds the mean squared particle step, and a step that covers the same fraction
 of every coordinate's range as the maze's does grows in squared length with that sum.
@@ -33,10 +33,11 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from safe_curricula.contexts import Box, ContextSpace
-from safe_curricula.curricula.base import CurriculumTask, SettingsSource, rng_state, set_rng_state
 from safe_curricula.envs.registry import EnvSpec, register_env, register_env_family
 from safe_curricula.envs.single import SingleContextualEnv, masked_reset_request, step_info
 from safe_curricula.errors import ConfigError
+from safe_curricula.rng import rng_state, set_rng_state
+from safe_curricula.task import CurriculumTask, SettingsSource
 
 HORIZON = 200
 MAX_STEP = 0.5

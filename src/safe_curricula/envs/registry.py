@@ -1,6 +1,6 @@
 """Environment registry: name -> vector-env factory plus the task's context description.
 
-The task description (:class:`~safe_curricula.curricula.base.CurriculumTask`) carries the context
+The task description (:class:`~safe_curricula.task.CurriculumTask`) carries the context
 space, the target distribution and the initial curriculum distribution, so curricula receive them
 from here and never import an environment.
 
@@ -28,8 +28,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from safe_curricula.curricula.base import CurriculumTask
 from safe_curricula.errors import ConfigError
+from safe_curricula.task import CurriculumTask
 
 VectorEnvFactory = Callable[..., "object"]
 ENTRY_POINT_GROUP = "safe_curricula.envs"

@@ -13,7 +13,7 @@ from typing import Callable
 import numpy as np
 
 from safe_curricula.contexts import Box, ContextSpace
-from safe_curricula.curricula.base import CurriculumTask
+from safe_curricula.task import CurriculumTask
 
 HORIZON = 1000
 HAZARD_RADIUS = 0.25

@@ -19,12 +19,12 @@ import mujoco
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from safe_curricula.curricula.base import rng_state, set_rng_state
 from safe_curricula.envs.car.layouts import BOX_HALF_SIZE, HAZARD_RADIUS, HORIZON, LAYOUTS, Layout, StartRegion
 from safe_curricula.envs.car.lidar import ego_xy, pseudo_lidar
 from safe_curricula.envs.car.mjcf import CAR_Z, compile_layout
 from safe_curricula.envs.registry import EnvSpec, register_env
 from safe_curricula.envs.single import SingleContextualEnv, masked_reset_request, step_info
+from safe_curricula.rng import rng_state, set_rng_state
 
 SUBSTEPS = 10
 PUSH_OBJECTIVES = ("agent_to_goal", "box_to_goal")
