@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from safe_curricula.analysis.progress import froze, squared_w2, target_samples
+from safe_curricula.curricula.progress import froze, squared_w2, target_samples
 from safe_curricula.curricula.base import Curriculum, EpisodeResult
 from safe_curricula.envs.maze import LAVA_COST, MAX_STEP, TASK
 
@@ -146,7 +146,7 @@ class HarnessTrace:
     cost: np.ndarray
 
     def froze(self, window: int = 40) -> bool:
-        """The freeze test of :mod:`safe_curricula.analysis.progress` with a window of ``window`` updates."""
+        """The freeze test of :mod:`safe_curricula.curricula.progress` with a window of ``window`` updates."""
         return froze(self.w2, self.in_target, window)
 
 
