@@ -24,7 +24,7 @@ from safe_curricula.experiment.checkpoint import FILENAME as CHECKPOINT_FILENAME
 from safe_curricula.experiment.config import RunConfig
 from safe_curricula.experiment.grid import last_env_steps
 from safe_curricula.experiment.lock import live_holder
-from safe_curricula.experiment.train import checkpoint_lost
+from safe_curricula.experiment.run_dir import checkpoint_lost
 from safe_curricula.experiment.verify import check_run
 
 #: each state, the word its table cell starts with, and what it means

@@ -22,13 +22,12 @@ from safe_curricula.curricula.registry import make_curriculum, spelling
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import CheckpointError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
-from safe_curricula.experiment import manifest, packed, snapshots
-from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for, write_config
+from safe_curricula.experiment import run_dir as run_dir_lifecycle
+from safe_curricula.experiment import snapshots
+from safe_curricula.experiment.config import RunConfig, seeds_for
 from safe_curricula.experiment.episodes import EpisodeTracker, episode_result
 from safe_curricula.experiment.evaluation import EvalResult, evaluate
-from safe_curricula.experiment.io import CsvLog, atomic_write_text, gzip_log, storage
-from safe_curricula.experiment.lock import FILENAME as LOCK_FILENAME
-from safe_curricula.experiment.lock import RunLock
+from safe_curricula.experiment.io import CsvLog, atomic_write_text, gzip_log
 from safe_curricula.experiment.numerics import first_nonfinite_array, first_nonfinite_leaf, first_nonfinite_metric, stop_if
 from safe_curricula.experiment.sweep import write_sweep
 from safe_curricula.learners import learner_config, make_learner
@@ -388,69 +387,20 @@ class Trainer:
 def train(cfg: RunConfig, out: Path, resume: bool = False, progress: bool = True) -> tuple[Path, dict[str, Any]]:
     """Train one run in ``out/<run name>``; with ``resume`` continue from its checkpoint.
 
-    Never overwrites finished work: an existing run directory needs ``resume``; a finished run
-    (one with ``summary.json``) is not retrained. The run directory is locked while this writes
-    it, so a second writer is refused (:class:`RunLockedError`) instead of interleaving its logs.
+    The run directory's lifecycle (its lock, finished and lost runs, the config check) is
+    :mod:`safe_curricula.experiment.run_dir`; this fills it.
     """
     run_dir = Path(out) / cfg.run_name()
-    with storage(run_dir):
-        run_dir.mkdir(parents=True, exist_ok=True)
-    with RunLock(run_dir):
-        return run_dir, _train_locked(cfg, run_dir, resume, progress)
-
-
-def _train_locked(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool) -> dict[str, Any]:
-    summary_path = run_dir / "summary.json"
-    if summary_path.exists():
-        if not resume:
-            raise UserError(f"run '{run_dir}' is already complete (summary.json exists); choose another --out")
-        return json.loads(summary_path.read_text())
-    if any(path.name != LOCK_FILENAME for path in run_dir.iterdir()) and not resume:
-        raise UserError(f"run directory '{run_dir}' already exists: pass --resume to continue it")
-    if resume and not (run_dir / "checkpoint" / ckpt.FILENAME).exists():
-        _restart_before_first_checkpoint(run_dir, cfg)
-        resume = False
-    if resume:
-        stored = read_run_config(run_dir / "config.yaml")
-        if stored.digest() != cfg.digest():
-            raise CheckpointError(f"'{run_dir}/config.yaml' differs from the requested config")
-    else:
-        write_config(cfg, run_dir / "config.yaml")
-    trainer = Trainer(cfg, run_dir, progress=progress)
-    if resume:
-        trainer.restore()
-    summary = trainer.run()
-    manifest.write_manifest(run_dir)  # the files as they finished (beside their config): verify proves them whole
-    return summary
-
-
-def checkpoint_lost(run_dir: Path, cfg: RunConfig) -> bool:
-    """True if the run logged past its first checkpoint but the checkpoint is not there.
-
-    The first checkpoint follows the evaluation of iteration ``eval_every``, whose metrics row is
-    already written, so a run killed during that evaluation has ``eval_every`` rows and no
-    checkpoint yet. A run that logged more must have written one.
-    """
-    if (run_dir / "checkpoint" / ckpt.FILENAME).exists():
-        return False
-    metrics = run_dir / "metrics.csv"
-    return (CsvLog(metrics).rows if metrics.exists() else 0) > cfg.eval_every
-
-
-def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
-    """Resume of a run without checkpoint: fine if it never reached one (nothing to lose, start over).
-
-    If it did (:func:`checkpoint_lost`), refuse rather than silently retrain over checkpointed work.
-    """
-    if checkpoint_lost(run_dir, cfg):
-        raise CheckpointError(f"cannot resume '{run_dir}': its checkpoint is missing; "
-                              "delete the directory to restart (in a grid: --restart-lost)")
-    for name in ("metrics.csv", "eval.csv", "eval_contexts.csv"):
-        (run_dir / name).unlink(missing_ok=True)
-    (run_dir / snapshots.FILENAME).unlink(missing_ok=True)
-    (run_dir / packed.FILENAME).unlink(missing_ok=True)  # an earlier attempt's, had it finished
-    for snapshot in snapshots.legacy_files(run_dir).values():
-        snapshot.unlink()
+    with run_dir_lifecycle.locked(run_dir):
+        begin = run_dir_lifecycle.start(cfg, run_dir, resume)
+        if begin.summary is not None:
+            return run_dir, begin.summary
+        trainer = Trainer(cfg, run_dir, progress=progress)
+        if begin.resume:
+            trainer.restore()
+        summary = trainer.run()
+        run_dir_lifecycle.finish(run_dir)
+        return run_dir, summary
 
 
 def staggered_cuts(num_envs: int, horizon: int) -> list[int]:
