@@ -19,7 +19,9 @@ allocate (tracemalloc, measured on extra updates after the timed ones, so that t
 slow the timed ones), and the teacher's own stage clock (``StageClock``) per stage, its largest
 stage named. The steady state needs full success and fail buffers, i.e. 2n episodes that met and
 missed the thresholds, so the outcome model fails half the episodes there (it changes which
-episodes the GPs see, not the size of any step).
+episodes the GPs see, not the size of any step). It is also the harder case for the path
+searches: with the return estimates near the threshold everywhere, most paths meet a frontier
+that must be refined, where at the maze bench's 0.8 (``--success-rate 0.8``) most run free.
 
     python benchmarks/bench_curricula_update.py --dims 3,5,9,17,33 --num-particles 200,1000 \
         --curricula scg,currot,naive_safe_currot
@@ -187,15 +189,15 @@ def print_replay(names: list[str], run_dir: Path, overrides: dict, updates: int)
 SCALING_SUCCESS_RATE = 0.5
 
 
-def scaling_row(name: str, dim: int, particles: int, updates: int, seed: int, overrides: dict) -> str:
+def scaling_row(name: str, dim: int, particles: int, updates: int, seed: int, overrides: dict,
+                success_rate: float = SCALING_SUCCESS_RATE) -> str:
     """One row of the ``--dims`` table: ``name`` at its steady state on ``highdim_d<dim>``."""
-    cur, rng = steady_state(name, seed, {"num_particles": particles, **overrides}, f"highdim_d{dim}",
-                            SCALING_SUCCESS_RATE)
+    cur, rng = steady_state(name, seed, {"num_particles": particles, **overrides}, f"highdim_d{dim}", success_rate)
     before = cur.clock.state_dict()["stage_seconds"]
-    wall, cpu = time_updates(cur, rng, updates, SCALING_SUCCESS_RATE)
+    wall, cpu = time_updates(cur, rng, updates, success_rate)
     stage_ms = 1e3 * (cur.clock.state_dict()["stage_seconds"] - before) / updates
     tracemalloc.start()
-    time_updates(cur, rng, max(2, updates // 5), SCALING_SUCCESS_RATE)
+    time_updates(cur, rng, max(2, updates // 5), success_rate)
     peak = tracemalloc.get_traced_memory()[1] / 2**20
     tracemalloc.stop()
     stages = " ".join(f"{stage} {ms:6.1f}" for stage, ms in zip(TEACHER_STAGES, stage_ms))
@@ -205,15 +207,16 @@ def scaling_row(name: str, dim: int, particles: int, updates: int, seed: int, ov
 
 
 def print_scaling(names: list[str], dims: list[int], particle_counts: list[int], updates: int, seed: int,
-                  overrides: dict) -> None:
+                  overrides: dict, success_rate: float) -> None:
     print(f"| curriculum | d | particles | CPU ms (median) | wall ms (median) | peak MiB | largest stage | "
           f"stage clock ms per update ({' '.join(TEACHER_STAGES)}) |")
     print("|---|---|---|---|---|---|---|---|")
     for particles in particle_counts:
         for dim in dims:
             for name in names:
-                print(scaling_row(name, dim, particles, updates, seed, overrides), flush=True)
-    print(f"{updates} consecutive updates each after the steady state; load average {os.getloadavg()[0]:.2f}")
+                print(scaling_row(name, dim, particles, updates, seed, overrides, success_rate), flush=True)
+    print(f"{updates} consecutive updates each after the steady state, success rate {success_rate}; "
+          f"load average {os.getloadavg()[0]:.2f}")
 
 
 def integers(text: str) -> list[int]:
@@ -235,6 +238,8 @@ def main() -> None:
     parser.add_argument("--env", default="maze", help="the env whose task the curricula are built for")
     parser.add_argument("--dims", type=integers, metavar="D,D,...",
                         help="time the Safety-Maze family highdim_d<D> at these context dimensions (a table)")
+    parser.add_argument("--success-rate", type=float, default=SCALING_SUCCESS_RATE,
+                        help="the outcome model's success rate in the --dims table (0.8 = the maze bench's)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="a curriculum config override (YAML value), e.g. gp_fit_points=100; repeatable")
     parser.add_argument("--replay", type=Path, metavar="RUN_DIR",
@@ -255,7 +260,7 @@ def main() -> None:
         return
     args.updates = args.updates or 30
     if args.dims:
-        print_scaling(names, args.dims, args.num_particles, args.updates, args.seed, overrides)
+        print_scaling(names, args.dims, args.num_particles, args.updates, args.seed, overrides, args.success_rate)
         return
     for index, name in enumerate(names):
         cur, rng = steady_state(name, args.seed, {"num_particles": args.num_particles[0], **overrides}, args.env)
