@@ -105,7 +105,7 @@ def resolve_curriculum(spelling: str) -> tuple[str, int]:
     """
     name, revision = split_spelling(spelling)
     if name in LEGACY and revision is None:
-        warn_legacy(name)
+        _warn_legacy(name)
         return name, 0
     declared = BUILTIN.get(name) or _plugin(name)
     if declared is None:
@@ -126,7 +126,7 @@ def make_curriculum(
     """Build the curriculum ``spelling`` names (``NAME`` or ``NAME@REVISION``) for ``task``."""
     name, revision = split_spelling(spelling)
     if name in LEGACY and revision is None:
-        warn_legacy(name)
+        _warn_legacy(name)
     return build_curriculum(name, revision, task, seed, params)
 
 
@@ -150,7 +150,7 @@ def build_curriculum(
     return build(task, seed, {**settings, **(params or {})})
 
 
-def warn_legacy(name: str) -> None:
+def _warn_legacy(name: str) -> None:
     """One line: legacy ``name`` still works, and how it is spelled now."""
     warnings.warn(DeprecatedNameWarning(
         f"curriculum '{name}' is deprecated and goes in the next release: spell it {legacy_spelling(name)} "
