@@ -3,4 +3,4 @@ env: maze
 seeds: [3, 4, 5, 6, 8, 1, 2, 7, 9, 10]
 runs:
   - {curriculum: naive_safe_currot}
-  - {curriculum: naive_safe_currot@1, curriculum_params: {slack_stall_window: 10}}
+  - {curriculum: naive_safe_currot@1, curriculum_params: {slack_stall_window: 10}, label: NSCRT-Gated}
