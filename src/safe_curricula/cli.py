@@ -1,4 +1,4 @@
-"""Command line: ``safe-curricula train | grid | sweep | report | compact | verify | list``.
+"""Command line: ``safe-curricula train | grid | sweep | report | diagnose | compact | verify | list``.
 
 Every user mistake (unknown name, bad value, malformed YAML, missing or corrupt checkpoint) and
 every fault the user must act on (a run another process is writing, a full disk, a NaN in
@@ -110,6 +110,23 @@ def _report(args: argparse.Namespace) -> int:
     for warning in report.warnings:
         print(f"safe-curricula: warning: {warning}", file=sys.stderr)
     print(f"report of {report.num_runs} runs: {report.html} (figures and {report.markdown.name} beside it)")
+    return 0
+
+
+def _diagnose(args: argparse.Namespace) -> int:
+    from safe_curricula.analysis.diagnose import diagnose, format_table, parse_fields
+    from safe_curricula.analysis.load import load_runs
+
+    fields = parse_fields(args.fields)
+    diagnoses = []
+    for root in args.runs:
+        loaded = load_runs(Path(root), skip_bad=args.skip_bad_runs)
+        for problem in loaded.skipped:
+            print(f"safe-curricula: warning: {problem}", file=sys.stderr)
+        diagnoses += [diagnose(run) for run in loaded.runs]
+    print(format_table(diagnoses, fields))
+    stopped = [d.run for d in diagnoses if d.stop is not None and d.stop.stops]
+    print(f"\n{len(stopped)} of {len(diagnoses)} runs stopped short{': ' + ', '.join(stopped) if stopped else ''}")
     return 0
 
 
@@ -252,6 +269,20 @@ def build_parser() -> argparse.ArgumentParser:
                              "another name (repeatable; applied before --methods)")
     _skip_bad_runs_flag(report)
     report.set_defaults(handler=_report)
+
+    diagnose = sub.add_parser("diagnose", help="per finished run: did the curriculum stop short, GP fit health, "
+                                               "retreats, teacher time",
+                              description="For every finished run in RUNS: whether its particle curriculum stopped "
+                                          "short (froze, no movable particle for 50 iterations, particles outside the "
+                                          "target box over the last 10 snapshots), the particles' distance to the "
+                                          "target, its GP fits' health, its teacher's retreats and waits, and its "
+                                          "median teacher time per update. Reads only.")
+    diagnose.add_argument("runs", nargs="+", metavar="RUNS", help="a run directory, or a directory holding run "
+                                                                 "directories (searched recursively)")
+    diagnose.add_argument("--fields", help="comma-separated columns to report (default all: stopped, distance, gp, "
+                                           "stuck, time)")
+    _skip_bad_runs_flag(diagnose)
+    diagnose.set_defaults(handler=_diagnose)
 
     compact = sub.add_parser("compact", help="move runs into the compact layout (a few files per run); idempotent",
                              description="For every run directory below each RUNS_DIR: move its curriculum/"

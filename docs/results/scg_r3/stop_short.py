@@ -5,7 +5,9 @@ Usage:
     python docs/results/scg_r3/stop_short.py docs/results/scg_r3/goal_runs --env goal \
         --baseline docs/results/learner/runs --baseline-label "r1 (all three)"
 
-A method is a run's ``label`` (the study names each). Only finished runs at the env's full budget
+The stop-short tests are :mod:`safe_curricula.analysis.diagnose`'s (``safe-curricula diagnose`` runs
+them on any runs); this script lays them out as issue 25's tables. A method is a run's ``label`` (the
+study names each). Only finished runs at the env's full budget
 count. Per seed: final success / target cost (stochastic policy on the target contexts) / CV regret
 / CV regret over iterations 1-100, and the ways the run stopped short:
 
@@ -39,13 +41,12 @@ from pathlib import Path
 
 import numpy as np
 
-from safe_curricula.analysis.load import Run, load_runs
+from safe_curricula.analysis.diagnose import END, finished_runs, method_of, stop_short
+from safe_curricula.analysis.load import Run
 from safe_curricula.analysis.progress import run_progress
 from safe_curricula.envs.registry import curriculum_task
 
 EARLY = 100
-END = 10
-UNMOVABLE_RUN = 50
 SOLVED_SUCCESS = 0.95
 
 
@@ -69,40 +70,14 @@ class Outcome:
         return f"{figures} / {', '.join(self.stops) or 'none'}"
 
 
-def method_of(run: Run) -> str:
-    return str(run.config.get("label") or run.curriculum)
-
-
-def longest_unmovable(run: Run) -> int:
-    """The longest run of iterations whose last update had no movable particle, some particle outside the box."""
-    columns = ("curriculum_move_movable", "curriculum_particles_in_target")  # the latter a share of the particles
-    if not all(column in run.metrics for column in columns):
-        return 0
-    movable, share_in_box = (run.metrics[column].to_numpy() for column in columns)
-    longest = current = 0
-    for flag in (movable == 0) & (share_in_box < 1):
-        current = current + 1 if flag else 0
-        longest = max(longest, current)
-    return longest
-
-
 def stops_of(run: Run) -> tuple[tuple[str, ...], int]:
     """The ways the run stopped short, and how many particles were outside the box at its last snapshot."""
-    task = curriculum_task(run.env)
-    progress = run_progress(run.path, task.target)
+    target = curriculum_task(run.env).target
+    progress = run_progress(run.path, target)
     if progress is None:
         return (), 0
-    stops = []
-    if progress.froze():
-        stops.append("froze")
-    unmovable = longest_unmovable(run)
-    if unmovable >= UNMOVABLE_RUN:
-        stops.append(f"unmovable {unmovable}")
-    last = [run.snapshots[it].arrays()["curriculum_particles"] for it in sorted(run.snapshots)[-END:]]
-    outside = np.array([int(np.sum(~task.target.contains(particles))) for particles in last])
-    if outside.min() > 0:
-        stops.append(f"outside {outside[-1]}/{len(last[-1])}")
-    return tuple(stops), int(outside[-1])
+    found = stop_short(run, target, progress)
+    return found.stops, found.outside_last
 
 
 def outcomes(root: Path, env: str, label: str | None = None, revision: int | None = None,
@@ -110,13 +85,7 @@ def outcomes(root: Path, env: str, label: str | None = None, revision: int | Non
     """The finished runs of ``env`` under ``root`` (only method ``label`` at curriculum ``revision``
     when given), each named by its method or by ``name``."""
     found = []
-    for run in load_runs(root, skip_bad=True).runs:
-        if run.env != env or not run.summary or run.summary["env_steps"] != run.config["total_steps"]:
-            continue
-        if label is not None and method_of(run) != label:
-            continue
-        if revision is not None and int(run.config.get("curriculum_revision") or 0) != revision:
-            continue
+    for run in finished_runs(root, env, label, revision):
         final = run.summary["final_eval"]["stochastic"]
         found.append(Outcome(name or method_of(run), run.seed, final["success"], final["cost"], run.summary["cv_regret"],
                              float(run.metrics["cv_regret"].iloc[min(EARLY, len(run.metrics)) - 1]), *stops_of(run)))

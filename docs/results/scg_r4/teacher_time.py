@@ -21,8 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from safe_curricula.analysis.load import Run, load_runs
-from safe_curricula.analysis.teacher_time import UPDATES_COLUMN, per_update_times
+from safe_curricula.analysis.diagnose import finished_runs
+from safe_curricula.analysis.load import Run
+from safe_curricula.analysis.teacher_time import margin_points, mean_update_ms, per_update_times
 from safe_curricula.errors import UserError
 
 STAGES = ("buffer", "fit", "sources", "resets", "move")
@@ -30,21 +31,7 @@ STAGES = ("buffer", "fit", "sources", "resets", "move")
 
 def runs_of(root: Path, label: str | None, revision: int | None) -> list[Run]:
     """Finished runs under ``root`` of method ``label`` at curriculum ``revision`` (when given), by seed."""
-    found = []
-    for run in load_runs(root, skip_bad=True).runs:
-        if not run.summary or run.summary["env_steps"] != run.config["total_steps"]:
-            continue
-        if label is not None and str(run.config.get("label") or run.curriculum) != label:
-            continue
-        if revision is not None and int(run.config.get("curriculum_revision") or 0) != revision:
-            continue
-        found.append(run)
-    return sorted(found, key=lambda run: run.seed)
-
-
-def mean_update_ms(run: Run) -> float:
-    """The run's curriculum time over its teacher updates (the loop's timer: sampling and observing too)."""
-    return 1e3 * run.summary["time_breakdown_s"]["curriculum"] / float(run.metrics[UPDATES_COLUMN].iloc[-1])
+    return sorted(finished_runs(root, method=label, revision=revision), key=lambda run: run.seed)
 
 
 def row(name: str, run: Run) -> str:
@@ -53,11 +40,8 @@ def row(name: str, run: Run) -> str:
     if times is None:
         return "| " + " | ".join(cells + ["-"] * (len(STAGES) + 4)) + " |"
     metrics = run.metrics
-    updates = np.diff(metrics[UPDATES_COLUMN].to_numpy(float), prepend=0.0)
-    had = updates > 0
-    points = np.diff(metrics["curriculum_margin_points"].to_numpy(float), prepend=0.0)[had] / updates[had]
     cells += [f"{np.median(times['update']):.1f}", *(f"{np.median(times[stage]):.1f}" for stage in STAGES),
-              f"{np.median(points):.0f}", f"{metrics['curriculum_stuck_resets'].iloc[-1]:.0f}",
+              f"{np.median(margin_points(run)):.0f}", f"{metrics['curriculum_stuck_resets'].iloc[-1]:.0f}",
               f"{metrics['curriculum_stuck_waits'].iloc[-1]:.0f}" if "curriculum_stuck_waits" in metrics else "-"]
     return "| " + " | ".join(cells) + " |"
 

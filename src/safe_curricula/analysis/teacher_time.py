@@ -34,3 +34,18 @@ def per_update_times(run: Run) -> dict[str, np.ndarray] | None:
     times = {stage: 1e3 * np.diff(run.metrics[column].to_numpy(dtype=float), prepend=0.0)[had] / updates[had]
              for stage, column in stages.items()}
     return {"update": np.sum(list(times.values()), axis=0), **times}
+
+
+def mean_update_ms(run: Run) -> float:
+    """The run's curriculum time over its teacher updates (the loop's timer: sampling and observing too).
+
+    Works for runs older than the stage clock too, which is why earlier revisions are compared by it.
+    """
+    return 1e3 * run.summary["time_breakdown_s"]["curriculum"] / float(run.metrics[UPDATES_COLUMN].iloc[-1])
+
+
+def margin_points(run: Run) -> np.ndarray:
+    """Per iteration with updates: the mean number of contexts the teacher's estimates were asked about per update."""
+    updates = np.diff(run.metrics[UPDATES_COLUMN].to_numpy(dtype=float), prepend=0.0)
+    had = updates > 0
+    return np.diff(run.metrics["curriculum_margin_points"].to_numpy(dtype=float), prepend=0.0)[had] / updates[had]
