@@ -1,5 +1,8 @@
 """What a particle teacher's cost GP was fitted on at the end of a run, and whether a robust fit would differ.
 
+One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+
 Usage: python docs/results/goal/probes/cost_gp_data.py RUN_DIR   (a run directory that still has its checkpoint)
 
 Safety-Goal's teacher cost is the episode's number of steps inside a hazard (0-1000), so a few

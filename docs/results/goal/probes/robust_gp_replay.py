@@ -1,5 +1,8 @@
 """Replay a committed Goal run's teacher signals through the particle teacher's GPs, raw and compressed.
 
+One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+
 Issue 25, cause 2: on Safety-Goal a few episodes parked in a hazard (teacher costs in the hundreds,
 NaiveSafeCURROT's penalised returns down to -977) drove the GPs into flat or spike fits. The guard
 ``gp_robust_scale`` fits the GPs on the signal compressed around its threshold

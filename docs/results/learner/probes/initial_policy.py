@@ -1,5 +1,8 @@
 """The initial policy under both weight initialisations: how much its action mean varies across states.
 
+One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+
 Safety-Goal's actor (75 observation dims -> 64 -> 64 -> 2, tanh) on 4096 unit-variance inputs, for
 10 initialisation seeds: the std across states of the initial action mean (averaged over the two
 action dims) and the share of first-layer units whose pre-activation exceeds 2 in magnitude

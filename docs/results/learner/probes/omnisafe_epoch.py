@@ -1,5 +1,8 @@
 """One PPOLag epoch of ours and of OmniSafe 0.5.0 side by side, from the same batch and the same weights.
 
+One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+
 The learner issue's open question: OmniSafe's single-env PPOLag solved Goal seed 1, and our revision 1
 with a single env did not. This probe removes every source of randomness but the code: both learners
 start from the same weights (ours, copied into OmniSafe's torch modules), read the same epoch of

@@ -1,5 +1,8 @@
 """Is a condition's CV regret an artefact of how its episodes group into iterations?
 
+One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+
 CV regret sums, over iterations, the mean discounted cost of the training episodes that ended in
 each iteration. With 20 sub-envs in lockstep, the long (timed-out) episodes end together in a
 few iterations, while staggered starts spread them out, so the same episodes could give a

@@ -1,5 +1,8 @@
 """Training statistics of our runs next to an OmniSafe probe run, at the same env steps.
 
+One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+
 Reads our runs' ``metrics.csv`` (one row per iteration) and OmniSafe's ``progress.csv`` (one row per
 epoch) and prints, at each ``--at`` step count, the policy std, lambda, the final KL and passes of the
 last update, and the mean undiscounted training-episode cost and return (OmniSafe's over its

@@ -1,5 +1,8 @@
 """Evaluate a finished run's final policy on the eval targets and on its own last training contexts.
 
+One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+
 Used for the Safety-Maze study (see ../README.md) to rule out an evaluation bug when a method's
 training success and target success disagree:
 

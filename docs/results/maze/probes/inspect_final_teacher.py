@@ -1,5 +1,8 @@
 """Open the teacher of a finished SCG/CURROT-family run at its final checkpoint.
 
+One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+
 Used for the Safety-Maze study (see ../README.md) to see why particles stopped moving:
 
     python docs/results/maze/probes/inspect_final_teacher.py docs/results/maze/runs/maze-scg-ppo_lag-s3-dcc5f079

@@ -1,5 +1,8 @@
 """Re-run a finished run up to an iteration and look inside its SCG/CURROT teacher there.
 
+One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+
 Used for the Safety-Maze study's findings (see ../README.md):
 
     python docs/results/maze/probes/inspect_scg_teacher.py \

@@ -1,5 +1,8 @@
 """Shared by the probes that re-train a committed run: re-run it to an iteration, then check it.
 
+One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+
 A re-run from the committed config must reproduce the committed ``metrics.csv`` row for row (runs
 are reproducible from config and seed); the probes print that check before they look inside.
 """

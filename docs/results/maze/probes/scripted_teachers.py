@@ -1,5 +1,8 @@
 """Compare particle teachers under the scripted Safety-Maze learner (no RL; seconds per run).
 
+One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+
 Drives each curriculum (a registered name, optionally with ``key=value`` overrides) through the
 harness of ``safe_curricula.experiment.scripted`` for every seed and prints, per run, the final
 squared W2 of the particles to the target, the share of particles in the target box, whether the

@@ -1,5 +1,8 @@
 """When does a run's learner stop taking the lava shortcut to the top-left targets? (finding 2)
 
+One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+
 Usage: python docs/results/maze/probes/shortcut_cost_by_region.py [CURRICULUM]   (default: scg)
 
 Reads only committed data: the training episodes stored in each curriculum snapshot
