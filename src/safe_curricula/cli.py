@@ -114,7 +114,7 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _diagnose(args: argparse.Namespace) -> int:
-    from safe_curricula.analysis.diagnose import diagnose, format_table, parse_fields
+    from safe_curricula.analysis.diagnose import diagnose, format_table, parse_fields, stopped_line
     from safe_curricula.analysis.load import load_runs
 
     fields = parse_fields(args.fields)
@@ -125,8 +125,7 @@ def _diagnose(args: argparse.Namespace) -> int:
             print(f"safe-curricula: warning: {problem}", file=sys.stderr)
         diagnoses += [diagnose(run) for run in loaded.runs]
     print(format_table(diagnoses, fields))
-    stopped = [d.run for d in diagnoses if d.stop is not None and d.stop.stops]
-    print(f"\n{len(stopped)} of {len(diagnoses)} runs stopped short{': ' + ', '.join(stopped) if stopped else ''}")
+    print(f"\n{stopped_line(diagnoses)}")
     return 0
 
 

@@ -38,8 +38,10 @@ END = 10
 UNMOVABLE_RUN = 50
 #: the GPs a particle teacher fits, as its snapshots name them (``curriculum_gp_<name>_hyperparameters``)
 GP_NAMES = ("return", "cost")
-#: what ``diagnose`` can report, in its columns' order
-FIELDS = ("stopped", "distance", "gp", "stuck", "time")
+#: what ``diagnose`` can report (``--fields``), in its columns' order, with each column's header
+HEADERS = {"stopped": "stopped short", "distance": "particles to target (last snapshot)", "gp": "GP fits",
+           "stuck": "retreats / waits", "time": "teacher ms per update (median)"}
+FIELDS = tuple(HEADERS)
 
 
 def method_of(run: Run) -> str:
@@ -191,10 +193,6 @@ class Diagnosis:
         return "-" if self.update_ms is None else f"{self.update_ms:.1f}"
 
 
-HEADERS = {"stopped": "stopped short", "distance": "particles to target (last snapshot)", "gp": "GP fits",
-           "stuck": "retreats / waits", "time": "teacher ms per update (median)"}
-
-
 def diagnose(run: Run) -> Diagnosis:
     """Every reading of one run."""
     target = curriculum_task(run.env).target
@@ -228,3 +226,9 @@ def format_table(diagnoses: list[Diagnosis], fields: tuple[str, ...]) -> str:
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     lines += ["| " + " | ".join(diagnosis.cells(fields)) + " |" for diagnosis in diagnoses]
     return "\n".join(lines)
+
+
+def stopped_line(diagnoses: list[Diagnosis]) -> str:
+    """How many of the runs stopped short, and which: the line a user reads first."""
+    stopped = [diagnosis.run for diagnosis in diagnoses if diagnosis.stop is not None and diagnosis.stop.stops]
+    return f"{len(stopped)} of {len(diagnoses)} runs stopped short" + (f": {', '.join(stopped)}" if stopped else "")
