@@ -1,6 +1,7 @@
 """`safe-curricula diagnose`: a run whose particles stalled outside the target is reported as stopped
 short, one whose particles reached it is not; bad input is a one-line error with exit status 2."""
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -35,20 +36,21 @@ def stalled_and_healthy(root: Path) -> tuple[Path, Path]:
 
 def test_a_stalled_run_stopped_short_and_a_healthy_one_did_not(tmp_path):
     stalled, healthy = (diagnose(load_run(path)) for path in stalled_and_healthy(tmp_path))
-    assert stalled.stop.stops == ("froze", "outside 20/20") and stalled.in_target == 0.0
-    assert healthy.stop.stops == () and healthy.in_target == 1.0
-    assert healthy.w2 < stalled.w2
+    assert stalled.stop.stops == ("froze", "outside 20/20") and stalled.stop.in_target == 0.0
+    assert healthy.stop.stops == () and healthy.stop.in_target == 1.0
+    assert healthy.stop.w2 < stalled.stop.w2
     assert [fit.healthy for fit in stalled.gp] == [False, True] and all(fit.healthy for fit in healthy.gp)
 
 
 def test_no_movable_particle_for_long_is_stopping_short():
-    assert StopShort(froze=False, unmovable=60, outside=(0, 0), particles=20).stops == ("unmovable 60",)
-    assert StopShort(froze=False, unmovable=49, outside=(3, 0), particles=20).stops == ()  # arrived at the end
+    reading = StopShort(froze=False, unmovable=60, outside=(0, 0), particles=20, w2=0.1, in_target=1.0)
+    assert reading.stops == ("unmovable 60",)
+    assert replace(reading, unmovable=49, outside=(3, 0)).stops == ()  # arrived at the end
 
 
 def test_a_curriculum_without_particles_has_nothing_to_stop(tmp_path):
     found = diagnose(load_run(write_run(tmp_path, "uniform", 1, particles=False)))
-    assert found.stop is None and found.w2 is None and found.gp == ()
+    assert found.stop is None and found.gp == ()
     assert found.cells(("stopped", "distance", "gp"))[3:] == ["-", "-", "-"]
 
 

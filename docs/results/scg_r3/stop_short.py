@@ -43,8 +43,6 @@ import numpy as np
 
 from safe_curricula.analysis.diagnose import END, finished_runs, method_of, stop_short
 from safe_curricula.analysis.load import Run
-from safe_curricula.analysis.progress import run_progress
-from safe_curricula.envs.registry import curriculum_task
 
 EARLY = 100
 SOLVED_SUCCESS = 0.95
@@ -72,12 +70,8 @@ class Outcome:
 
 def stops_of(run: Run) -> tuple[tuple[str, ...], int]:
     """The ways the run stopped short, and how many particles were outside the box at its last snapshot."""
-    target = curriculum_task(run.env).target
-    progress = run_progress(run.path, target)
-    if progress is None:
-        return (), 0
-    found = stop_short(run, target, progress)
-    return found.stops, found.outside_last
+    found = stop_short(run)
+    return ((), 0) if found is None else (found.stops, found.outside_last)
 
 
 def outcomes(root: Path, env: str, label: str | None = None, revision: int | None = None,

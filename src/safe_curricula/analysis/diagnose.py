@@ -26,9 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from safe_curricula.analysis.load import Run, load_runs
-from safe_curricula.analysis.progress import ParticleProgress, run_progress
+from safe_curricula.analysis.progress import run_progress
 from safe_curricula.analysis.teacher_time import per_update_times
-from safe_curricula.contexts import Box
 from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.errors import UserError
 
@@ -82,12 +81,15 @@ def longest_unmovable(run: Run) -> int:
 
 @dataclass(frozen=True)
 class StopShort:
-    """How a particle curriculum ended: the three tests' readings (see the module's docstring)."""
+    """How a particle curriculum ended: the three tests' readings (see the module's docstring) and
+    where its particles were at the last snapshot."""
 
     froze: bool
     unmovable: int
     outside: tuple[int, ...]  # particles outside the target box at each of the last END snapshots
     particles: int
+    w2: float  # squared W2 of the particles to the target
+    in_target: float  # share of the particles in the target box
 
     @property
     def stops(self) -> tuple[str, ...]:
@@ -104,11 +106,16 @@ class StopShort:
         return self.outside[-1]
 
 
-def stop_short(run: Run, target: Box, progress: ParticleProgress) -> StopShort:
-    """The stop-short readings of a run whose particle progress is ``progress``."""
+def stop_short(run: Run) -> StopShort | None:
+    """The stop-short readings of a run (None for a curriculum without particles)."""
+    target = curriculum_task(run.env).target
+    progress = run_progress(run.path, target)
+    if progress is None:
+        return None
     last = [run.snapshots[it].arrays()["curriculum_particles"] for it in sorted(run.snapshots)[-END:]]
     outside = tuple(int(np.sum(~target.contains(particles))) for particles in last)
-    return StopShort(progress.froze(), longest_unmovable(run), outside, len(last[-1]))
+    return StopShort(progress.froze(), longest_unmovable(run), outside, len(last[-1]), float(progress.w2[-1]),
+                     float(progress.in_target[-1]))
 
 
 @dataclass(frozen=True)
@@ -161,8 +168,6 @@ class Diagnosis:
     method: str
     seed: int
     stop: StopShort | None
-    w2: float | None  # squared W2 of the particles to the target at the last snapshot
-    in_target: float | None  # share of the particles in the target box at the last snapshot
     gp: tuple[GPFit, ...]
     retreats: int | None
     waits: int | None
@@ -180,7 +185,7 @@ class Diagnosis:
         return ("yes: " + ", ".join(self.stop.stops)) if self.stop.stops else "no"
 
     def _distance(self) -> str:
-        return "-" if self.w2 is None else f"W2^2 {self.w2:.3g}, {self.in_target:.0%} in target"
+        return "-" if self.stop is None else f"W2^2 {self.stop.w2:.3g}, {self.stop.in_target:.0%} in target"
 
     def _gp(self) -> str:
         return "; ".join(f"{fit.name} {fit.describe()}" for fit in self.gp) or "-"
@@ -195,15 +200,9 @@ class Diagnosis:
 
 def diagnose(run: Run) -> Diagnosis:
     """Every reading of one run."""
-    target = curriculum_task(run.env).target
-    progress = run_progress(run.path, target)
     times = per_update_times(run)
     return Diagnosis(
-        run=run.name, method=method_of(run), seed=run.seed,
-        stop=None if progress is None else stop_short(run, target, progress),
-        w2=None if progress is None else float(progress.w2[-1]),
-        in_target=None if progress is None else float(progress.in_target[-1]),
-        gp=gp_fits(run),
+        run=run.name, method=method_of(run), seed=run.seed, stop=stop_short(run), gp=gp_fits(run),
         retreats=last_count(run, "curriculum_stuck_resets"), waits=last_count(run, "curriculum_stuck_waits"),
         update_ms=None if times is None else float(np.median(times["update"])),
     )
