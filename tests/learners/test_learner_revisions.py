@@ -88,6 +88,21 @@ def test_the_learner_revision_enters_the_run_hash():
     assert cfg.digest() != replace(cfg, learner_revision=2).digest()
 
 
+def test_a_resolved_config_carries_its_learner_config_built_once(monkeypatch):
+    import safe_curricula.learners as learners
+    from safe_curricula.config_util import build_dataclass, to_plain
+    from safe_curricula.experiment.config import RunConfig
+
+    cfg = resolve_config({}, {"env": "goal", "learner": "ppo_lag@0"})
+    monkeypatch.setattr(learners, "learner_config", lambda *args: pytest.fail("learner config built again"))
+    settings = cfg.learner_settings  # the one the schedule was checked on
+    assert settings is cfg.learner_settings and to_plain(settings) == cfg.learner_params
+    monkeypatch.undo()
+    # a config read back (a grid job, a run's config.yaml) builds the same one, and keeps its name
+    again = build_dataclass(RunConfig, to_plain(cfg))
+    assert again.learner_settings == settings and again.run_name() == cfg.run_name()
+
+
 def test_an_unknown_initialisation_is_refused_in_one_line():
     with pytest.raises(ConfigError, match="learner.weight_init.*omnisafe, he_uniform"):
         resolve_config({}, {"env": "maze", "learner_params": {"weight_init": "xavier"}})

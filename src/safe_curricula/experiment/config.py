@@ -13,6 +13,7 @@ import hashlib
 import json
 import warnings
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
@@ -65,6 +66,22 @@ class RunConfig:
         check(self.num_envs >= 1, "num_envs", "must be >= 1")
         check(self.steps_per_iteration > 0, "steps_per_iteration", "must be > 0")
         check(self.eval_every >= 1, "eval_every", "must be >= 1 (iterations)")
+
+    @cached_property
+    def learner_settings(self) -> Any:
+        """The learner's config dataclass built from ``learner_params``, once per run config (it is
+        frozen), so the schedule check, the trainer and the sweep read one object: a config from
+        :func:`resolve_config` holds the one the check was made on."""
+        from safe_curricula.learners import learner_config
+
+        return learner_config(self.learner, self.learner_params)
+
+    def with_learner_settings(self, settings: Any) -> "RunConfig":
+        """This config with ``learner_params`` the fields of ``settings`` (the learner's built config,
+        defaults filled in), and ``settings`` as its :attr:`learner_settings`, not built again."""
+        cfg = replace(self, learner_params=to_plain(settings))
+        cfg.__dict__["learner_settings"] = settings  # where cached_property keeps its value
+        return cfg
 
     def run_name(self) -> str:
         from safe_curricula.envs.registry import env_slug
@@ -177,9 +194,8 @@ def resolve_config(
         section = learner_defaults.get(entry.name, {})
         learner_params = _merge(_merge(learner_defaults.get("common", {}), section), entry.fixed)
         cfg = build_dataclass(RunConfig, {**raw, **names, "learner_params": _merge(learner_params, raw.get("learner_params") or {})})
-        learner_cfg = entry.config(cfg.learner_params)
-        cfg = replace(cfg, learner_params=to_plain(learner_cfg))
-        validate_schedule(cfg, learner_cfg)
+        cfg = cfg.with_learner_settings(entry.config(cfg.learner_params))
+        validate_schedule(cfg)
         _validate_by_building(cfg)
     return cfg
 
@@ -267,9 +283,9 @@ def validate_env_params(cfg: RunConfig) -> None:
     env.close()
 
 
-def validate_schedule(cfg: RunConfig, learner_cfg: Any) -> None:
+def validate_schedule(cfg: RunConfig) -> None:
     """Epochs, iterations and sub-envs must tile the budget exactly, so no step is lost or added."""
-    epoch = learner_cfg.steps_per_epoch
+    epoch = cfg.learner_settings.steps_per_epoch
     if epoch % cfg.num_envs:
         raise ConfigError(f"learner.steps_per_epoch ({epoch}) must be divisible by num_envs ({cfg.num_envs})")
     if cfg.steps_per_iteration % epoch:

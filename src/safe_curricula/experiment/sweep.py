@@ -28,7 +28,7 @@ from safe_curricula.experiment.io import atomic_write_text, runs_below
 from safe_curricula.experiment.lock import RunLock
 from safe_curricula.experiment.manifest import update_manifest
 from safe_curricula.experiment.verify import check_files
-from safe_curricula.learners import learner_config, make_learner
+from safe_curricula.learners import make_learner
 
 GRID = (25, 5)  # points along g_x and g_y
 FILENAME = "sweep.csv"
@@ -120,7 +120,7 @@ def restore_final_policy(run_dir: Path) -> tuple[RunConfig, EnvSpec, Any, Any, f
     run_dir = Path(run_dir)
     cfg, payload = _final_checkpoint(run_dir)
     spec = get_env_spec(cfg.env)
-    learner_cfg = learner_config(cfg.learner, cfg.learner_params)
+    learner_cfg = cfg.learner_settings
     probe = spec.make_vector(1, seed=0, **cfg.env_params)
     learner = make_learner(cfg.learner, learner_cfg, spec.task.obs_dim, probe.single_action_space.shape[0],
                            cfg.total_steps // learner_cfg.steps_per_epoch)

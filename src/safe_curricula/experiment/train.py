@@ -30,7 +30,7 @@ from safe_curricula.experiment.evaluation import EvalResult, evaluate
 from safe_curricula.experiment.io import CsvLog, atomic_write_text, gzip_log
 from safe_curricula.experiment.numerics import first_nonfinite_array, first_nonfinite_leaf, first_nonfinite_metric, stop_if
 from safe_curricula.experiment.sweep import write_sweep
-from safe_curricula.learners import learner_config, make_learner
+from safe_curricula.learners import make_learner
 from safe_curricula.learners.rollout import RolloutBuffer, successor_values
 
 TRACE_FIELDS = ("return", "discounted_return", "cost", "discounted_cost", "teacher_return", "teacher_cost", "length", "success")
@@ -66,7 +66,7 @@ class Trainer:
         self.progress = progress
         self.spec = get_env_spec(cfg.env)
         self.seeds = seeds_for(cfg.seed)
-        self.learner_cfg = learner_config(cfg.learner, cfg.learner_params)
+        self.learner_cfg = cfg.learner_settings
         self.epoch_steps = self.learner_cfg.steps_per_epoch
         self.total_epochs = cfg.total_steps // self.epoch_steps
         self.epochs_per_iteration = cfg.steps_per_iteration // self.epoch_steps
