@@ -331,7 +331,8 @@ def test_the_guarded_presets_are_their_base_plus_the_guards():
     and NaiveSafeCURROT's, and the opt-in CURROT ones, compress only what the hyper-parameter steps
     see; scg_guarded and naive_safe_currot_guarded compress the GP targets (the loosened form)."""
     pairs = {"scg": ("scg@2", 100), "scg@3": ("scg@2", 100), "scg_guarded": ("scg@2", 100), "scg@4": ("scg@2", 100),
-             "naive_safe_currot": ("naive_safe_currot@1", 0),
+             "scg@5": ("scg@2", 100), "naive_safe_currot": ("naive_safe_currot@1", 0),
+             "naive_safe_currot@3": ("naive_safe_currot@1", 0),
              "naive_safe_currot_guarded": ("naive_safe_currot@1", 0),
              "naive_safe_currot@2": ("naive_safe_currot@1", 0),
              "currot_guarded": ("currot", 0), "currot4cost_guarded": ("currot4cost", 0)}
@@ -344,7 +345,7 @@ def test_the_guarded_presets_are_their_base_plus_the_guards():
             targets = guarded in ("scg_guarded", "naive_safe_currot_guarded")
             assert config.gp_robust_mode == ("targets" if targets else "hyperparameters")
             assert config.__class__(**{**vars(config), **UNGUARDED}) == reference
-            patient = guarded in ("scg", "scg@4", "naive_safe_currot")  # SCG r5, r4, NaiveSafeCURROT r3
+            patient = guarded in ("scg@5", "scg@4", "naive_safe_currot@3")  # left out again by SCG r6, NSCRT r4
             assert config.stuck_progress == (0.1 if patient else 0.0)
             assert (config.gp_fit_subset, config.direction_bisections) == (
                 ("frontier", 6) if guarded == "scg@4" else ("strided", None))
@@ -364,11 +365,12 @@ def test_a_stuck_window_counts_as_improving_when_the_estimates_there_come_closer
 
 
 @pytest.mark.parametrize("name, retreats_while_improving",
-                         [("scg@3", True), ("scg@4", False), ("scg", False)])
+                         [("scg@3", True), ("scg@4", False), ("scg@5", False), ("scg", True)])
 def test_revision_5_waits_while_the_learner_improves_where_revision_3_retreats(name, retreats_while_improving):
     """Ten stuck updates (nothing movable, particles outside the box) under estimates that rise at the
     particles update by update: revision 3 (``scg@3``) retreats and undoes the particles'
-    progress; revisions 4 and 5 see the shortfall shrink and wait. Under estimates that stay put all retreat."""
+    progress; revisions 4 and 5 see the shortfall shrink and wait. Revision 6 (``scg``) is revision
+    3's behaviour again. Under estimates that stay put all retreat."""
     improving, flat = (make_curriculum(name, TOY_TASK, 0, SMALL) for _ in range(2))
     for cur in (improving, flat):
         cur.particles = np.full_like(cur.particles, 5.0)  # all outside the target box, nothing movable
@@ -413,10 +415,11 @@ def test_frontier_fits_take_the_points_where_the_last_estimate_is_nearest_the_th
 #: points their hyper-parameter steps take (the frontier subsets run). SCG revision 4 (now
 #: ``scg@4``) and NaiveSafeCURROT revision 3 as their evidence runs ran them (commit
 #: 4df9bf96, when revision 4 was ``scg``), SCG revision 5 and its NoPS as they were introduced (no
-#: retreat comes due here, so ``scg`` matches revision 3): savings that keep results bit for bit
-#: must keep these.
-FINGERPRINTS_80 = {"scg@4": "eea082d612d2abea", "naive_safe_currot": "260502ad888d6593",
-                   "scg": "7cee4076fbbfa5bb", "scg@3": "7cee4076fbbfa5bb", "scg_nops": "4d7764ee3d1ab307"}
+#: retreat comes due here, so revision 5 matches revision 3, as revision 6 does by its settings):
+#: savings that keep results bit for bit must keep these.
+FINGERPRINTS_80 = {"scg@4": "eea082d612d2abea", "naive_safe_currot@3": "260502ad888d6593",
+                   "scg@5": "7cee4076fbbfa5bb", "scg": "7cee4076fbbfa5bb", "scg@3": "7cee4076fbbfa5bb",
+                   "scg_nops": "4d7764ee3d1ab307"}
 
 
 def test_scg_at_2_reproduces_revision_2_bit_for_bit_as_scg_gated_did():

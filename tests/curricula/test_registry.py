@@ -29,13 +29,13 @@ def test_revisions_are_known_without_importing_the_methods():
     code = ("import sys; from safe_curricula.curricula.registry import curriculum_revision as r; "
             "print(r('scg'), r('naive_safe_currot'), r('plr'), r('scg_gated'), 'jax' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.split() == ["5", "3", "0", "0", "False"]
+    assert out.split() == ["6", "4", "0", "0", "False"]
 
 
 def test_a_spelling_records_its_name_and_revision():
-    assert resolve_curriculum("scg") == ("scg", 5) and resolve_curriculum("scg@2") == ("scg", 2)
-    assert resolve_curriculum("scg@5") == ("scg", 5)
-    with pytest.raises(ConfigError, match=r"'scg' has no revision 9 \(it is revision 5; former: scg@0, .*scg@4\)"):
+    assert resolve_curriculum("scg") == ("scg", 6) and resolve_curriculum("scg@2") == ("scg", 2)
+    assert resolve_curriculum("scg@6") == ("scg", 6) and resolve_curriculum("scg@5") == ("scg", 5)
+    with pytest.raises(ConfigError, match=r"'scg' has no revision 9 \(it is revision 6; former: scg@0, .*scg@5\)"):
         resolve_curriculum("scg@9")
     with pytest.raises(ConfigError, match="the revision after '@' must be a number"):
         resolve_curriculum("scg@two")

@@ -47,10 +47,10 @@ def test_maze_defaults_and_sensitivity_overrides():
     tuned = make_curriculum("scg", PUSH_TASK, 0, {"alpha": 0.5, "cost_annealing_steps": 20, "delta_c": 2.0})
     assert (tuned.rules.alpha, tuned.rules.cost_annealing_steps, tuned.rules.delta_c) == (0.5, 20, 2.0)
     assert set(SCG_PRESETS) == {"scg", "scg_exact", "scg_reference", "scg_nops", "scg_nopp", "scg_noppps", "scg_noann"}
-    for env in ("maze", "goal"):  # revision 5 is revision 3 plus the patient retreat;
-        task = curriculum_task(env)  # revision 4 took the frontier fits and the coarse scan too
-        r5, r4, r3 = (make_curriculum(name, task, 0).config for name in ("scg", "scg@4", "scg@3"))
-        assert r5.stuck_progress == 0.1 and replace(r5, stuck_progress=r3.stuck_progress) == r3
+    for env in ("maze", "goal"):  # revision 6 is revision 3's behaviour; revision 5 added the patient retreat,
+        task = curriculum_task(env)  # revision 4 the frontier fits and the coarse scan too
+        r6, r5, r4, r3 = (make_curriculum(name, task, 0).config for name in ("scg", "scg@5", "scg@4", "scg@3"))
+        assert r6 == r3 and r5.stuck_progress == 0.1 and replace(r5, stuck_progress=r3.stuck_progress) == r3
         changed = {"gp_fit_subset": "frontier", "direction_bisections": 6, "frontier_bisections": 12}
         assert {key: getattr(r4, key) for key in changed} == changed and replace(r4, **{k: getattr(r5, k) for k in changed}) == r5
 

@@ -82,12 +82,12 @@ def test_a_run_of_an_older_curriculum_revision_runs_that_revision_and_a_config_o
     from safe_curricula.experiment.train import Trainer
 
     revised = resolve_config({"env": "maze", "curriculum": "scg", "total_steps": 4000})
-    assert revised.curriculum_revision == 5
-    for revision in (0, 1, 2, 3, 4):
+    assert revised.curriculum_revision == 6
+    for revision in (0, 1, 2, 3, 4, 5):
         old = resolve_config({"env": "maze", "curriculum": f"scg@{revision}", "total_steps": 4000})
         assert (old.curriculum, old.curriculum_revision) == ("scg", revision) and old.run_name() != revised.run_name()
         recorded = {**to_plain(old), "curriculum": "scg"}  # an old run's config.yaml, given as --config
-        with pytest.raises(ConfigError, match=f"revision {revision}, but 'scg' runs revision 5; spell the "
+        with pytest.raises(ConfigError, match=f"revision {revision}, but 'scg' runs revision 6; spell the "
                                               f"curriculum 'scg@{revision}'"):
             resolve_config(recorded)
         assert resolve_config({**recorded, "curriculum": f"scg@{revision}"}).run_name() == old.run_name()
@@ -103,10 +103,10 @@ def test_a_learner_that_needs_practice_is_waited_for_by_revision_5_and_retreated
     227 at the end); revision 5 sees the estimates there close in, waits 3 times, never retreats,
     and ends at 107 (the learner's success in the last 10 updates 0.72 against 0.52)."""
     runs = {}
-    for name in ("scg@3", "scg"):
+    for name in ("scg@3", "scg@5"):
         cur = make_curriculum(name, MAZE, 2)
         trace = run_harness(cur, ScriptedMazeLearner(2, initial_reach=-3.0, practice_rate=0.1), 80)
         runs[name] = (trace, cur.stuck_resets, cur.stuck_waits)
-    (old, old_resets, _), (new, new_resets, new_waits) = runs["scg@3"], runs["scg"]
+    (old, old_resets, _), (new, new_resets, new_waits) = runs["scg@3"], runs["scg@5"]
     assert old_resets >= 5 and old.w2[-1] > 0.9 * old.w2[0]  # it kept retreating, back where it began
     assert new_resets == 0 and new_waits >= 1 and new.w2[-1] < 0.6 * old.w2[-1]

@@ -109,8 +109,11 @@ REVISION_3 = {**GATED, **MEAN_GUARDS, **FAST_FIT}
 #: It raised early CV regret on the maze and solved fewer Goal seeds; the fits and the coarse scan
 #: were to blame (docs/results/scg_r4/README.md).
 REVISION_4 = {**REVISION_3, **PATIENT_RETREAT, **FRONTIER_FIT, **FAST_SCAN}
-#: The default (revision 5) is revision 3 with revision 4's retreat alone: the teacher waits while
-#: the learner improves where the particles are (docs/results/scg_r5/README.md).
+#: Revision 5 was revision 3 with revision 4's retreat alone: the teacher waits while the learner
+#: improves where the particles are. It repeats revision 3 wherever no retreat comes due while the
+#: estimates improve, and where one did it stopped short once, ended at a target cost of 1.07 once
+#: and solved one Goal seed fewer (docs/results/scg_r5/README.md). So the default (revision 6) is
+#: revision 3's behaviour again; the patient retreat stays a setting (``stuck_progress``).
 REVISION_5 = {**REVISION_3, **PATIENT_RETREAT}
 
 #: SCG's revisions, as (summary, settings, scaled slack); the ablations take the same history.
@@ -124,6 +127,8 @@ SCG_HISTORY: dict[int, tuple[str, Mapping[str, Any], float]] = {
         "refinement", REVISION_4, SLACK),
     5: ("revision 3 plus the patient retreat: it waits while the learner improves where the particles are",
         REVISION_5, SLACK),
+    6: ("revision 3's behaviour again, the patient retreat of revisions 4 and 5 left to stuck_progress",
+        REVISION_3, SLACK),
 }
 SCG_REVISION = max(SCG_HISTORY)
 
@@ -143,7 +148,7 @@ def _scg_line(title: str, switch: Mapping[str, Any], group: Group, keep_former: 
 
 SCG_PRESETS: dict[str, Preset] = {
     "scg": _scg_line("SCG: safety- then performance-prioritising particles under return and cost constraints, "
-                     "with detours, the stalled slack, robust GP fits and the patient retreat", {}, Group.METHOD,
+                     "with detours, the stalled slack, robust GP fits and the retreat", {}, Group.METHOD,
                      keep_former=True),
     "scg_noann": _scg_line("SCG-NoAnn: SCG without annealing (alpha = 1)", {"alpha": 1.0}, Group.ABLATION),
     "scg_nopp": _scg_line("SCG-NoPP: SCG without the performance-prioritising phase",
@@ -165,7 +170,8 @@ SCG_PRESETS: dict[str, Preset] = {
 #: family's exploration and the guards as opt-in presets. NaiveSafeCURROT froze like SCG and took
 #: the exploration by default (revision 1); its penalised returns R - C are where heavy tails hit
 #: hardest (down to -977 on Safety-Goal), so revision 2 adds the guards as SCG revision 3 does, and
-#: revision 3 takes SCG's patient retreat. The guarded CURROTs' revision 0 compressed the GP
+#: revision 3 took SCG's patient retreat, which revision 4 leaves out again, as SCG revision 6 does.
+#: The guarded CURROTs' revision 0 compressed the GP
 #: targets, which loosens the constraint; revision 1 compresses only what the hyper-parameter steps see.
 NAIVE = {**DETOUR, "cost_penalty": 1.0}
 COST = {"constrain": "cost"}
@@ -174,12 +180,13 @@ NAIVE_HISTORY: dict[int, tuple[str, Mapping[str, Any], float]] = {
     1: ("SCG's detours and slack, no guards", NAIVE, SLACK),
     2: ("revision 1 plus the guards, the retreat after 10 updates without a movable particle",
         {**NAIVE, **MEAN_GUARDS}, SLACK),
+    3: ("revision 2 plus SCG's patient retreat", {**NAIVE, **MEAN_GUARDS, **PATIENT_RETREAT}, SLACK),
 }
 CURROT_PRESETS: dict[str, Preset] = {
     "currot": Preset("CURROT: particles interpolated toward the target under a return constraint", Group.METHOD),
     "naive_safe_currot": Preset(
-        "NaiveSafeCURROT: CURROT on the penalised return R - C, with SCG's detours, slack, guards and patient retreat",
-        Group.METHOD, 3, settings={**NAIVE, **MEAN_GUARDS, **PATIENT_RETREAT}, scaled_slack=SLACK,
+        "NaiveSafeCURROT: CURROT on the penalised return R - C, with SCG's detours, slack and guards",
+        Group.METHOD, 4, settings={**NAIVE, **MEAN_GUARDS}, scaled_slack=SLACK,
         former={rev: Preset(f"NaiveSafeCURROT revision {rev}: {line}", Group.METHOD, rev, settings=settings,
                             scaled_slack=slack) for rev, (line, settings, slack) in NAIVE_HISTORY.items()}),
     "currot4cost": Preset("CURROT4Cost: CURROT constrained by the cost only", Group.METHOD, settings=COST),
