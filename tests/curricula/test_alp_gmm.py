@@ -69,7 +69,9 @@ def test_uniform_until_the_first_fit():
 
 
 def test_presets_are_the_spec_values_for_every_env():
-    assert set(PRESETS) == set(env_names())
+    tasks = [curriculum_task(name) for name in env_names()]  # a family takes its settings from another env
+    assert set(PRESETS) == {task.name for task in tasks if task.settings_from is None}
+    assert {task.settings_from.name for task in tasks if task.settings_from is not None} <= set(PRESETS)
     config = build_config(ALPGMMConfig, PRESETS, curriculum_task("push"), {})
     assert (config.random_share, config.fit_rate, config.history_size) == (0.2, 200, 500)
     assert (config.min_components, config.max_components) == (2, 10)

@@ -79,7 +79,9 @@ def test_goals_pushed_out_of_the_box_are_clipped_before_keying_and_still_labelle
 
 
 def test_presets_and_validation():
-    assert set(PRESETS) == set(env_names())
+    tasks = [curriculum_task(name) for name in env_names()]  # a family takes its settings from another env
+    assert set(PRESETS) == {task.name for task in tasks if task.settings_from is None}
+    assert {task.settings_from.name for task in tasks if task.settings_from is not None} <= set(PRESETS)
     for name in env_names():
         config = build_config(GoalGANConfig, PRESETS, curriculum_task(name), {})
         assert (config.noise_level, config.fit_rate, config.p_old, config.rollouts_per_goal) == (0.1, 200, 0.2, 4)

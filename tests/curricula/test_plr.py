@@ -120,7 +120,9 @@ def test_an_episode_without_its_steps_is_one_line_naming_what_to_pass(fields, go
 
 
 def test_presets_follow_the_spec_tables():
-    assert set(PRESETS) == set(env_names())
+    tasks = [curriculum_task(name) for name in env_names()]  # a family takes its settings from another env
+    assert set(PRESETS) == {task.name for task in tasks if task.settings_from is None}
+    assert {task.settings_from.name for task in tasks if task.settings_from is not None} <= set(PRESETS)
     assert build_config(PLRConfig, PRESETS, curriculum_task("push"), {}).value_hidden == (256, 256)
     goal = build_config(PLRConfig, PRESETS, curriculum_task("goal"), {})
     assert (goal.replay_rate, goal.buffer_size, goal.beta, goal.rho) == (0.55, 100, 0.15, 0.45)
