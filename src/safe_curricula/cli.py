@@ -49,10 +49,14 @@ def _grid(args: argparse.Namespace) -> int:
     curricula = [name.strip() for name in args.curricula.split(",") if name.strip()] if args.curricula else None
     study = load_study(args.study, parse_overrides(args.overrides), seeds, curricula)
     out = Path(args.out or f"runs/{study.name}")
+    also_in = tuple(Path(d) for d in args.also_in)
+    for directory in also_in:
+        if not directory.is_dir():
+            raise UserError(f"--also-in: '{directory}' is not a directory")
     if args.status or args.restart_lost:
         from safe_curricula.experiment.grid_status import delete_lost_runs, format_status, grid_status
 
-        statuses = grid_status(list(study.runs), out)
+        statuses = grid_status(list(study.runs), out, also_in)
         if args.status:
             print(f"study {study.name}: {len(study.runs)} runs in {out}")
             print(format_status(statuses))
@@ -61,7 +65,7 @@ def _grid(args: argparse.Namespace) -> int:
             print(f"deleted {out / name}: it stopped without its checkpoint; it trains again from the start")
     print(f"study {study.name}: {len(study.runs)} runs -> {out} ({args.backend} backend)")
     state = run_grid(list(study.runs), out, backend=args.backend, workers=args.workers, max_retries=args.max_retries,
-                     address=args.address, progress=not args.quiet)
+                     address=args.address, progress=not args.quiet, also_in=also_in)
     for warning in state.warnings:
         print(f"safe-curricula: warning: {warning}", file=sys.stderr)
     failed = {name: state.errors.get(name, "") for name, status in state.status.items() if status == "failed"}
@@ -230,6 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
     grid.add_argument("--seeds", help="comma-separated seeds replacing the study's")
     grid.add_argument("--curricula", help="comma-separated curricula: run only the study's runs of these, in its order")
     grid.add_argument("--max-retries", type=int, default=2, dest="max_retries")
+    grid.add_argument("--also-in", action="append", default=[], dest="also_in", metavar="DIR",
+                      help="a directory of finished runs, read only: a run of equal settings there (under any "
+                           "name) counts as complete; repeatable")
     grid.add_argument("--quiet", action="store_true", help="no progress bar")
     grid.add_argument("--restart-lost", action="store_true", dest="restart_lost",
                       help="first delete the runs stopped without their checkpoint (their logs cannot be continued), "

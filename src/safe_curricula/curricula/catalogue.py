@@ -17,6 +17,8 @@ import enum
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from safe_curricula.config_util import split_spelling, to_plain
+
 
 class Group(enum.Enum):
     """How ``safe-curricula list`` groups the curricula (in this order)."""
@@ -245,3 +247,34 @@ def legacy_spelling(name: str) -> str:
     spelling, settings = LEGACY[name]
     extra = " ".join(f"curriculum.{key}={value}" for key, value in settings.items())
     return f"{spelling} with {extra}" if extra else spelling
+
+
+#: the particle presets of each builder: a preset of one table is its config class with the preset's
+#: settings, so two presets (or revisions) of one table with equal settings build the same teacher
+PARTICLE_FAMILIES: dict[str, Mapping[str, Preset]] = {"scg": SCG_PRESETS, "currot": CURROT_PRESETS}
+
+
+def curriculum_identity(name: str, revision: int, params: Mapping[str, Any]) -> dict[str, Any]:
+    """What a run of curriculum ``name`` at ``revision`` with ``curriculum.`` ``params`` builds, however spelled.
+
+    Runs of equal identity (and equal other settings) train the same teacher bit for bit, because
+    a teacher's random streams come from the run's seed, not from its name: a legacy name is what
+    its spelling builds, and a particle preset is its family's config with the preset's settings
+    under the user's. So ``scg`` revision 6, ``scg@3`` and ``scg_guarded_mean`` are one teacher, and
+    ``scg_exact`` and ``scg@0`` another. Anything else (the baselines, a plugin) is its own name and
+    revision: equal identities are never a guess, at worst a miss.
+    """
+    params = to_plain(dict(params))
+    if name in LEGACY:
+        spelled, settings = LEGACY[name]
+        name, former = split_spelling(spelled)
+        revision = BUILTIN[name].revision if former is None else former
+        params = {**to_plain(dict(settings)), **params}
+    declared = BUILTIN.get(name)
+    if declared is not None and revision != declared.revision:
+        declared = declared.former.get(revision)
+    family = next((family for family, table in PARTICLE_FAMILIES.items() if name in table), None)
+    if family is None or not isinstance(declared, Preset):
+        return {"curriculum": name, "revision": revision, "params": params}
+    slack = 0.0 if "frontier_slack" in params else declared.scaled_slack
+    return {"family": family, "settings": {**to_plain(dict(declared.settings)), **params}, "scaled_slack": slack}

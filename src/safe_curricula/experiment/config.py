@@ -21,7 +21,7 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from safe_curricula.config_util import build_dataclass, check, coerce, to_plain
+from safe_curricula.config_util import build_dataclass, check, coerce, split_spelling, to_plain
 from safe_curricula.errors import ConfigError, DeprecatedNameWarning
 
 
@@ -94,6 +94,25 @@ class RunConfig:
         for revision in ("curriculum_revision", "learner_revision"):
             if not fields[revision]:
                 fields.pop(revision)
+        text = json.dumps(fields, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def settings_digest(self) -> str:
+        """A hash of what the run does rather than of how it was spelled (:meth:`digest` names the run).
+
+        The curriculum enters as its :func:`~safe_curricula.curricula.catalogue.curriculum_identity`
+        and a legacy learner name as the learner it is, so a run made under a former or legacy name
+        counts for a study's run of equal settings (``grid``, ``grid --status``), while every run keeps
+        its own name and directory.
+        """
+        from safe_curricula.curricula.catalogue import curriculum_identity
+        from safe_curricula.learners import LEGACY_LEARNERS
+
+        fields = to_plain(self)
+        for key in ("label", "curriculum", "curriculum_revision", "curriculum_params"):
+            fields.pop(key)
+        fields["curriculum"] = curriculum_identity(self.curriculum, self.curriculum_revision, self.curriculum_params)
+        fields["learner"] = split_spelling(LEGACY_LEARNERS.get(self.learner, self.learner), "learner")[0]
         text = json.dumps(fields, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
 

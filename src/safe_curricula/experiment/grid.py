@@ -32,6 +32,7 @@ from tqdm import tqdm
 from safe_curricula.config_util import build_dataclass, to_plain
 from safe_curricula.errors import NumericError, RunLockedError, RunWarning, StorageError
 from safe_curricula.experiment.config import RunConfig
+from safe_curricula.experiment.equivalents import EquivalentRuns, describe
 from safe_curricula.experiment.io import atomic_write_text
 from safe_curricula.experiment.lock import FILENAME as LOCK_FILENAME
 from safe_curricula.experiment.lock import RunLock, live_holder, locked_message
@@ -102,6 +103,10 @@ class GridState:
     #: runs another driver finished while this one ran (they count as complete)
     finished_elsewhere: set[str] = field(default_factory=set)
     warnings: list[str] = field(default_factory=list)
+    #: finished runs of equal settings under other names (:mod:`.equivalents`); None: only the runs' own
+    equivalents: EquivalentRuns | None = None
+    #: per run counted through one of them, where it is (relative to ``out`` when inside it)
+    counted_as: dict[str, str] = field(default_factory=dict)
     #: per run, the last :func:`check_run` and the state of the files it was made on
     _checks: dict[str, tuple[tuple, RunCheck]] = field(default_factory=dict, repr=False)
 
@@ -113,6 +118,10 @@ class GridState:
     def _initial_status(self, name: str) -> str:
         check = self.check(name)
         if check.whole:
+            return "complete"
+        equal = self.equivalents.find(self.jobs[name]) if self.equivalents is not None else None
+        if equal is not None:
+            self.counted_as[name] = describe(equal, self.out)
             return "complete"
         holder = live_holder(self.out / name)
         if holder is not None:
@@ -180,6 +189,7 @@ class GridState:
         self.refresh_others()
         payload = {name: {"status": self.status[name], "attempts": self.attempts[name], "label": cfg.label or cfg.curriculum,
                           **({"error": self.errors[name]} if name in self.errors else {}),
+                          **({"as": self.counted_as[name]} if name in self.counted_as else {}),
                           **({"holder": self._relative(self.elsewhere[name])} if self.status[name] == "elsewhere" else {})}
                    for name, cfg in self.jobs.items()}
         atomic_write_text(self.out / "grid.json", json.dumps({**self._other_selections(), **payload}, indent=2) + "\n")
@@ -285,12 +295,17 @@ class Progress:
 
 def run_grid(
     jobs: list[RunConfig], out: Path, backend: str = "local", workers: int | None = None,
-    max_retries: int = 2, address: str | None = None, progress: bool = True,
+    max_retries: int = 2, address: str | None = None, progress: bool = True, also_in: tuple[Path, ...] = (),
 ) -> GridState:
-    """Run every job not yet complete; returns the final state (also in ``<out>/grid.json``)."""
+    """Run every job not yet complete; returns the final state (also in ``<out>/grid.json``).
+
+    A job with a finished run of equal settings under another name, in ``out`` or in a read-only
+    ``also_in`` directory, is complete (:mod:`.equivalents`): it is not trained again.
+    """
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    state = GridState(out, {cfg.run_name(): cfg for cfg in jobs})
+    equivalents = EquivalentRuns([out, *(Path(d).resolve() for d in also_in)])
+    state = GridState(out, {cfg.run_name(): cfg for cfg in jobs}, equivalents=equivalents)
     state.save()
     view = Progress(state, progress)
     runner: Callable[..., None]

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from safe_curricula.experiment.checkpoint import FILENAME as CHECKPOINT_FILENAME
 from safe_curricula.experiment.config import RunConfig
+from safe_curricula.experiment.equivalents import EquivalentRuns, describe
 from safe_curricula.experiment.grid import last_env_steps
 from safe_curricula.experiment.lock import live_holder
 from safe_curricula.experiment.run_dir import checkpoint_lost
@@ -49,6 +50,8 @@ class RunStatus:
     env_steps: int = 0
     wall_time_s: float | None = None
     detail: str = ""
+    #: the finished run of equal settings under another name that counts for this one
+    counted_as: str = ""
 
     @property
     def fraction(self) -> float:
@@ -63,11 +66,17 @@ class RunStatus:
         return word
 
 
-def run_status(cfg: RunConfig, out: Path) -> RunStatus:
+def run_status(cfg: RunConfig, out: Path, equivalents: EquivalentRuns | None = None) -> RunStatus:
+    """The run's state from its own directory; a finished run of equal settings under another name
+    (``equivalents``) makes it complete, whatever its own directory holds."""
     run_dir = Path(out) / cfg.run_name()
     check = check_run(run_dir)
     if check.whole:
         return RunStatus(cfg, "complete", cfg.total_steps, _wall_time(run_dir / "summary.json"))
+    equal = equivalents.find(cfg) if equivalents is not None else None
+    if equal is not None:
+        return RunStatus(cfg, "complete", cfg.total_steps, _wall_time(equal / "summary.json"),
+                         counted_as=describe(equal, Path(out)))
     if check.state == "damaged":
         return RunStatus(cfg, "damaged", detail=check.describe())
     if not run_dir.is_dir():
@@ -95,8 +104,10 @@ def _wall_time(summary: Path) -> float | None:
     return float(value) if isinstance(value, (int, float)) else None
 
 
-def grid_status(jobs: list[RunConfig], out: Path) -> list[RunStatus]:
-    return [run_status(cfg, out) for cfg in jobs]
+def grid_status(jobs: list[RunConfig], out: Path, also_in: list[Path] | tuple[Path, ...] = ()) -> list[RunStatus]:
+    """Every job's state; finished runs of equal settings in ``out`` or ``also_in`` count (see :mod:`.equivalents`)."""
+    equivalents = EquivalentRuns([Path(out), *map(Path, also_in)])
+    return [run_status(cfg, out, equivalents) for cfg in jobs]
 
 
 def delete_lost_runs(statuses: list[RunStatus], out: Path) -> list[str]:
@@ -121,6 +132,10 @@ def format_status(statuses: list[RunStatus]) -> str:
     counts = {state: sum(s.state == state for s in statuses) for state in STATES}
     lines.append("")
     lines.append(", ".join(f"{state}: {count}" for state, count in counts.items() if count) + f" (of {len(statuses)})")
+    counted = [s for s in statuses if s.counted_as]
+    if counted:
+        lines.append(f"  {len(counted)} of the complete runs are finished runs of equal settings under another name, "
+                     f"e.g. {counted[0].cfg.run_name()} as {counted[0].counted_as}")
     for state, (word, meaning) in STATES.items():
         if counts[state] and state != "complete":
             lines.append(f"  {word}: {meaning}")
