@@ -70,7 +70,7 @@ def test_an_explicit_frontier_slack_replaces_the_scaled_one_and_plugins_are_thei
 
 
 def test_the_committed_revision_3_evidence_runs_are_the_maze_studys_scg_runs():
-    committed = ROOT / "docs/results/scg_r3/maze_runs/maze-scg_guarded_mean-ppo_lag-s1-beef1c59/config.yaml"
+    committed = ROOT / "docs/results/maze/runs/maze-scg_guarded_mean-ppo_lag-s1-beef1c59/config.yaml"
     if not committed.exists():
         pytest.skip("the revision-3 evidence runs are not in this checkout")
     study = load_study("maze_main", seeds=[1], curricula=["scg"])
@@ -94,7 +94,7 @@ def test_status_counts_a_run_of_equal_settings_in_the_output_directory_or_an_als
     assert states["scg", 2].state == "not started" and states["default", 1].state == "not started"
     text = format_status(list(states.values()))
     assert text.splitlines()[1].split() == ["scg", "done", "2m", "-"]
-    assert "1 of the complete runs are finished runs of equal settings under another name" in text
+    assert "1 of the complete runs are finished runs of equal settings under another name or in another" in text
 
     elsewhere = tmp_path / "evidence"
     elsewhere.mkdir()

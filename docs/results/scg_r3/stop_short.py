@@ -1,9 +1,13 @@
 """Issue 25's evidence tables: SCG revision 2 against the revision-3 candidate, per seed, and how each run stopped short.
 
 Usage:
-    python docs/results/scg_r3/stop_short.py docs/results/scg_r3/maze_runs --env maze
+    python docs/results/scg_r3/stop_short.py docs/results/scg_r3/maze_runs --env maze \
+        --also docs/results/maze/runs=SCG-GuardedMean
     python docs/results/scg_r3/stop_short.py docs/results/scg_r3/goal_runs --env goal \
-        --baseline docs/results/learner/runs --baseline-label "r1 (all three)"
+        --also docs/results/goal/runs=SCG-GuardedMean --baseline docs/results/learner/runs --baseline-label "r1 (all three)"
+
+Revision 3's runs on the seeds of the main studies (maze 1-10, Goal 1-5) are those studies' SCG runs
+(``scg`` revision 6 is revision 3's teacher), so they sit in the study folders; ``--also`` brings them back.
 
 The stop-short tests are :mod:`safe_curricula.analysis.diagnose`'s (``safe-curricula diagnose`` runs
 them on any runs); this script lays them out as issue 25's tables. A method is a run's ``label`` (the
@@ -30,7 +34,8 @@ learner, from the learner ablation) to the summary, for the criterion "below DEF
 ``runs`` (a study folder holding several revisions of one method) and names them NAME:
 
     python docs/results/scg_r3/stop_short.py docs/results/maze/runs --env maze --method scg --revision 4 \
-        --as "SCG r4" --baseline docs/results/scg_r3/maze_runs --baseline-label SCG-GuardedMean
+        --as "SCG r4" --baseline docs/results/scg_r3/maze_runs --baseline docs/results/maze/runs \
+        --baseline-label SCG-GuardedMean
 """
 
 from __future__ import annotations
@@ -112,7 +117,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", type=Path)
     parser.add_argument("--env", required=True, choices=["maze", "goal"])
-    parser.add_argument("--baseline", type=Path, help="runs directory of the DEFAULT baseline")
+    parser.add_argument("--also", action="append", default=[], metavar="DIR=LABEL",
+                        help="also the runs labelled LABEL in DIR (a study folder they moved to); repeatable")
+    parser.add_argument("--baseline", type=Path, action="append", default=[],
+                        help="runs directory of the baseline; repeatable (its runs may sit in several folders)")
     parser.add_argument("--baseline-label", help="the baseline runs' label (required with --baseline)")
     parser.add_argument("--method", help="only the runs of this method (label or curriculum) in RUNS")
     parser.add_argument("--revision", type=int, help="only the runs of this curriculum revision in RUNS")
@@ -121,7 +129,12 @@ def main() -> None:
     if args.baseline and not args.baseline_label:
         parser.error("--baseline needs --baseline-label")
     found = outcomes(args.runs, args.env, args.method, args.revision, args.name)
-    baseline = outcomes(args.baseline, args.env, args.baseline_label) if args.baseline else []
+    for also in args.also:
+        directory, _, label = also.partition("=")
+        if not label:
+            parser.error(f"--also takes DIR=LABEL, got '{also}'")
+        found += outcomes(Path(directory), args.env, label)
+    baseline = [o for root in args.baseline for o in outcomes(root, args.env, args.baseline_label)]
     seeds = {o.seed for o in found}
     baseline = [o for o in baseline if o.seed in seeds]
     print("Per seed: success / target cost / CV regret / CV regret over iterations 1-100 / stopped short\n")

@@ -2,7 +2,7 @@
 
 Usage:
     python docs/results/scg_r4/teacher_time.py docs/results/maze/runs --method scg --revision 4 \
-        [--baseline docs/results/scg_r3/maze_runs --baseline-label SCG-GuardedMean]
+        [--baseline docs/results/scg_r3/maze_runs --baseline docs/results/maze/runs --baseline-label SCG-GuardedMean]
 
 Per finished run of the method (label or curriculum) at that curriculum revision: the median and
 mean time of its teacher updates, the median per stage and the median number of contexts its
@@ -52,14 +52,16 @@ def main() -> None:
     parser.add_argument("--method", help="only the runs of this method (label or curriculum)")
     parser.add_argument("--revision", type=int, help="only the runs of this curriculum revision")
     parser.add_argument("--as", dest="name", help="the name the runs go by (default: the method)")
-    parser.add_argument("--baseline", type=Path, help="runs of an earlier revision, shown by their mean alone")
+    parser.add_argument("--baseline", type=Path, action="append", default=[],
+                        help="runs of an earlier revision, shown by their mean alone; repeatable")
     parser.add_argument("--baseline-label", help="the baseline runs' label (required with --baseline)")
     args = parser.parse_args()
     if args.baseline and not args.baseline_label:
         parser.error("--baseline needs --baseline-label")
     try:
         main_runs = runs_of(args.runs, args.method, args.revision)
-        baseline = runs_of(args.baseline, args.baseline_label, None) if args.baseline else []
+        baseline = sorted((run for root in args.baseline for run in runs_of(root, args.baseline_label, None)),
+                          key=lambda run: run.seed)
     except UserError as exc:
         sys.exit(f"error: {exc}")
     name = args.name or args.method or "runs"

@@ -26,10 +26,12 @@ class EquivalentRuns:
         self._index: dict[str, list[Path]] | None = None
 
     def find(self, cfg: RunConfig) -> Path | None:
-        """A whole finished run of ``cfg``'s settings under another name, or None."""
-        own = cfg.run_name()
+        """A whole finished run of ``cfg``'s settings under another name or in another directory, or None.
+
+        Callers ask only when the run's own directory is not whole, so that one never answers.
+        """
         for path in self._indexed().get(cfg.settings_digest(), ()):
-            if path.name != own and check_run(path).whole:
+            if check_run(path).whole:
                 return path
         return None
 

@@ -134,7 +134,8 @@ def format_status(statuses: list[RunStatus]) -> str:
     lines.append(", ".join(f"{state}: {count}" for state, count in counts.items() if count) + f" (of {len(statuses)})")
     counted = [s for s in statuses if s.counted_as]
     if counted:
-        lines.append(f"  {len(counted)} of the complete runs are finished runs of equal settings under another name, "
+        lines.append(f"  {len(counted)} of the complete runs are finished runs of equal settings under another name or in "
+                     f"another directory, "
                      f"e.g. {counted[0].cfg.run_name()} as {counted[0].counted_as}")
     for state, (word, meaning) in STATES.items():
         if counts[state] and state != "complete":
