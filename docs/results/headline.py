@@ -1,12 +1,13 @@
-"""The results page's headline: one table per env and one figure, from the study folders' runs.
+"""The results page's headline: one table per env and one figure, from the main studies' runs.
 
 Usage:
-    python docs/results/headline.py [--learner-revision 1] [--figure docs/results/headline.png] \
-        [--study maze=docs/results/maze/runs ...]
+    python docs/results/headline.py [--figure docs/results/headline.png] \
+        [--study maze_main=docs/results/maze/runs ...]
 
-Per env (default: the three re-run studies, ``maze``, ``goal`` and ``goal_noconflict``, each in
-its folder) and method, over the method's finished runs of that learner revision (methods told
-apart as ``safe-curricula report`` tells them apart, ``study_numbers.by_method``):
+Per study (default: the three main studies, ``maze_main``, ``goal_main`` and
+``goal_noconflict_main``, each in its folder) and method, over the study's finished runs as
+``grid --status`` counts them, labelled as the study's runs (``safe-curricula report --study``;
+a run of equal settings made under another name counts):
 
 - solved: the seeds at zero target cost with success >= 0.95, of the seeds finished;
 - median target cost and median success (stochastic policy, the 20 target contexts, the last
@@ -32,11 +33,12 @@ import numpy as np
 from safe_curricula.analysis.aggregate import estimate, headline_checks
 from safe_curricula.analysis.load import Run
 from safe_curricula.errors import UserError
+from safe_curricula.experiment.studies import load_study
 from study_numbers import SOLVED, by_method, fmt
 
 RESULTS = Path(__file__).resolve().parent
-STUDIES = {"maze": RESULTS / "maze" / "runs", "goal": RESULTS / "goal" / "runs",
-           "goal_noconflict": RESULTS / "goal_noconflict" / "runs"}
+STUDIES = {"maze_main": RESULTS / "maze" / "runs", "goal_main": RESULTS / "goal" / "runs",
+           "goal_noconflict_main": RESULTS / "goal_noconflict" / "runs"}
 FINALS = ("final_cost", "final_success", "cv_regret")
 
 
@@ -86,23 +88,23 @@ def draw(tables: dict[str, dict[str, dict[int, Run]]], path: Path) -> None:
 def parse_studies(items: list[str]) -> dict[str, Path]:
     studies = {}
     for item in items:
-        env, sep, folder = item.partition("=")
-        if not sep or not env or not folder:
-            raise UserError(f"--study '{item}': give ENV=RUNS_DIR")
-        studies[env] = Path(folder)
+        study, sep, folder = item.partition("=")
+        if not sep or not study or not folder:
+            raise UserError(f"--study '{item}': give STUDY=RUNS_DIR")
+        studies[study] = Path(folder)
     return studies or dict(STUDIES)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--learner-revision", type=int, default=1, help="only the runs of this learner revision")
-    parser.add_argument("--study", action="append", default=[], metavar="ENV=RUNS_DIR",
-                        help="an env and its study folder (repeatable; default: the three re-run studies)")
+    parser.add_argument("--study", action="append", default=[], metavar="STUDY=RUNS_DIR",
+                        help="a study and its folder (repeatable; default: the three main studies)")
     parser.add_argument("--figure", type=Path, help="where to draw the figure (PNG); none by default")
     args = parser.parse_args()
     try:
         studies = parse_studies(args.study)
-        tables = {env: by_method(folder, None, {}, args.learner_revision) for env, folder in studies.items()}
+        tables = {load_study(study).runs[0].env: by_method(folder, None, {}, study=study)
+                  for study, folder in studies.items()}
     except UserError as exc:
         sys.exit(f"error: {exc}")
     for env, table in tables.items():

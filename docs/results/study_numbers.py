@@ -3,6 +3,7 @@
 Usage: python docs/results/study_numbers.py docs/results/goal/runs [--seeds 1,2,3] [--methods SCG,CRT]
        python docs/results/study_numbers.py docs/results/maze/runs --merge "SCG r0=SCG-Exact"
        python docs/results/study_numbers.py docs/results/maze/runs --learner-revision 1  # the re-run only
+       python docs/results/study_numbers.py docs/results/maze/runs --study maze_main  # exactly the study's runs
 
 Methods are told apart as ``safe-curricula report`` tells them apart (``analysis.methods``): by
 curriculum, preset revision ("r1") and any setting that differs, so runs of one curriculum made
@@ -39,8 +40,9 @@ import numpy as np
 
 from safe_curricula.analysis.aggregate import estimate
 from safe_curricula.analysis.load import Run, load_runs, read_sweep
-from safe_curricula.analysis.methods import assign_methods, parse_merges, select_methods
+from safe_curricula.analysis.methods import assign_methods, methods_of_configs, parse_merges, select_methods
 from safe_curricula.analysis.progress import IN_TARGET, ParticleProgress, run_progress
+from safe_curricula.analysis.study import study_runs
 from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.errors import UserError
 
@@ -54,20 +56,27 @@ def fmt(x: float) -> str:
 
 
 def by_method(root: Path, keep: list[str] | None, merge: dict[str, str],
-              learner_revision: int | None = None) -> dict[str, dict[int, Run]]:
+              learner_revision: int | None = None, study: str | None = None) -> dict[str, dict[int, Run]]:
     """Finished runs by method label, then seed: in ``keep``'s order, or else the report's.
 
     Methods are selected and merged as ``safe-curricula report --methods --merge`` does. Runs still
     training (or damaged) are left out with a note on stderr. ``learner_revision`` keeps only the
     runs of that learner revision: a study folder re-run under a new learner holds both, and the
-    labels then tell methods apart without the learner's settings.
+    labels then tell methods apart without the learner's settings. ``study`` keeps only the runs of
+    that study, labelled as the study's runs (``safe-curricula report --study``).
     """
-    loaded = load_runs(root, None, skip_bad=True)
+    chosen = study_runs(study, root) if study else None
+    loaded = load_runs(root, None, skip_bad=True,
+                       select=None if chosen is None else lambda configs: [p for p in configs if p.resolve() in chosen.configs])
     for reason in loaded.skipped:
         print(f"note: {reason}", file=sys.stderr)
     runs = [run for run in loaded.runs if run.summary and
             (learner_revision is None or int(run.config.get("learner_revision") or 0) == learner_revision)]
-    methods = select_methods(assign_methods(runs), keep, merge)
+    if chosen is None:
+        methods = select_methods(assign_methods(runs), keep, merge)
+    else:
+        methods = select_methods(methods_of_configs({run.path: chosen.configs[run.path.resolve()] for run in runs}),
+                                 keep, merge)
     table: dict[str, dict[int, Run]] = defaultdict(dict)
     for run in sorted((run for run in runs if run.path in methods), key=lambda r: (methods[r.path].order, r.seed)):
         table[methods[run.path].label][run.seed] = run
@@ -196,10 +205,11 @@ def main() -> None:
                         help="count method A's runs as B's (repeatable; applied before --methods)")
     parser.add_argument("--learner-revision", type=int, help="only the runs of this learner revision (0: PPO-Lag "
                         "revision 0, 1: OmniSafe's PPOLag)")
+    parser.add_argument("--study", help="only the runs of this study, labelled as its runs (report --study)")
     args = parser.parse_args()
     try:
         keep = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
-        table = by_method(args.runs, keep, parse_merges(args.merge), args.learner_revision)
+        table = by_method(args.runs, keep, parse_merges(args.merge), args.learner_revision, args.study)
     except UserError as exc:
         parser.error(str(exc))
     common = seeds_table(table)

@@ -93,3 +93,26 @@ def _write_snapshots(path: Path, seed: int, particles: bool) -> None:
         if particles:
             arrays["curriculum_particles"] = contexts[:20] + 1.0
         np.savez_compressed(folder / f"iteration-{iteration:04d}.npz", **arrays)
+
+
+def write_study_run(root: Path, cfg, scale: float = 1.0, particles: bool = True) -> Path:
+    """:func:`write_run` as study run ``cfg`` (a ``RunConfig``) leaves it: under its run name, with its
+    config, and a summary that ``verify`` finds whole (the logs' every-5 and eval regrets are 0 here)."""
+    from safe_curricula.experiment.config import write_config
+
+    written = write_run(root, cfg.curriculum, cfg.seed, cfg.env, scale, dict(cfg.curriculum_params), particles)
+    path = written.rename(written.parent / cfg.run_name())
+    write_config(cfg, path / "config.yaml")
+    summary = json.loads((path / "summary.json").read_text())
+    summary.update(run=path.name, cv_regret_reference=0.0, cv_regret_eval=0.0)
+    (path / "summary.json").write_text(json.dumps(summary))
+    return path
+
+
+def write_tiny_study(path: Path, curricula: list[str], seeds: list[int], env: str = "maze") -> Path:
+    """A study file whose runs have :func:`write_run`'s schedule (4 iterations of ``STEPS``)."""
+    path.write_text(yaml.safe_dump({
+        "description": "hand-written runs", "env": env, "seeds": seeds, "curricula": curricula,
+        "overrides": {"total_steps": 4 * STEPS, "steps_per_iteration": STEPS, "eval_every": 2, "num_envs": 4,
+                      "learner_params": {"steps_per_epoch": STEPS}}}))
+    return path

@@ -112,3 +112,24 @@ def test_a_bad_method_selection_is_one_line_with_exit_status_2(tmp_path, capsys,
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and fragment in err, err
     assert not (tmp_path / "out").exists()  # nothing written for a report that was not made
+
+
+def test_report_of_a_study_reads_exactly_its_finished_runs_and_says_so(tmp_path, capsys):
+    from analysis_support import write_study_run, write_tiny_study
+
+    from safe_curricula.experiment.studies import load_study
+
+    study_file = write_tiny_study(tmp_path / "tiny_main.yaml", ["scg", "default"], [1, 2])
+    for cfg in load_study(str(study_file)).runs:
+        if (cfg.curriculum, cfg.seed) != ("default", 2):  # not finished yet
+            write_study_run(tmp_path / "runs", cfg, particles=cfg.curriculum == "scg")
+    write_run(tmp_path / "runs", "uniform", 1)  # in the folder, not in the study
+    assert main(["report", str(tmp_path / "runs"), "--study", str(study_file), "--out", str(tmp_path / "out"),
+                 "--reps", "20"]) == 0
+    assert "report of 3 runs" in capsys.readouterr().out
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "3 finished runs; seeds 1, 2; the runs of study tiny_main" in report
+    assert "| SCG | 2 " in report and "| DEF | 1 " in report and "Uniform" not in report
+    other = write_tiny_study(tmp_path / "other.yaml", ["plr"], [1])
+    assert main(["report", str(tmp_path / "runs"), "--study", str(other), "--out", str(tmp_path / "o2")]) == 2
+    assert "no finished run of study 'other'" in capsys.readouterr().err

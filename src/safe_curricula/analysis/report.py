@@ -29,6 +29,7 @@ from safe_curricula.analysis.aggregate import (
 )
 from safe_curricula.analysis.load import LoadedRuns, Run, RunDataError, load_runs, read_sweep
 from safe_curricula.analysis.methods import Method, methods_of_configs, select_methods
+from safe_curricula.analysis.study import StudyRuns
 from safe_curricula.analysis.metrics import CURVES, curriculum_contexts, final_metrics, run_curves, summary_mismatches
 from safe_curricula.analysis.plots import (
     ProgressionRow,
@@ -130,14 +131,17 @@ class Report:
 
 def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int = BOOTSTRAP_REPS,
                  seeds: Sequence[int] | None = None, skip_bad: bool = False,
-                 methods: Sequence[str] | None = None, merge: Mapping[str, str] | None = None) -> Report:
+                 methods: Sequence[str] | None = None, merge: Mapping[str, str] | None = None,
+                 study: StudyRuns | None = None) -> Report:
     """Analyse every finished run under ``runs_dir`` (only ``seeds``, if given) into ``out_dir``.
 
     A seed selection keeps a comparison balanced while a grid is still running, and gives the
     paper's per-env seed sets (e.g. Safety-Push {1, 3, 4, 5, 6}). ``methods`` (labels) keeps a
     study directory that also holds probes and candidates to the methods being compared, and
     ``merge`` counts one label's runs as another's (:func:`select_methods`). A run that cannot be
-    trusted (see :func:`load_runs`) stops the report unless ``skip_bad``.
+    trusted (see :func:`load_runs`) stops the report unless ``skip_bad``. ``study``
+    (:func:`~safe_curricula.analysis.study.study_runs`) keeps only a study's runs, each labelled by
+    the study's config of it.
     """
     if seeds is not None and not seeds:
         raise UserError("the seed selection is empty")
@@ -145,7 +149,7 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
         raise UserError(f"bootstrap resamples must be >= 1, got {reps}")
     if band not in BANDS:
         raise UserError(f"unknown curve band '{band}' (known: {', '.join(BANDS)})")
-    loaded, chosen = _load_chosen(Path(runs_dir), seeds, skip_bad, methods, merge)
+    loaded, chosen = _load_chosen(Path(runs_dir), seeds, skip_bad, methods, merge, study)
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"report output '{out_dir}' exists and is not a directory")
@@ -157,7 +161,7 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
         sections = [_env_section(env, entries, out_dir, band, reps, notes.warnings) for env, entries in groups.items()]
         figures = [path for section in sections for _, path in section.figures]
         markdown = out_dir / "report.md"
-        scope = _scope_text(runs, seeds, methods, merge, notes.left_out)
+        scope = _scope_text(runs, seeds, methods, merge, notes.left_out, study)
         markdown.write_text(_markdown(sections, notes, scope))
         page = out_dir / "report.html"
         page.write_text(_html(sections, notes, Path(runs_dir), scope, band))
@@ -167,15 +171,21 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
 
 # ---------------------------------------------------------------------------------------------- data
 def _load_chosen(runs_dir: Path, seeds: Sequence[int] | None, skip_bad: bool, methods: Sequence[str] | None,
-                 merge: Mapping[str, str] | None) -> tuple[LoadedRuns, dict[Path, Method]]:
+                 merge: Mapping[str, str] | None,
+                 study: StudyRuns | None = None) -> tuple[LoadedRuns, dict[Path, Method]]:
     """The runs of the chosen methods, and their methods.
 
     The methods come from the configs alone, so the runs of the others are never read: not their
-    logs, not even the lock of one that another process is still writing.
+    logs, not even the lock of one that another process is still writing. With ``study``, only its
+    runs are candidates, and the study's configs name their methods.
     """
     chosen: dict[Path, Method] = {}
 
     def choose(configs: dict[Path, dict[str, Any]]) -> Collection[Path]:
+        if study is not None:
+            configs = {path: study.configs[path.resolve()] for path in configs if path.resolve() in study.configs}
+            if not configs:
+                raise UserError(f"no finished run of study '{study.name}' under '{runs_dir}'")
         chosen.update(select_methods(methods_of_configs(configs), methods, merge))
         return chosen.keys()
 
@@ -347,10 +357,13 @@ def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def _scope_text(runs: Sequence[Run], seeds: Sequence[int] | None, methods: Sequence[str] | None,
-                merge: Mapping[str, str] | None, left_out: Sequence[str]) -> str:
+                merge: Mapping[str, str] | None, left_out: Sequence[str], study: StudyRuns | None = None) -> str:
     """What the report covers, e.g. ``30 finished runs; seeds 1, 2, 3 (selected); runs of SCG-Gated counted as SCG``."""
     found = ", ".join(str(seed) for seed in sorted({run.seed for run in runs}))
     parts = [f"{len(runs)} finished runs", f"seeds {found}" + (" (selected)" if seeds is not None else "")]
+    if study is not None:
+        parts.append(f"the runs of study {study.name} (grid --status counts them; a run of equal settings under "
+                     "another name is labelled as the study's)")
     if left_out:
         runs_left_out = f"{len(left_out)} more run{'s' if len(left_out) > 1 else ''}"
         parts.append(f"{runs_left_out} left out (each listed at the end with its reason)")
