@@ -2,7 +2,7 @@
 
 Usage:
     python docs/results/headline.py [--figure docs/results/headline.png] \
-        [--study maze_main=docs/results/maze/runs ...]
+        [--study maze_main=docs/results/maze/runs ...] [--also-in docs/results/learner/runs ...]
 
 Per study (default: the three main studies, ``maze_main``, ``goal_main`` and
 ``goal_noconflict_main``, each in its folder) and method, over the study's finished runs as
@@ -99,11 +99,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--study", action="append", default=[], metavar="STUDY=RUNS_DIR",
                         help="a study and its folder (repeatable; default: the three main studies)")
+    parser.add_argument("--also-in", action="append", default=[], type=Path, metavar="DIR",
+                        help="a folder where some studies' runs sit (repeatable; every study looks there)")
     parser.add_argument("--figure", type=Path, help="where to draw the figure (PNG); none by default")
     args = parser.parse_args()
     try:
         studies = parse_studies(args.study)
-        tables = {load_study(study).runs[0].env: by_method(folder, None, {}, study=study)
+        tables = {load_study(study).runs[0].env: by_method(folder, None, {}, study=study, also_in=args.also_in)
                   for study, folder in studies.items()}
     except UserError as exc:
         sys.exit(f"error: {exc}")

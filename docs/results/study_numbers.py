@@ -56,17 +56,19 @@ def fmt(x: float) -> str:
 
 
 def by_method(root: Path, keep: list[str] | None, merge: dict[str, str],
-              learner_revision: int | None = None, study: str | None = None) -> dict[str, dict[int, Run]]:
+              learner_revision: int | None = None, study: str | None = None,
+              also_in: list[Path] | tuple[Path, ...] = ()) -> dict[str, dict[int, Run]]:
     """Finished runs by method label, then seed: in ``keep``'s order, or else the report's.
 
     Methods are selected and merged as ``safe-curricula report --methods --merge`` does. Runs still
     training (or damaged) are left out with a note on stderr. ``learner_revision`` keeps only the
     runs of that learner revision: a study folder re-run under a new learner holds both, and the
     labels then tell methods apart without the learner's settings. ``study`` keeps only the runs of
-    that study, labelled as the study's runs (``safe-curricula report --study``).
+    that study, labelled as the study's runs (``safe-curricula report --study``); ``also_in`` adds
+    the runs of more folders.
     """
-    chosen = study_runs(study, root) if study else None
-    loaded = load_runs(root, None, skip_bad=True,
+    chosen = study_runs(study, root, also_in) if study else None
+    loaded = load_runs(root, None, skip_bad=True, also_in=also_in,
                        select=None if chosen is None else lambda configs: [p for p in configs if p.resolve() in chosen.configs])
     for reason in loaded.skipped:
         print(f"note: {reason}", file=sys.stderr)
@@ -206,10 +208,12 @@ def main() -> None:
     parser.add_argument("--learner-revision", type=int, help="only the runs of this learner revision (0: PPO-Lag "
                         "revision 0, 1: OmniSafe's PPOLag)")
     parser.add_argument("--study", help="only the runs of this study, labelled as its runs (report --study)")
+    parser.add_argument("--also-in", action="append", default=[], type=Path, metavar="DIR",
+                        help="also the runs of this folder (repeatable)")
     args = parser.parse_args()
     try:
         keep = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
-        table = by_method(args.runs, keep, parse_merges(args.merge), args.learner_revision, args.study)
+        table = by_method(args.runs, keep, parse_merges(args.merge), args.learner_revision, args.study, args.also_in)
     except UserError as exc:
         parser.error(str(exc))
     common = seeds_table(table)

@@ -109,13 +109,15 @@ def _report(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path(args.runs_dir) / "report"
     seeds = _seed_list(args.seeds) if args.seeds else None
     methods = [label.strip() for label in args.methods.split(",") if label.strip()] if args.methods else None
+    also_in = [Path(d) for d in args.also_in]
     study = None
     if args.study:
         from safe_curricula.analysis.study import study_runs
 
-        study = study_runs(args.study, Path(args.runs_dir))
+        study = study_runs(args.study, Path(args.runs_dir), also_in)
     report = build_report(Path(args.runs_dir), out, band=args.band, reps=args.reps, seeds=seeds,
-                          skip_bad=args.skip_bad_runs, methods=methods, merge=parse_merges(args.merge), study=study)
+                          skip_bad=args.skip_bad_runs, methods=methods, merge=parse_merges(args.merge), study=study,
+                          also_in=also_in)
     for warning in report.warnings:
         print(f"safe-curricula: warning: {warning}", file=sys.stderr)
     print(f"report of {report.num_runs} runs: {report.html} (figures and {report.markdown.name} beside it)")
@@ -275,6 +277,8 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--seeds", help="comma-separated seeds to report (default: every seed found)")
     report.add_argument("--study", help="only the runs of this study (name or .yaml) that grid --status counts, "
                                         "labelled as the study's runs (a run of equal settings under another name too)")
+    report.add_argument("--also-in", action="append", default=[], dest="also_in", metavar="DIR",
+                        help="also the runs of this folder (repeatable; with --study, where some of its runs sit)")
     report.add_argument("--methods", help="comma-separated method labels to report, as the report labels them "
                                           "(default: every method found)")
     report.add_argument("--merge", action="append", default=[], metavar="A=B",

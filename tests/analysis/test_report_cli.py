@@ -130,6 +130,11 @@ def test_report_of_a_study_reads_exactly_its_finished_runs_and_says_so(tmp_path,
     report = (tmp_path / "out" / "report.md").read_text()
     assert "3 finished runs; seeds 1, 2; the runs of study tiny_main" in report
     assert "| SCG | 2 " in report and "| DEF | 1 " in report and "Uniform" not in report
+    (late,) = [cfg for cfg in load_study(str(study_file)).runs if (cfg.curriculum, cfg.seed) == ("default", 2)]
+    write_study_run(tmp_path / "elsewhere", late, particles=False)  # in another study's folder
+    assert main(["report", str(tmp_path / "runs"), "--study", str(study_file), "--also-in", str(tmp_path / "elsewhere"),
+                 "--out", str(tmp_path / "all"), "--reps", "20"]) == 0
+    assert "| DEF | 2 " in (tmp_path / "all" / "report.md").read_text()
     other = write_tiny_study(tmp_path / "other.yaml", ["plr"], [1])
     assert main(["report", str(tmp_path / "runs"), "--study", str(other), "--out", str(tmp_path / "o2")]) == 2
     assert "no finished run of study 'other'" in capsys.readouterr().err

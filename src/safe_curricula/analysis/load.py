@@ -92,14 +92,16 @@ class LoadedRuns:
 
 
 def load_runs(root: Path, seeds: Sequence[int] | None = None, skip_bad: bool = False,
-              select: Callable[[dict[Path, dict[str, Any]]], Collection[Path]] | None = None) -> LoadedRuns:
+              select: Callable[[dict[Path, dict[str, Any]]], Collection[Path]] | None = None,
+              also_in: Sequence[Path] = ()) -> LoadedRuns:
     """Every finished run below ``root`` (searched recursively, so grid layouts work too).
 
     With ``seeds``, runs of other seeds are left out silently (a selection, not a problem); a run
     whose config cannot be read is still loaded so that its problem is reported. ``select`` gets
     the readable configs of the rest and returns the run directories to keep: the others are left
     out the same way, before their lock or logs are looked at, so a report of some methods is not
-    stopped by a run of another method that is still being written.
+    stopped by a run of another method that is still being written. ``also_in`` adds the run
+    directories of more folders (a study's runs that sit in another study's folder).
 
     Raises :class:`UserError` when ``root`` is not a directory, holds no run directory, or holds
     no run that can be read; a single damaged run only adds to ``skipped``. A run that cannot be
@@ -108,7 +110,10 @@ def load_runs(root: Path, seeds: Sequence[int] | None = None, skip_bad: bool = F
     root = Path(root)
     if not root.is_dir():
         raise UserError(f"runs directory '{root}' does not exist or is not a directory")
-    candidates = find_run_dirs(root)
+    for folder in also_in:
+        if not Path(folder).is_dir():
+            raise UserError(f"runs directory '{folder}' does not exist or is not a directory")
+    candidates = sorted({*find_run_dirs(root), *(path for folder in also_in for path in find_run_dirs(Path(folder)))})
     if not candidates:
         raise UserError(f"no run directories under '{root}' (a run directory holds config.yaml and metrics.csv)")
     if seeds is not None:

@@ -132,7 +132,7 @@ class Report:
 def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int = BOOTSTRAP_REPS,
                  seeds: Sequence[int] | None = None, skip_bad: bool = False,
                  methods: Sequence[str] | None = None, merge: Mapping[str, str] | None = None,
-                 study: StudyRuns | None = None) -> Report:
+                 study: StudyRuns | None = None, also_in: Sequence[Path] = ()) -> Report:
     """Analyse every finished run under ``runs_dir`` (only ``seeds``, if given) into ``out_dir``.
 
     A seed selection keeps a comparison balanced while a grid is still running, and gives the
@@ -141,7 +141,7 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
     ``merge`` counts one label's runs as another's (:func:`select_methods`). A run that cannot be
     trusted (see :func:`load_runs`) stops the report unless ``skip_bad``. ``study``
     (:func:`~safe_curricula.analysis.study.study_runs`) keeps only a study's runs, each labelled by
-    the study's config of it.
+    the study's config of it; ``also_in`` adds the runs of more folders (where some of a study's runs sit).
     """
     if seeds is not None and not seeds:
         raise UserError("the seed selection is empty")
@@ -149,7 +149,7 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
         raise UserError(f"bootstrap resamples must be >= 1, got {reps}")
     if band not in BANDS:
         raise UserError(f"unknown curve band '{band}' (known: {', '.join(BANDS)})")
-    loaded, chosen = _load_chosen(Path(runs_dir), seeds, skip_bad, methods, merge, study)
+    loaded, chosen = _load_chosen(Path(runs_dir), seeds, skip_bad, methods, merge, study, also_in)
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"report output '{out_dir}' exists and is not a directory")
@@ -172,7 +172,7 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
 # ---------------------------------------------------------------------------------------------- data
 def _load_chosen(runs_dir: Path, seeds: Sequence[int] | None, skip_bad: bool, methods: Sequence[str] | None,
                  merge: Mapping[str, str] | None,
-                 study: StudyRuns | None = None) -> tuple[LoadedRuns, dict[Path, Method]]:
+                 study: StudyRuns | None = None, also_in: Sequence[Path] = ()) -> tuple[LoadedRuns, dict[Path, Method]]:
     """The runs of the chosen methods, and their methods.
 
     The methods come from the configs alone, so the runs of the others are never read: not their
@@ -189,7 +189,7 @@ def _load_chosen(runs_dir: Path, seeds: Sequence[int] | None, skip_bad: bool, me
         chosen.update(select_methods(methods_of_configs(configs), methods, merge))
         return chosen.keys()
 
-    return load_runs(runs_dir, seeds, skip_bad, select=choose), chosen
+    return load_runs(runs_dir, seeds, skip_bad, select=choose, also_in=also_in), chosen
 
 
 def _group_by_env(runs: Sequence[Run], methods: Mapping[Path, Method], warnings: list[str]) -> dict[str, list[MethodRuns]]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from safe_curricula.config_util import to_plain
 from safe_curricula.experiment.equivalents import EquivalentRuns
@@ -31,13 +31,14 @@ class StudyRuns:
     configs: dict[Path, dict[str, Any]]
 
 
-def study_runs(study: str, runs_dir: Path) -> StudyRuns:
-    """The runs of ``study`` finished in ``runs_dir``: each run's own directory, or one of equal settings.
+def study_runs(study: str, runs_dir: Path, also_in: Sequence[Path] = ()) -> StudyRuns:
+    """The runs of ``study`` finished in ``runs_dir``: each run's own directory, or one of equal settings
+    there or in ``also_in`` (``grid --also-in``).
 
     A run of the study that has not finished is simply absent (a report states the seeds it covers).
     """
     runs_dir = Path(runs_dir)
-    equivalents = EquivalentRuns([runs_dir])
+    equivalents = EquivalentRuns([runs_dir, *map(Path, also_in)])
     loaded = load_study(study)
     found: dict[Path, dict[str, Any]] = {}
     for cfg in loaded.runs:
