@@ -21,9 +21,9 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from study_numbers import by_method
 
 from safe_curricula.analysis.methods import parse_merges
+from safe_curricula.analysis.tables import by_method
 from safe_curricula.errors import UserError
 
 
@@ -36,8 +36,8 @@ def main() -> None:
     parser.add_argument("studies", type=Path, nargs=2, metavar="RUNS", help="the conflict study, then its control")
     parser.add_argument("--methods", default="SCG,CRT", help="the two method labels, e.g. SCG,CRT (the default)")
     parser.add_argument("--seeds", help="comma-separated seeds (default: those both methods finished in both studies)")
-    parser.add_argument("--merge", action="append", default=[], metavar="A=B", help="as in study_numbers.py")
-    parser.add_argument("--learner-revision", type=int, help="only the runs of this learner revision (as in study_numbers.py)")
+    parser.add_argument("--merge", action="append", default=[], metavar="A=B", help="as in safe-curricula tables")
+    parser.add_argument("--learner-revision", type=int, help="only the runs of this learner revision (as in safe-curricula tables)")
     args = parser.parse_args()
     labels = [m.strip() for m in args.methods.split(",") if m.strip()]
     if len(labels) != 2:

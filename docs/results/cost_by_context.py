@@ -30,9 +30,9 @@ from pathlib import Path
 import numpy as np
 
 from safe_curricula.analysis.load import Run
+from safe_curricula.analysis.tables import by_method
 from safe_curricula.envs.car.layouts import HAZARD_RADIUS, LAYOUTS, Layout
 from safe_curricula.errors import UserError
-from study_numbers import by_method
 
 CLASSES = ("in hazard", "touches hazard", "clear")
 TOLERANCE = 1e-6  # relative gap allowed between the summed shares and the logged CV regret

@@ -99,16 +99,74 @@ def _seed_list(text: str) -> list[int]:
         raise UserError(f"--seeds takes comma-separated integers, got '{text}'") from None
 
 
+def _selection_flags(parser: argparse.ArgumentParser,
+                     seeds_help: str = "comma-separated seeds to report (default: every seed found)") -> None:
+    """The run selection that report and tables share."""
+    parser.add_argument("--seeds", help=seeds_help)
+    parser.add_argument("--study", help="only the runs of this study (name or .yaml) that grid --status counts, "
+                                        "labelled as the study's runs (a run of equal settings under another name too)")
+    parser.add_argument("--also-in", action="append", default=[], dest="also_in", metavar="DIR",
+                        help="also the runs of this folder (repeatable; with --study, where some of its runs sit)")
+    parser.add_argument("--learner-revision", type=int, dest="learner_revision",
+                        help="only the runs of this learner revision (a folder re-run under a new learner holds both)")
+    parser.add_argument("--methods", help="comma-separated method labels, as the report labels them "
+                                          "(default: every method found)")
+    parser.add_argument("--merge", action="append", default=[], metavar="A=B",
+                        help="count the runs labelled A as method B, e.g. a preset that reproduces B under "
+                             "another name (repeatable; applied before --methods)")
+
+
+def _analysis_import_error(exc: ModuleNotFoundError) -> UserError:
+    return UserError(f"this command needs the analysis extra ({exc.name} is missing): "
+                     "pip install 'safe-curricula[analysis]'")
+
+
+def _tables(args: argparse.Namespace) -> int:
+    try:
+        from safe_curricula.analysis.methods import parse_merges
+        from safe_curricula.analysis.tables import by_method, study_tables
+    except ModuleNotFoundError as exc:
+        raise _analysis_import_error(exc) from None
+    notes: list[str] = []
+    table = by_method(Path(args.runs_dir), _method_list(args.methods), parse_merges(args.merge), args.learner_revision,
+                      args.study, [Path(d) for d in args.also_in], notes)
+    if not table:
+        raise UserError(f"no finished run to tabulate under '{args.runs_dir}'")
+    for note in notes:
+        print(f"safe-curricula: note: {note}", file=sys.stderr)
+    print(study_tables(table, _seed_list(args.seeds) if args.seeds else None), end="")
+    return 0
+
+
+def _headline(args: argparse.Namespace) -> int:
+    try:
+        from safe_curricula.analysis.headline import draw, headline_tables, headline_text, parse_studies
+    except ModuleNotFoundError as exc:
+        raise _analysis_import_error(exc) from None
+    notes: list[str] = []
+    tables = headline_tables(parse_studies(args.studies), [Path(d) for d in args.also_in], notes)
+    for note in notes:
+        print(f"safe-curricula: note: {note}", file=sys.stderr)
+    print(headline_text(tables), end="")
+    if args.figure:
+        draw(tables, Path(args.figure))
+    return 0
+
+
+def _method_list(text: str | None) -> list[str] | None:
+    return [label.strip() for label in text.split(",") if label.strip()] if text else None
+
+
 def _report(args: argparse.Namespace) -> int:
     try:
         from safe_curricula.analysis.methods import parse_merges
         from safe_curricula.analysis.report import build_report
     except ModuleNotFoundError as exc:
-        raise UserError(f"report needs the extra ({exc.name} is missing): pip install 'safe-curricula[analysis]'") from None
+        raise _analysis_import_error(exc) from None
 
     out = Path(args.out) if args.out else Path(args.runs_dir) / "report"
     seeds = _seed_list(args.seeds) if args.seeds else None
-    methods = [label.strip() for label in args.methods.split(",") if label.strip()] if args.methods else None
+    methods = _method_list(args.methods)
     also_in = [Path(d) for d in args.also_in]
     study = None
     if args.study:
@@ -117,7 +175,7 @@ def _report(args: argparse.Namespace) -> int:
         study = study_runs(args.study, Path(args.runs_dir), also_in)
     report = build_report(Path(args.runs_dir), out, band=args.band, reps=args.reps, seeds=seeds,
                           skip_bad=args.skip_bad_runs, methods=methods, merge=parse_merges(args.merge), study=study,
-                          also_in=also_in)
+                          also_in=also_in, learner_revision=args.learner_revision)
     for warning in report.warnings:
         print(f"safe-curricula: warning: {warning}", file=sys.stderr)
     print(f"report of {report.num_runs} runs: {report.html} (figures and {report.markdown.name} beside it)")
@@ -274,18 +332,28 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--band", choices=("minmax", "se"), default="minmax",
                         help="curve band over seeds: median with min-max (paper) or mean +- standard error")
     report.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the IQM intervals")
-    report.add_argument("--seeds", help="comma-separated seeds to report (default: every seed found)")
-    report.add_argument("--study", help="only the runs of this study (name or .yaml) that grid --status counts, "
-                                        "labelled as the study's runs (a run of equal settings under another name too)")
-    report.add_argument("--also-in", action="append", default=[], dest="also_in", metavar="DIR",
-                        help="also the runs of this folder (repeatable; with --study, where some of its runs sit)")
-    report.add_argument("--methods", help="comma-separated method labels to report, as the report labels them "
-                                          "(default: every method found)")
-    report.add_argument("--merge", action="append", default=[], metavar="A=B",
-                        help="count the runs labelled A as method B, e.g. a preset that reproduces B under "
-                             "another name (repeatable; applied before --methods)")
+    _selection_flags(report)
     _skip_bad_runs_flag(report)
     report.set_defaults(handler=_report)
+
+    tables = sub.add_parser("tables", help="every table a study README quotes, as markdown, from finished runs",
+                            description="Finished seeds per method; over the seeds every method finished: success, "
+                                        "target cost and CV regret (median, IQM with 95 %% bootstrap CIs, solved "
+                                        "seeds), per seed, CV regret over the first 20 %% of the iterations, the "
+                                        "generalisation sweep, where the particles went; wall time per method.")
+    tables.add_argument("runs_dir", metavar="RUNS_DIR", help="directory holding run directories (searched recursively)")
+    _selection_flags(tables, seeds_help="comma-separated seeds (default: those every method has finished)")
+    tables.set_defaults(handler=_tables)
+
+    headline = sub.add_parser("headline", help="the results page's headline: a table per study's env and a figure",
+                              description="Per study and method: solved seeds, median target cost and success, "
+                                          "median CV regret with its IQM and 95 %% CI, and the paper's Table-1 "
+                                          "questions on the medians; the figure puts CV regret against success.")
+    headline.add_argument("studies", nargs="+", metavar="STUDY=RUNS_DIR", help="a study and its runs directory")
+    headline.add_argument("--also-in", action="append", default=[], dest="also_in", metavar="DIR",
+                          help="a folder where some studies' runs sit (repeatable; every study looks there)")
+    headline.add_argument("--figure", help="where to draw the figure (PNG); none by default")
+    headline.set_defaults(handler=_headline)
 
     diagnose = sub.add_parser("diagnose", help="per finished run: did the curriculum stop short, GP fit health, "
                                                "retreats, teacher time",

@@ -104,7 +104,8 @@ def write_study_run(root: Path, cfg, scale: float = 1.0, particles: bool = True)
     path = written.rename(written.parent / cfg.run_name())
     write_config(cfg, path / "config.yaml")
     summary = json.loads((path / "summary.json").read_text())
-    summary.update(run=path.name, cv_regret_reference=0.0, cv_regret_eval=0.0)
+    summary.update(run=path.name, cv_regret_reference=0.0, cv_regret_eval=0.0, wall_time_s=60.0, steps_per_s=4 * STEPS / 60,
+                   time_breakdown_s={"env": 10.0, "act": 10.0, "update": 30.0, "curriculum": 5.0, "eval": 5.0})
     (path / "summary.json").write_text(json.dumps(summary))
     return path
 

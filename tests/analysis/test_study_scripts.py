@@ -7,15 +7,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import warnings
-
-from analysis_support import EXPECTED, write_run, write_study_run, write_tiny_study
+from analysis_support import EXPECTED, write_run
 
 from safe_curricula.experiment import packed, snapshots
-from safe_curricula.config_util import to_plain
 from safe_curricula.experiment.compact import compact_runs
-from safe_curricula.experiment.config import resolve_config
-from safe_curricula.experiment.studies import load_study
 
 ROOT = Path(__file__).resolve().parents[2]
 GOAL_RUNS = ROOT / "docs" / "results" / "goal" / "runs"
@@ -105,45 +100,3 @@ def test_cost_by_context_refuses_a_run_on_an_env_without_a_car_layout(tmp_path):
     result = run_script(str(tmp_path), script=COST_BY_CONTEXT)
     assert result.returncode == 1
     assert f"{source.name}: env 'maze' is not a Car layout" in result.stderr
-
-
-HEADLINE = ROOT / "docs" / "results" / "headline.py"
-
-
-def test_the_headline_table_and_figure_come_from_the_studys_runs(tmp_path):
-    study = load_study(str(write_tiny_study(tmp_path / "tiny_main.yaml", ["scg", "default"], [1, 2])))
-    scales = {("scg", 1): 1.0, ("scg", 2): 2.0, ("default", 1): 3.0, ("default", 2): 5.0}
-    for cfg in study.runs:
-        write_study_run(tmp_path / "maze", cfg, scales[cfg.curriculum, cfg.seed], particles=cfg.curriculum == "scg")
-    write_run(tmp_path / "maze", "uniform", 1)  # not the study's: left out
-    figure = tmp_path / "headline.png"
-    result = run_script("--study", f"{tmp_path / 'tiny_main.yaml'}={tmp_path / 'maze'}", "--figure", str(figure),
-                        script=HEADLINE)
-    assert result.returncode == 0, result.stderr
-    rows = table_rows(result.stdout)
-    assert set(rows) == {"SCG", "DEF"}
-    success = {label: [min(EXPECTED["success"] * s, 1.0) for s in scales]
-               for label, scales in (("SCG", (1.0, 2.0)), ("DEF", (3.0, 5.0)))}
-    for label, scales in (("SCG", (1.0, 2.0)), ("DEF", (3.0, 5.0))):
-        solved = sum(value >= 0.95 for value in success[label])  # every run is at zero target cost
-        assert rows[label][0] == f"{solved} of 2"
-        assert rows[label][3] == f"{EXPECTED['cv_regret'] * np.median(scales):.3g}"
-    # Table 1 on the medians: both at zero cost; DEF's success (1.0) is the best, SCG's (0.875) more than
-    # 0.05 below it, so DEF alone qualifies for the lowest regret
-    assert rows["SCG"][-3:] == ["yes", "no", "no"] and rows["DEF"][-3:] == ["yes", "yes", "yes"]
-    assert figure.stat().st_size > 10_000
-    bad = run_script("--study", "maze", script=HEADLINE)
-    assert bad.returncode == 1 and bad.stderr.strip() == "error: --study 'maze': give STUDY=RUNS_DIR"
-
-
-def test_a_run_of_equal_settings_under_a_legacy_name_is_labelled_as_the_studys_run(tmp_path):
-    study = load_study(str(write_tiny_study(tmp_path / "tiny_main.yaml", ["scg"], [1])))
-    (job,) = study.runs
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the legacy name's deprecation
-        legacy = resolve_config({**to_plain(job), "curriculum": "scg_guarded_mean", "curriculum_revision": 0,
-                                 "label": "SCG-GuardedMean"})
-    write_study_run(tmp_path / "maze", legacy)
-    result = run_script("--study", f"{tmp_path / 'tiny_main.yaml'}={tmp_path / 'maze'}", script=HEADLINE)
-    assert result.returncode == 0, result.stderr
-    assert set(table_rows(result.stdout)) == {"SCG"}

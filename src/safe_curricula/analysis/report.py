@@ -132,7 +132,8 @@ class Report:
 def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int = BOOTSTRAP_REPS,
                  seeds: Sequence[int] | None = None, skip_bad: bool = False,
                  methods: Sequence[str] | None = None, merge: Mapping[str, str] | None = None,
-                 study: StudyRuns | None = None, also_in: Sequence[Path] = ()) -> Report:
+                 study: StudyRuns | None = None, also_in: Sequence[Path] = (),
+                 learner_revision: int | None = None) -> Report:
     """Analyse every finished run under ``runs_dir`` (only ``seeds``, if given) into ``out_dir``.
 
     A seed selection keeps a comparison balanced while a grid is still running, and gives the
@@ -141,7 +142,9 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
     ``merge`` counts one label's runs as another's (:func:`select_methods`). A run that cannot be
     trusted (see :func:`load_runs`) stops the report unless ``skip_bad``. ``study``
     (:func:`~safe_curricula.analysis.study.study_runs`) keeps only a study's runs, each labelled by
-    the study's config of it; ``also_in`` adds the runs of more folders (where some of a study's runs sit).
+    the study's config of it; ``also_in`` adds the runs of more folders (where some of a study's runs sit);
+    ``learner_revision`` keeps only the runs of that learner revision (a folder re-run under a new
+    learner holds both).
     """
     if seeds is not None and not seeds:
         raise UserError("the seed selection is empty")
@@ -149,7 +152,7 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
         raise UserError(f"bootstrap resamples must be >= 1, got {reps}")
     if band not in BANDS:
         raise UserError(f"unknown curve band '{band}' (known: {', '.join(BANDS)})")
-    loaded, chosen = _load_chosen(Path(runs_dir), seeds, skip_bad, methods, merge, study, also_in)
+    loaded, chosen = _load_chosen(Path(runs_dir), seeds, skip_bad, methods, merge, study, also_in, learner_revision)
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"report output '{out_dir}' exists and is not a directory")
@@ -161,7 +164,7 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
         sections = [_env_section(env, entries, out_dir, band, reps, notes.warnings) for env, entries in groups.items()]
         figures = [path for section in sections for _, path in section.figures]
         markdown = out_dir / "report.md"
-        scope = _scope_text(runs, seeds, methods, merge, notes.left_out, study)
+        scope = _scope_text(runs, seeds, methods, merge, notes.left_out, study, learner_revision)
         markdown.write_text(_markdown(sections, notes, scope))
         page = out_dir / "report.html"
         page.write_text(_html(sections, notes, Path(runs_dir), scope, band))
@@ -172,7 +175,8 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
 # ---------------------------------------------------------------------------------------------- data
 def _load_chosen(runs_dir: Path, seeds: Sequence[int] | None, skip_bad: bool, methods: Sequence[str] | None,
                  merge: Mapping[str, str] | None,
-                 study: StudyRuns | None = None, also_in: Sequence[Path] = ()) -> tuple[LoadedRuns, dict[Path, Method]]:
+                 study: StudyRuns | None = None, also_in: Sequence[Path] = (),
+                 learner_revision: int | None = None) -> tuple[LoadedRuns, dict[Path, Method]]:
     """The runs of the chosen methods, and their methods.
 
     The methods come from the configs alone, so the runs of the others are never read: not their
@@ -182,6 +186,9 @@ def _load_chosen(runs_dir: Path, seeds: Sequence[int] | None, skip_bad: bool, me
     chosen: dict[Path, Method] = {}
 
     def choose(configs: dict[Path, dict[str, Any]]) -> Collection[Path]:
+        if learner_revision is not None:
+            configs = {path: config for path, config in configs.items()
+                       if int(config.get("learner_revision") or 0) == learner_revision}
         if study is not None:
             configs = {path: study.configs[path.resolve()] for path in configs if path.resolve() in study.configs}
             if not configs:
@@ -357,10 +364,13 @@ def _markdown_table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def _scope_text(runs: Sequence[Run], seeds: Sequence[int] | None, methods: Sequence[str] | None,
-                merge: Mapping[str, str] | None, left_out: Sequence[str], study: StudyRuns | None = None) -> str:
+                merge: Mapping[str, str] | None, left_out: Sequence[str], study: StudyRuns | None = None,
+                learner_revision: int | None = None) -> str:
     """What the report covers, e.g. ``30 finished runs; seeds 1, 2, 3 (selected); runs of SCG-Gated counted as SCG``."""
     found = ", ".join(str(seed) for seed in sorted({run.seed for run in runs}))
     parts = [f"{len(runs)} finished runs", f"seeds {found}" + (" (selected)" if seeds is not None else "")]
+    if learner_revision is not None:
+        parts.append(f"learner revision {learner_revision} (selected)")
     if study is not None:
         parts.append(f"the runs of study {study.name} (grid --status counts them; a run of equal settings under "
                      "another name is labelled as the study's)")

@@ -1,9 +1,8 @@
-"""Every table a study README quotes, recomputed from one study's committed runs, as markdown.
+"""``safe-curricula tables``: every table a study README quotes, recomputed from a study's runs, as markdown.
 
-Usage: python docs/results/study_numbers.py docs/results/goal/runs [--seeds 1,2,3] [--methods SCG,CRT]
-       python docs/results/study_numbers.py docs/results/maze/runs --merge "SCG r0=SCG-Exact"
-       python docs/results/study_numbers.py docs/results/maze/runs --learner-revision 1  # the re-run only
-       python docs/results/study_numbers.py docs/results/maze/runs --study maze_main  # exactly the study's runs
+    safe-curricula tables docs/results/maze/runs --study maze_main      # exactly the study's runs
+    safe-curricula tables docs/results/goal/runs --learner-revision 0 --seeds 1,2,3 --methods SCG,CRT
+    safe-curricula tables docs/results/maze/runs --merge "SCG r0=SCG-Exact"
 
 Methods are told apart as ``safe-curricula report`` tells them apart (``analysis.methods``): by
 curriculum, preset revision ("r1") and any setting that differs, so runs of one curriculum made
@@ -31,16 +30,15 @@ method with other seeds too is not shown with more seeds than the others. Per me
 
 from __future__ import annotations
 
-import argparse
-import sys
 from collections import defaultdict
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
 from safe_curricula.analysis.aggregate import estimate
 from safe_curricula.analysis.load import Run, load_runs, read_sweep
-from safe_curricula.analysis.methods import assign_methods, methods_of_configs, parse_merges, select_methods
+from safe_curricula.analysis.methods import assign_methods, methods_of_configs, select_methods
 from safe_curricula.analysis.progress import IN_TARGET, ParticleProgress, run_progress
 from safe_curricula.analysis.study import study_runs
 from safe_curricula.envs.registry import curriculum_task
@@ -55,23 +53,23 @@ def fmt(x: float) -> str:
     return f"{x:.3g}"
 
 
-def by_method(root: Path, keep: list[str] | None, merge: dict[str, str],
+def by_method(root: Path, keep: list[str] | None = None, merge: dict[str, str] | None = None,
               learner_revision: int | None = None, study: str | None = None,
-              also_in: list[Path] | tuple[Path, ...] = ()) -> dict[str, dict[int, Run]]:
+              also_in: Sequence[Path] = (), notes: list[str] | None = None) -> dict[str, dict[int, Run]]:
     """Finished runs by method label, then seed: in ``keep``'s order, or else the report's.
 
     Methods are selected and merged as ``safe-curricula report --methods --merge`` does. Runs still
-    training (or damaged) are left out with a note on stderr. ``learner_revision`` keeps only the
-    runs of that learner revision: a study folder re-run under a new learner holds both, and the
-    labels then tell methods apart without the learner's settings. ``study`` keeps only the runs of
-    that study, labelled as the study's runs (``safe-curricula report --study``); ``also_in`` adds
-    the runs of more folders.
+    training (or damaged) are left out, each with a line in ``notes``. ``learner_revision`` keeps
+    only the runs of that learner revision: a study folder re-run under a new learner holds both,
+    and the labels then tell methods apart without the learner's settings. ``study`` keeps only the
+    runs of that study, labelled as the study's runs (``safe-curricula report --study``);
+    ``also_in`` adds the runs of more folders.
     """
     chosen = study_runs(study, root, also_in) if study else None
     loaded = load_runs(root, None, skip_bad=True, also_in=also_in,
                        select=None if chosen is None else lambda configs: [p for p in configs if p.resolve() in chosen.configs])
-    for reason in loaded.skipped:
-        print(f"note: {reason}", file=sys.stderr)
+    if notes is not None:
+        notes.extend(loaded.skipped)
     runs = [run for run in loaded.runs if run.summary and
             (learner_revision is None or int(run.config.get("learner_revision") or 0) == learner_revision)]
     if chosen is None:
@@ -85,65 +83,93 @@ def by_method(root: Path, keep: list[str] | None, merge: dict[str, str],
     return {label: table[label] for label in keep} if keep else dict(table)
 
 
+def common_seeds(table: dict[str, dict[int, Run]]) -> list[int]:
+    """The seeds every method of ``table`` has finished."""
+    return sorted(set.intersection(*(set(runs) for runs in table.values()))) if table else []
+
+
+def study_tables(table: dict[str, dict[int, Run]], seeds: list[int] | None = None) -> str:
+    """Every table, as markdown: the finished seeds, then (over ``seeds``, default the common ones)
+    the summary, per-seed, early-regret, generalisation and particle tables, then the wall times."""
+    lines = seeds_table(table)
+    seeds = common_seeds(table) if seeds is None else seeds
+    absent = [(method, seed) for method, runs in table.items() for seed in seeds if seed not in runs]
+    if absent:
+        raise UserError(f"method '{absent[0][0]}' has not finished seed {absent[0][1]}")
+    if seeds:
+        for part in (summary_table, per_seed_table, early_table, generalisation_table, particle_table):
+            lines += part(table, seeds)
+    lines += time_table(table)
+    return "\n".join(lines) + "\n"
+
+
 def early_regret(run: Run) -> float:
     iterations = len(run.metrics)
     return float(run.metrics["cv_regret"].iloc[max(1, round(EARLY_SHARE * iterations)) - 1])
 
 
-def seeds_table(table: dict[str, dict[int, Run]]) -> list[int]:
-    print("| method | finished seeds |\n|---|---|")
+def seeds_table(table: dict[str, dict[int, Run]]) -> list[str]:
+    lines: list[str] = []
+    lines.append("| method | finished seeds |\n|---|---|")
     for label, runs in table.items():
-        print(f"| {label} | {len(runs)}: {', '.join(map(str, sorted(runs)))} |")
-    common = sorted(set.intersection(*(set(runs) for runs in table.values())))
-    print(f"\nseeds every method has finished: {common or 'none'}\n")
-    return common
+        lines.append(f"| {label} | {len(runs)}: {', '.join(map(str, sorted(runs)))} |")
+    lines.append(f"\nseeds every method has finished: {common_seeds(table) or 'none'}\n")
+    return lines
 
 
-def summary_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> None:
-    print(f"over seeds {seeds}:\n")
-    print("| method | success: median [min, max] | success: IQM [95% CI] | target cost: median [min, max] "
+def summary_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> list[str]:
+    lines: list[str] = []
+    lines.append(f"over seeds {seeds}:\n")
+    lines.append("| method | success: median [min, max] | success: IQM [95% CI] | target cost: median [min, max] "
           "| CV regret: median [min, max] | CV regret: IQM [95% CI] | seeds at zero cost and success ≥ 0.95 |")
-    print("|---|---|---|---|---|---|---|")
+    lines.append("|---|---|---|---|---|---|---|")
     for label, runs in table.items():
         chosen = [runs[s].summary for s in seeds]
         success, cost, regret = (estimate([r[key] for r in chosen]) for key in ("final_success", "final_cost", "cv_regret"))
         solved = [s for s, r in zip(seeds, chosen) if r["final_cost"] == 0 and r["final_success"] >= SOLVED]
         which = f" (seed{'s' if len(solved) > 1 else ''} {', '.join(map(str, solved))})" if solved else ""
-        print(f"| {label} | {fmt(success.median)} [{fmt(success.low)}, {fmt(success.high)}] "
+        lines.append(f"| {label} | {fmt(success.median)} [{fmt(success.low)}, {fmt(success.high)}] "
               f"| {fmt(success.iqm)} [{fmt(success.ci_low)}, {fmt(success.ci_high)}] "
               f"| {fmt(cost.median)} [{fmt(cost.low)}, {fmt(cost.high)}] "
               f"| {fmt(regret.median)} [{fmt(regret.low)}, {fmt(regret.high)}] "
               f"| {fmt(regret.iqm)} [{fmt(regret.ci_low)}, {fmt(regret.ci_high)}] | {len(solved)} of {len(seeds)}{which} |")
+    return lines
 
 
-def per_seed_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> None:
-    print("\nper seed: success / target cost / CV regret\n")
-    print("| method | " + " | ".join(f"seed {s}" for s in seeds) + " |")
-    print("|---|" + "---|" * len(seeds))
+def per_seed_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> list[str]:
+    lines: list[str] = []
+    lines.append("\nper seed: success / target cost / CV regret\n")
+    lines.append("| method | " + " | ".join(f"seed {s}" for s in seeds) + " |")
+    lines.append("|---|" + "---|" * len(seeds))
     for label, runs in table.items():
         cells = [f"{runs[s].summary['final_success']:.2f} / {runs[s].summary['final_cost']:.2f} / "
                  f"{runs[s].summary['cv_regret']:.0f}" for s in seeds]
-        print(f"| {label} | " + " | ".join(cells) + " |")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines
 
 
-def early_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> None:
-    print(f"\nCV regret over the first {EARLY_SHARE:.0%} of the iterations: median [min, max]; per seed\n")
+def early_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> list[str]:
+    lines: list[str] = []
+    lines.append(f"\nCV regret over the first {EARLY_SHARE:.0%} of the iterations: median [min, max]; per seed\n")
     for label, runs in table.items():
         values = [early_regret(runs[s]) for s in seeds]
-        print(f"- {label}: {fmt(np.median(values))} [{fmt(min(values))}, {fmt(max(values))}]; "
+        lines.append(f"- {label}: {fmt(np.median(values))} [{fmt(min(values))}, {fmt(max(values))}]; "
               + " / ".join(f"{v:.0f}" for v in values))
+    return lines
 
 
-def generalisation_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> None:
-    print("\ngeneralisation sweep: mean over points of the per-point seed median; per seed\n")
+def generalisation_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> list[str]:
+    lines: list[str] = []
+    lines.append("\ngeneralisation sweep: mean over points of the per-point seed median; per seed\n")
     for label, runs in table.items():
         sweeps = [read_sweep(runs[s].path) for s in seeds]
         if any(sweep is None for sweep in sweeps):
-            print(f"- {label}: (a run has no sweep.csv; `safe-curricula sweep` writes it)")
+            lines.append(f"- {label}: (a run has no sweep.csv; `safe-curricula sweep` writes it)")
             continue
         grids = np.array([sweep["success"].to_numpy(dtype=float) for sweep in sweeps])
-        print(f"- {label}: {np.median(grids, axis=0).mean():.2f}; per seed "
+        lines.append(f"- {label}: {np.median(grids, axis=0).mean():.2f}; per seed "
               + " / ".join(f"{grid.mean():.2f}" for grid in grids))
+    return lines
 
 
 def settled_iteration(progress: ParticleProgress) -> int | None:
@@ -154,9 +180,10 @@ def settled_iteration(progress: ParticleProgress) -> int | None:
     return int(progress.iterations[outside[-1] + 1]) if outside[-1] + 1 < len(progress.iterations) else None
 
 
-def particle_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> None:
+def particle_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> list[str]:
     """Where the particles went: a curriculum that never gets half its particles into the target box
     trains the learner elsewhere, whatever its final evaluation says."""
+    lines: list[str] = []
     rows = []
     for label, runs in table.items():
         cells = []
@@ -170,19 +197,21 @@ def particle_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> None:
         else:
             rows.append(f"| {label} | " + " | ".join(cells) + " |")
     if rows:
-        print(f"\nparticles per seed: iteration from which on >= {IN_TARGET:.0%} stayed in the target box / "
+        lines.append(f"\nparticles per seed: iteration from which on >= {IN_TARGET:.0%} stayed in the target box / "
               "largest share in it / share at the end / froze (40 % window)\n")
-        print("| method | " + " | ".join(f"seed {s}" for s in seeds) + " |")
-        print("|---|" + "---|" * len(seeds))
-        print("\n".join(rows))
+        lines.append("| method | " + " | ".join(f"seed {s}" for s in seeds) + " |")
+        lines.append("|---|" + "---|" * len(seeds))
+        lines.append("\n".join(rows))
+    return lines
 
 
-def time_table(table: dict[str, dict[int, Run]]) -> None:
+def time_table(table: dict[str, dict[int, Run]]) -> list[str]:
     """Wall time and throughput of every finished run (all seeds: timing is not a comparison)."""
-    print("\nwall time and training throughput, every finished run (this machine; runs shared its 2 cores)\n")
-    print("| method | runs | wall time, min: median [min, max] | env steps/s: median | "
+    lines: list[str] = []
+    lines.append("\nwall time and training throughput, every finished run (this machine; runs shared its 2 cores)\n")
+    lines.append("| method | runs | wall time, min: median [min, max] | env steps/s: median | "
           + " | ".join(f"{p} share" for p in PHASES) + " |")
-    print("|---|---|---|---|" + "---|" * len(PHASES))
+    lines.append("|---|---|---|---|" + "---|" * len(PHASES))
     minutes_all = []
     for label, runs in table.items():
         summaries = [run.summary for run in runs.values()]
@@ -191,44 +220,11 @@ def time_table(table: dict[str, dict[int, Run]]) -> None:
         shares = np.array([[s["time_breakdown_s"].get(p, 0.0) for p in PHASES] for s in summaries])
         shares = shares / shares.sum(axis=1, keepdims=True)
         rate = np.median([s["steps_per_s"] for s in summaries])
-        print(f"| {label} | {len(summaries)} | {np.median(minutes):.1f} [{minutes.min():.1f}, {minutes.max():.1f}] "
+        lines.append(f"| {label} | {len(summaries)} | {np.median(minutes):.1f} [{minutes.min():.1f}, {minutes.max():.1f}] "
               f"| {rate:.0f} | " + " | ".join(f"{share:.0%}" for share in np.median(shares, axis=0)) + " |")
     minutes_all = np.array(minutes_all)
-    print(f"\n{minutes_all.size} runs: median {np.median(minutes_all):.1f} min, range "
+    lines.append(f"\n{minutes_all.size} runs: median {np.median(minutes_all):.1f} min, range "
           f"[{minutes_all.min():.1f}, {minutes_all.max():.1f}], sum {minutes_all.sum() / 60:.1f} h of one core")
+    return lines
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", type=Path, help="a study's runs directory")
-    parser.add_argument("--seeds", help="comma-separated seeds (default: those every method has finished)")
-    parser.add_argument("--methods", help="comma-separated method labels (default: every method found)")
-    parser.add_argument("--merge", action="append", default=[], metavar="A=B",
-                        help="count method A's runs as B's (repeatable; applied before --methods)")
-    parser.add_argument("--learner-revision", type=int, help="only the runs of this learner revision (0: PPO-Lag "
-                        "revision 0, 1: OmniSafe's PPOLag)")
-    parser.add_argument("--study", help="only the runs of this study, labelled as its runs (report --study)")
-    parser.add_argument("--also-in", action="append", default=[], type=Path, metavar="DIR",
-                        help="also the runs of this folder (repeatable)")
-    args = parser.parse_args()
-    try:
-        keep = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
-        table = by_method(args.runs, keep, parse_merges(args.merge), args.learner_revision, args.study, args.also_in)
-    except UserError as exc:
-        parser.error(str(exc))
-    common = seeds_table(table)
-    seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else common
-    absent = [(m, s) for m, runs in table.items() for s in seeds if s not in runs]
-    if absent:
-        parser.error(f"method '{absent[0][0]}' has not finished seed {absent[0][1]}")
-    if seeds:
-        summary_table(table, seeds)
-        per_seed_table(table, seeds)
-        early_table(table, seeds)
-        generalisation_table(table, seeds)
-        particle_table(table, seeds)
-    time_table(table)
-
-
-if __name__ == "__main__":
-    main()

@@ -1,11 +1,9 @@
-"""The results page's headline: one table per env and one figure, from the main studies' runs.
+"""``safe-curricula headline``: the results page's headline, one table per env and one figure, from studies' runs.
 
-Usage:
-    python docs/results/headline.py [--figure docs/results/headline.png] \
-        [--study maze_main=docs/results/maze/runs ...] [--also-in docs/results/learner/runs ...]
+    safe-curricula headline maze_main=docs/results/maze/runs goal_main=docs/results/goal/runs \
+        --also-in docs/results/learner/runs --figure docs/results/headline.png
 
-Per study (default: the three main studies, ``maze_main``, ``goal_main`` and
-``goal_noconflict_main``, each in its folder) and method, over the study's finished runs as
+Per study (each ``STUDY=RUNS_DIR``) and method, over the study's finished runs as
 ``grid --status`` counts them, labelled as the study's runs (``safe-curricula report --study``;
 a run of equal settings made under another name counts):
 
@@ -24,21 +22,17 @@ printed and a test can regenerate them.
 
 from __future__ import annotations
 
-import argparse
-import sys
 from pathlib import Path
+from typing import Mapping, Sequence
 
 import numpy as np
 
 from safe_curricula.analysis.aggregate import estimate, headline_checks
 from safe_curricula.analysis.load import Run
+from safe_curricula.analysis.tables import SOLVED, by_method, fmt
 from safe_curricula.errors import UserError
 from safe_curricula.experiment.studies import load_study
-from study_numbers import SOLVED, by_method, fmt
 
-RESULTS = Path(__file__).resolve().parent
-STUDIES = {"maze_main": RESULTS / "maze" / "runs", "goal_main": RESULTS / "goal" / "runs",
-           "goal_noconflict_main": RESULTS / "goal_noconflict" / "runs"}
 FINALS = ("final_cost", "final_success", "cv_regret")
 
 
@@ -85,35 +79,26 @@ def draw(tables: dict[str, dict[str, dict[int, Run]]], path: Path) -> None:
     plt.close(figure)
 
 
-def parse_studies(items: list[str]) -> dict[str, Path]:
+def parse_studies(items: Sequence[str]) -> dict[str, Path]:
+    """``["maze_main=docs/results/maze/runs", ...]`` as ``{study: runs directory}``."""
     studies = {}
     for item in items:
         study, sep, folder = item.partition("=")
         if not sep or not study or not folder:
-            raise UserError(f"--study '{item}': give STUDY=RUNS_DIR")
+            raise UserError(f"headline: '{item}': give STUDY=RUNS_DIR")
         studies[study] = Path(folder)
-    return studies or dict(STUDIES)
+    if not studies:
+        raise UserError("headline: name at least one STUDY=RUNS_DIR")
+    return studies
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--study", action="append", default=[], metavar="STUDY=RUNS_DIR",
-                        help="a study and its folder (repeatable; default: the three main studies)")
-    parser.add_argument("--also-in", action="append", default=[], type=Path, metavar="DIR",
-                        help="a folder where some studies' runs sit (repeatable; every study looks there)")
-    parser.add_argument("--figure", type=Path, help="where to draw the figure (PNG); none by default")
-    args = parser.parse_args()
-    try:
-        studies = parse_studies(args.study)
-        tables = {load_study(study).runs[0].env: by_method(folder, None, {}, study=study, also_in=args.also_in)
-                  for study, folder in studies.items()}
-    except UserError as exc:
-        sys.exit(f"error: {exc}")
-    for env, table in tables.items():
-        print(env_table(env, table) + "\n")
-    if args.figure:
-        draw(tables, args.figure)
+def headline_tables(studies: Mapping[str, Path], also_in: Sequence[Path] = (),
+                    notes: list[str] | None = None) -> dict[str, dict[str, dict[int, Run]]]:
+    """Per env of each study, its finished runs by method label, then seed (:func:`~.tables.by_method`)."""
+    return {load_study(study).runs[0].env: by_method(folder, study=study, also_in=also_in, notes=notes)
+            for study, folder in studies.items()}
 
 
-if __name__ == "__main__":
-    main()
+def headline_text(tables: Mapping[str, dict[str, dict[int, Run]]]) -> str:
+    """Every env's table, as the results page quotes them."""
+    return "".join(env_table(env, table) + "\n\n" for env, table in tables.items())
