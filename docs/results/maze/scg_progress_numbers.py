@@ -47,7 +47,8 @@ MERGE = {"SCG r0": "SCG-Exact", "NSCRT r0": "NSCRT-Exact"}
 def load(seeds: list[int]) -> dict[str, dict[int, dict]]:
     target = curriculum_task("maze").target
     loaded = load_runs(RUNS, seeds, skip_bad=True)
-    runs = [run for run in loaded.runs if run.summary]
+    # the freeze study ran with learner revision 0; the folder also holds the re-run's revision-1 runs
+    runs = [run for run in loaded.runs if run.summary and not run.config.get("learner_revision")]
     methods = select_methods(assign_methods(runs), merge=MERGE)
     table: dict[str, dict[int, dict]] = {}
     for run in runs:
