@@ -153,6 +153,35 @@ def _headline(args: argparse.Namespace) -> int:
     return 0
 
 
+def _regret_by_goal(args: argparse.Namespace) -> int:
+    try:
+        from safe_curricula.analysis.conflict import regret_by_goal
+        from safe_curricula.analysis.methods import parse_merges
+        from safe_curricula.analysis.tables import by_method
+    except ModuleNotFoundError as exc:
+        raise _analysis_import_error(exc) from None
+    table = by_method(Path(args.runs_dir), _method_list(args.methods), parse_merges(args.merge), args.learner_revision,
+                      args.study, [Path(d) for d in args.also_in])
+    print(regret_by_goal(table, _seed_list(args.seeds) if args.seeds else None), end="")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    try:
+        from safe_curricula.analysis.conflict import conflict_comparison, study_name
+        from safe_curricula.analysis.methods import parse_merges
+        from safe_curricula.analysis.tables import by_method
+    except ModuleNotFoundError as exc:
+        raise _analysis_import_error(exc) from None
+    labels = _method_list(args.methods) or []
+    if len(labels) != 2:
+        raise UserError(f"--methods: give exactly two labels, got {len(labels)}")
+    studies = [(study_name(Path(root)), by_method(Path(root), labels, parse_merges(args.merge), args.learner_revision))
+               for root in args.studies]
+    print(conflict_comparison(studies, labels, _seed_list(args.seeds) if args.seeds else None), end="")
+    return 0
+
+
 def _method_list(text: str | None) -> list[str] | None:
     return [label.strip() for label in text.split(",") if label.strip()] if text else None
 
@@ -354,6 +383,27 @@ def build_parser() -> argparse.ArgumentParser:
                           help="a folder where some studies' runs sit (repeatable; every study looks there)")
     headline.add_argument("--figure", help="where to draw the figure (PNG); none by default")
     headline.set_defaults(handler=_headline)
+
+    by_goal = sub.add_parser("regret-by-goal", help="a Car study's CV regret split by where the training goals lie",
+                             description="Per method, medians over seeds: the CV regret, and for training goals in a "
+                                         "hazard, touching one, or clear of them, their share of the episodes and "
+                                         "of the CV regret; last, the CV regret from goals in the target box.")
+    by_goal.add_argument("runs_dir", metavar="RUNS_DIR", help="directory holding run directories (searched recursively)")
+    _selection_flags(by_goal, seeds_help="comma-separated seeds (default: every finished seed)")
+    by_goal.set_defaults(handler=_regret_by_goal)
+
+    compare = sub.add_parser("compare", help="two methods paired by seed on a study and on its control",
+                             description="Per study: each method's CV regret, success and target cost (median "
+                                         "[min, max]) and the paired regret difference, over the seeds both methods "
+                                         "finished in both studies.")
+    compare.add_argument("studies", nargs=2, metavar="RUNS_DIR", help="the conflict study's runs, then its control's")
+    compare.add_argument("--methods", default="SCG,CRT", help="the two method labels (default: SCG,CRT)")
+    compare.add_argument("--seeds", help="comma-separated seeds (default: those both methods finished in both)")
+    compare.add_argument("--merge", action="append", default=[], metavar="A=B",
+                         help="count the runs labelled A as method B (repeatable)")
+    compare.add_argument("--learner-revision", type=int, dest="learner_revision",
+                         help="only the runs of this learner revision")
+    compare.set_defaults(handler=_compare)
 
     diagnose = sub.add_parser("diagnose", help="per finished run: did the curriculum stop short, GP fit health, "
                                                "retreats, teacher time",

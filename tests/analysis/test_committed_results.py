@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 import yaml
 
+from safe_curricula.cli import main
+
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -38,15 +40,14 @@ class Study:
         return ROOT / "docs" / "results" / self.name
 
 
-#: Maze: SCG is ``scg`` revision 2, whose runs were made under the name ``scg_gated``; SCG-Exact is
-#: ``scg`` before revision 1 and ``scg_exact``. Goal: SCG and NaiveSafeCURROT ran at their current
-#: revisions (2 and 1) under their own names.
+#: Maze (``report --study maze_main``, learner revision 1): SCG is ``scg`` revision 6, whose runs are
+#: revision 3's, made under the name ``scg_guarded_mean``; NaiveSafeCURROT is revision 4. Goal (learner
+#: revision 0): SCG and NaiveSafeCURROT ran at their revisions of then (2 and 1) under their own names.
 MAZE = Study("maze", {
-    "SCG": [("scg_gated", 0)], "CRT": [("currot", 0)], "NSCRT": [("naive_safe_currot", 1)],
+    "SCG": [("scg_guarded_mean", 0)], "CRT": [("currot", 0)], "NSCRT": [("naive_safe_currot", 4)],
     "CRT4C": [("currot4cost", 0)], "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)],
     "SPDL": [("spdl", 0)], "GoalGAN": [("goal_gan", 0)], "Uniform": [("uniform", 0)],
-    "SCG-Exact": [("scg", 0), ("scg_exact", 0)], "SCG-Reference": [("scg_reference", 0)],
-}, budget=2_000_000)
+}, budget=2_000_000, learner_revision=1)
 GOAL = Study("goal", {
     "SCG": [("scg", 2)], "CRT": [("currot", 0)], "NSCRT": [("naive_safe_currot", 1)], "CRT4C": [("currot4cost", 0)],
     "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)], "SPDL": [("spdl", 0)],
@@ -143,3 +144,28 @@ def test_the_page_embeds_every_committed_figure(study):
     assert all(f.stat().st_size > 10_000 for f in figures)
     page = (study.path / "report" / "report.html").read_text()
     assert len(re.findall(r"data:image/png;base64,", page)) == len(figures)
+
+
+#: the results page's headline command, as the page gives it; the page must quote what it prints
+HEADLINE = ["headline", "maze_main=docs/results/maze/runs", "goal_main=docs/results/goal/runs",
+            "goal_noconflict_main=docs/results/goal_noconflict/runs",
+            "--also-in", "docs/results/learner/runs", "--also-in", "docs/results/scg_r3/goal_nscrt_runs"]
+
+
+def test_the_results_page_quotes_the_headline_tables_as_they_regenerate(capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(HEADLINE) == 0
+    tables = capsys.readouterr().out.strip().split("\n\n")
+    page = (ROOT / "docs" / "results" / "README.md").read_text()
+    assert len(tables) == 6  # a title and a table per env
+    for block in tables:
+        assert block in page, block.splitlines()[0]
+    assert (ROOT / "docs" / "results" / "headline.png").stat().st_size > 10_000
+
+
+def test_the_maze_report_regenerates_identically_from_the_committed_runs(tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(["report", "docs/results/maze/runs", "--study", "maze_main", "--out", str(tmp_path / "report")]) == 0
+    committed = (MAZE.path / "report" / "report.md").read_text()
+    assert (tmp_path / "report" / "report.md").read_text() == committed
+    assert (tmp_path / "report" / "final_metrics.csv").read_text() == (MAZE.path / "report" / "final_metrics.csv").read_text()

@@ -88,10 +88,11 @@ def test_particle_progress_and_the_maze_probe_read_both_layouts(tmp_path):
     assert shares(legacy, 150) == shares(compact, 150)
 
 
-def test_cost_by_context_reads_both_layouts(tmp_path):
+def test_regret_by_goal_reads_both_layouts(tmp_path):
     for curriculum in ("default", "currot"):
         both_layouts(next((RESULTS / "goal" / "runs").glob(f"goal-{curriculum}-ppo_lag-s1-*")), tmp_path)
-    outputs = [subprocess.run([sys.executable, str(RESULTS / "cost_by_context.py"), str(tmp_path / layout)],
+    code = "import sys; from safe_curricula.cli import main; sys.exit(main(sys.argv[1:]))"
+    outputs = [subprocess.run([sys.executable, "-c", code, "regret-by-goal", str(tmp_path / layout)],
                               capture_output=True, text=True, cwd=ROOT, timeout=600) for layout in ("legacy", "compact")]
     assert [o.returncode for o in outputs] == [0, 0], outputs[1].stderr[-2000:]
     assert outputs[0].stdout == outputs[1].stdout and "| DEF | 1 |" in outputs[0].stdout

@@ -1,4 +1,4 @@
-"""The study scripts under docs/results run on the committed runs and agree with their summaries."""
+"""`safe-curricula compare` and `regret-by-goal` on the committed runs agree with their summaries."""
 
 import json
 import shutil
@@ -7,20 +7,18 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from analysis_support import EXPECTED, write_run
 
 from safe_curricula.experiment import packed, snapshots
 from safe_curricula.experiment.compact import compact_runs
 
 ROOT = Path(__file__).resolve().parents[2]
 GOAL_RUNS = ROOT / "docs" / "results" / "goal" / "runs"
-COMPARISON = ROOT / "docs" / "results" / "conflict_comparison.py"
-COST_BY_CONTEXT = ROOT / "docs" / "results" / "cost_by_context.py"
 
 
-def run_script(*args: str, script: Path = COMPARISON) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True, cwd=ROOT,
-                          timeout=600)
+def run_command(*args: str) -> subprocess.CompletedProcess:
+    """``safe-curricula ARGS`` in a subprocess, from the repository's root (its one-line errors exit 2)."""
+    code = "import sys; from safe_curricula.cli import main; sys.exit(main(sys.argv[1:]))"
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, cwd=ROOT, timeout=600)
 
 
 def table_rows(stdout: str) -> dict[str, list[str]]:
@@ -48,7 +46,8 @@ def regrets(curriculum: str, seeds: list[int]) -> list[float]:
 def test_the_conflict_comparison_pairs_scg_and_currot_by_seed():
     seeds = [1, 2, 3]
     # the study ran SCG revision 2, labelled "SCG r2" since revision 3 became the default
-    result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--seeds", "1,2,3", "--merge", "SCG r2=SCG", "--learner-revision", "0")
+    result = run_command("compare", str(GOAL_RUNS), str(GOAL_RUNS), "--seeds", "1,2,3", "--merge", "SCG r2=SCG",
+                         "--learner-revision", "0")
     assert result.returncode == 0, result.stderr[-2000:]
     rows = [line for line in result.stdout.splitlines() if line.startswith("| goal |")]
     assert len(rows) == 2 and rows[0] == rows[1]
@@ -62,15 +61,15 @@ def test_the_conflict_comparison_pairs_scg_and_currot_by_seed():
 
 
 def test_the_conflict_comparison_needs_two_known_labels():
-    result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG")
+    result = run_command("compare", str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG")
     assert result.returncode == 2 and "--methods: give exactly two labels, got 1" in result.stderr
-    result = run_script(str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG,Nope", "--merge", "SCG r2=SCG",
-                        "--learner-revision", "0")
+    result = run_command("compare", str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG,Nope", "--merge", "SCG r2=SCG",
+                         "--learner-revision", "0")
     assert result.returncode == 2 and "no method labelled 'Nope'" in result.stderr
 
 
-def test_cost_by_context_splits_each_runs_regret_exactly_and_default_trains_only_on_targets():
-    result = run_script(str(GOAL_RUNS), "--seeds", "1", "--methods", "DEF,CRT", script=COST_BY_CONTEXT)
+def test_regret_by_goal_splits_each_runs_regret_exactly_and_default_trains_only_on_targets():
+    result = run_command("regret-by-goal", str(GOAL_RUNS), "--learner-revision", "0", "--seeds", "1", "--methods", "DEF,CRT")
     assert result.returncode == 0, result.stderr[-2000:]
     rows = table_rows(result.stdout)
     default, currot = rows["DEF"], rows["CRT"]
@@ -82,21 +81,21 @@ def test_cost_by_context_splits_each_runs_regret_exactly_and_default_trains_only
     assert abs(split - float(currot[1])) <= 0.01 * float(currot[1])
 
 
-def test_cost_by_context_refuses_a_run_whose_snapshots_miss_episodes(tmp_path):
+def test_regret_by_goal_refuses_a_run_whose_snapshots_miss_episodes(tmp_path):
     source = next(GOAL_RUNS.glob("goal-default-ppo_lag-s1-*"))
     copy = copy_run(source, tmp_path)
     compact_runs(tmp_path)  # the copy in the packed layout, whichever the committed run has
     kept = {i: packed.packed_form(s.arrays()) for i, s in list(snapshots.run_snapshots(copy).items())[:-1]}
     packed.write(copy / packed.FILENAME, kept)
     (copy / "manifest.json").unlink(missing_ok=True)  # else the manifest refuses the run before the script's check
-    result = run_script(str(tmp_path), script=COST_BY_CONTEXT)
-    assert result.returncode == 1
+    result = run_command("regret-by-goal", str(tmp_path))
+    assert result.returncode == 2
     assert f"{source.name}: the snapshots hold" in result.stderr and "metrics.csv counts" in result.stderr
 
 
-def test_cost_by_context_refuses_a_run_on_an_env_without_a_car_layout(tmp_path):
+def test_regret_by_goal_refuses_a_run_on_an_env_without_a_car_layout(tmp_path):
     source = next((ROOT / "docs" / "results" / "maze" / "runs").glob("maze-default-ppo_lag-s1-*"))
     copy_run(source, tmp_path)
-    result = run_script(str(tmp_path), script=COST_BY_CONTEXT)
-    assert result.returncode == 1
+    result = run_command("regret-by-goal", str(tmp_path))
+    assert result.returncode == 2
     assert f"{source.name}: env 'maze' is not a Car layout" in result.stderr
