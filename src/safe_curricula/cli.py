@@ -182,6 +182,25 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _conditions(args: argparse.Namespace) -> int:
+    try:
+        from safe_curricula.analysis.conditions import figure, finished_runs, tables
+    except ModuleNotFoundError as exc:
+        raise _analysis_import_error(exc) from None
+    roots = [Path(root) for root in args.roots]
+    for root in roots:
+        if not root.is_dir():
+            raise UserError(f"runs directory '{root}' does not exist or is not a directory")
+    runs = finished_runs(roots, args.env, args.curriculum)
+    if not runs:
+        raise UserError(f"no finished {args.env} / {args.curriculum} run under {', '.join(map(str, roots))}")
+    print(tables(runs))
+    if args.figure:
+        figure(runs, Path(args.figure))
+        print(f"\nlearning curves: {args.figure}")
+    return 0
+
+
 def _method_list(text: str | None) -> list[str] | None:
     return [label.strip() for label in text.split(",") if label.strip()] if text else None
 
@@ -404,6 +423,17 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--learner-revision", type=int, dest="learner_revision",
                          help="only the runs of this learner revision")
     compare.set_defaults(handler=_compare)
+
+    conditions = sub.add_parser("conditions", help="one env and curriculum under different learner conditions",
+                                description="Per condition (a run's label, else its learner and learner revision): "
+                                            "final success, target cost and CV regret (median [min, max]), solved "
+                                            "seeds and wall time; then per seed; --figure draws success and cost "
+                                            "over training.")
+    conditions.add_argument("roots", nargs="+", metavar="RUNS_DIR", help="directories holding run directories")
+    conditions.add_argument("--env", required=True, help="the runs' env")
+    conditions.add_argument("--curriculum", required=True, help="the runs' curriculum")
+    conditions.add_argument("--figure", help="where to draw the learning curves (PNG)")
+    conditions.set_defaults(handler=_conditions)
 
     diagnose = sub.add_parser("diagnose", help="per finished run: did the curriculum stop short, GP fit health, "
                                                "retreats, teacher time",
