@@ -1,5 +1,8 @@
 """The SCG-freeze tables of the study README, recomputed from the committed run data.
 
+One study's tables as its README quotes them, kept to regenerate them; not a diagnostic (on your
+own runs: ``safe-curricula diagnose``, ``tables``, ``report``), so it may break when internals move.
+
 Usage: python docs/results/maze/scg_progress_numbers.py [--seeds 1,...,10]
 
 Per seed and method: final success and target cost (stochastic evaluation on the 20 targets),

@@ -1,5 +1,8 @@
 """Issue 25's evidence tables: SCG revision 2 against the revision-3 candidate, per seed, and how each run stopped short.
 
+One study's tables as its README quotes them, kept to regenerate them; not a diagnostic (on your
+own runs: ``safe-curricula diagnose``, ``tables``, ``report``), so it may break when internals move.
+
 Usage:
     python docs/results/scg_r3/stop_short.py docs/results/scg_r3/maze_runs --env maze \
         --also docs/results/maze/runs=SCG-GuardedMean

@@ -1,5 +1,8 @@
 """Issue 36's teacher-time table: the SCG teacher's time per update inside real runs, per seed.
 
+One study's tables as its README quotes them, kept to regenerate them; not a diagnostic (on your
+own runs: ``safe-curricula diagnose``, ``tables``, ``report``), so it may break when internals move.
+
 Usage:
     python docs/results/scg_r4/teacher_time.py docs/results/maze/runs --method scg --revision 4 \
         [--baseline docs/results/scg_r3/maze_runs --baseline docs/results/maze/runs --baseline-label SCG-GuardedMean]
