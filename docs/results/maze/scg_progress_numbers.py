@@ -11,7 +11,8 @@ total CV regret, CV regret over iterations 1-100, and whether the particles froz
 their squared W2 to the target fell by less than 10 % while fewer than half of them were in the
 target box). Methods are told apart and labelled as ``safe-curricula report`` does; runs of
 ``scg`` and ``naive_safe_currot`` made before their first revision ("SCG r0", "NSCRT r0") count
-as the ``_exact`` presets, which reproduce them bit for bit. For ``scg_reference`` also the share
+as the ``_exact`` presets, which reproduce them bit for bit, and revision 1's ("NSCRT r1", since
+revision 2) as "NSCRT". For ``scg_reference`` also the share
 of solves stopped by the iteration cap and the GP-mean threshold breaks of the moved particles.
 """
 
@@ -44,7 +45,7 @@ METHODS = {
     "CRT": "currot (never revised)",
     "CRT4C": "currot4cost (never revised)",
 }
-MERGE = {"SCG r0": "SCG-Exact", "NSCRT r0": "NSCRT-Exact"}
+MERGE = {"SCG r0": "SCG-Exact", "NSCRT r0": "NSCRT-Exact", "NSCRT r1": "NSCRT"}
 
 
 def load(seeds: list[int]) -> dict[str, dict[int, dict]]:
