@@ -72,8 +72,10 @@ def draw(tables: dict[str, dict[str, dict[int, Run]]], path: Path) -> None:
             x, y = np.median(success), np.median(regret)
             axis.errorbar(x, y, xerr=[[x - success.min()], [success.max() - x]],
                           yerr=[[y - regret.min()], [regret.max() - y]], fmt="o", capsize=3, label=label)
-        axis.set(title=env, xlabel="final success (median, min-max)", ylabel="CV regret", xlim=(-0.05, 1.05))
-        axis.legend(fontsize="x-small")
+        # regrets span orders of magnitude (25 to 1,100 on the maze): a log axis keeps the low ones apart
+        axis.set(title=env, xlabel="final success (median, min-max)", ylabel="CV regret (log scale)",
+                 xlim=(-0.05, 1.05), yscale="log")
+        axis.legend(fontsize="x-small", loc="best", framealpha=0.6)
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
