@@ -278,21 +278,25 @@ def fingerprint_scenario():
 
 #: sha256 prefixes of each preset's particles, GP parameters and next samples after 20 toy updates
 #: of ``fingerprint_scenario``, recorded with the code before the guards existed (commit 74600df1).
+#: A digest holds the last bit of every float, so it belongs to a numeric environment as well as to
+#: the code: when a fresh install (numpy 2.4.6, scipy 1.17.1, jax 0.10.2, OpenBLAS's Haswell kernel)
+#: moved them all, they were recorded again from commit 03f15599, whose code the old digests had
+#: passed, and today's code gives the same ones. Re-record them the same way, never from new code.
 #: SCG revision 2 runs as ``scg@2`` (the name ``scg_gated`` ran it), NaiveSafeCURROT revision 1 as
 #: ``naive_safe_currot@1``; the dropped candidates keep their names here, built from their spelling.
 PRE_GUARD_FINGERPRINTS = {
-    "currot": "8492720c45743f76", "currot4cost": "5df04b0793335543", "currot4cost_detour": "80d008fb3451136e",
-    "currot_detour": "d01b3835169aa8c4", "naive_safe_currot@1": "17a7b818f2033f91",
-    "naive_safe_currot@0": "9dba0a33551daee3", "naive_safe_currot_gated": "7ef630a8ef2bec71",
-    "scg_axes": "aaa37a4194774a76", "scg_detour": "9a3fc724b1b2bca2", "scg@0": "f5c32cf9e937e2ee",
-    "scg_exact": "f5c32cf9e937e2ee", "scg@2": "427a47e0e777373c",
-    "scg_reference": "960742eb4445e986", "scg_slack": "90f2e94eada0dbac", "scg_ucb": "e6a2a55f2dd82043",
+    "currot": "054f4528bdcbd91e", "currot4cost": "60b5a5a80e77672d", "currot4cost_detour": "edcda493d25a4fa4",
+    "currot_detour": "21b35c264167e3fc", "naive_safe_currot@1": "f47d7de7d769ce52",
+    "naive_safe_currot@0": "448c483bc17aca39", "naive_safe_currot_gated": "1acabcc1ec751bf0",
+    "scg_axes": "d739051900619e29", "scg_detour": "198d8c978ce6b059", "scg@0": "572c9184fba12124",
+    "scg_exact": "572c9184fba12124", "scg@2": "5f14060c082d65ac",
+    "scg_reference": "20537eb90f965ce8", "scg_slack": "2b7519e6cf50d0d6", "scg_ucb": "49f8d12c526f79bf",
 }
 #: SCG's ablations took revision 3 with ``scg``, so that each still differs from it in one switch
 #: only; with the guards and the fast fits switched off they run their revision 2 bit for bit.
 REVISION_2_ABLATIONS = {
-    "scg_noann": "427a47e0e777373c", "scg_nopp": "807313008aa3a443", "scg_noppps": "400f66f583d784c1",
-    "scg_nops": "43cdb50458e38601",
+    "scg_noann": "5f14060c082d65ac", "scg_nopp": "3cec32980ba53115", "scg_noppps": "b608a8addf8f10f7",
+    "scg_nops": "b69c72ebd53b2d48",
 }
 UNGUARDED = {"gp_robust_scale": 0.0, "stuck_patience": 0, "gp_fit_points": 0, "gp_robust_mode": "targets",
              "stuck_progress": 0.0, "gp_fit_subset": "strided", "frontier_bisections": 20, "direction_bisections": None}
@@ -417,18 +421,18 @@ def test_frontier_fits_take_the_points_where_the_last_estimate_is_nearest_the_th
 #: 4df9bf96, when revision 4 was ``scg``), SCG revision 5 and its NoPS as they were introduced (no
 #: retreat comes due here, so revision 5 matches revision 3, as revision 6 does by its settings):
 #: savings that keep results bit for bit must keep these.
-FINGERPRINTS_80 = {"scg@4": "eea082d612d2abea", "naive_safe_currot@3": "260502ad888d6593",
-                   "scg@5": "7cee4076fbbfa5bb", "scg": "7cee4076fbbfa5bb", "scg@3": "7cee4076fbbfa5bb",
-                   "scg_nops": "4d7764ee3d1ab307"}
+FINGERPRINTS_80 = {"scg@4": "f38f810469916208", "naive_safe_currot@3": "86d6a0eaf3717d5c",
+                   "scg@5": "a1a9bff12a96d55c", "scg": "a1a9bff12a96d55c", "scg@3": "a1a9bff12a96d55c",
+                   "scg_nops": "07eddc1347526ead"}
 
 
 def test_scg_at_2_reproduces_revision_2_bit_for_bit_as_scg_gated_did():
     """``scg@2`` is SCG revision 2: the fingerprint recorded before the guards existed, which the
     preset ``scg_gated`` reproduced; the old name still builds it, with a deprecation warning."""
-    assert fingerprint("scg@2") == PRE_GUARD_FINGERPRINTS["scg@2"] == "427a47e0e777373c"
+    assert fingerprint("scg@2") == PRE_GUARD_FINGERPRINTS["scg@2"] == "5f14060c082d65ac"
     with pytest.warns(DeprecatedNameWarning, match="'scg_gated' is deprecated.*spell it scg@2"):
         legacy = make_curriculum("scg_gated", TOY_TASK, 3, {"num_particles": 30, "episodes_per_update": 10, "eps": 1.0})
-    assert state_digest(legacy) == "427a47e0e777373c"
+    assert state_digest(legacy) == "5f14060c082d65ac"
 
 
 @pytest.mark.parametrize("name", sorted(FINGERPRINTS_80))

@@ -3,6 +3,10 @@
 ``data/ppo_lag_r0_fingerprint.json`` holds the metrics and evaluation rows of two tiny runs
 (Safety-Maze and Safety-Goal, three iterations each) made with the package *before* revision 1
 existed. ``ppo_lag@0`` (once ``ppo_lag_r0``) must reproduce them exactly; the new default must not.
+Rows to the last digit belong to a numeric environment too: a fresh install (jax 0.10.2, mujoco
+4.2.0, numpy 2.4.6) moved the Goal rows' physics and the learner's float32 loss diagnostics, so
+they were recorded again from commit 03f15599, whose ``ppo_lag@0`` had reproduced the old rows,
+and today's code gives the same ones. Re-record them the same way, never from new code.
 """
 
 from __future__ import annotations
