@@ -123,13 +123,11 @@ def _analysis_import_error(exc: ModuleNotFoundError) -> UserError:
 
 def _tables(args: argparse.Namespace) -> int:
     try:
-        from safe_curricula.analysis.methods import parse_merges
-        from safe_curricula.analysis.tables import by_method, study_tables
+        from safe_curricula.analysis.tables import study_tables
     except ModuleNotFoundError as exc:
         raise _analysis_import_error(exc) from None
     notes: list[str] = []
-    table = by_method(Path(args.runs_dir), _method_list(args.methods), parse_merges(args.merge), args.learner_revision,
-                      args.study, [Path(d) for d in args.also_in], notes)
+    table = _selected_table(args, notes)
     if not table:
         raise UserError(f"no finished run to tabulate under '{args.runs_dir}'")
     for note in notes:
@@ -156,12 +154,9 @@ def _headline(args: argparse.Namespace) -> int:
 def _regret_by_goal(args: argparse.Namespace) -> int:
     try:
         from safe_curricula.analysis.conflict import regret_by_goal
-        from safe_curricula.analysis.methods import parse_merges
-        from safe_curricula.analysis.tables import by_method
     except ModuleNotFoundError as exc:
         raise _analysis_import_error(exc) from None
-    table = by_method(Path(args.runs_dir), _method_list(args.methods), parse_merges(args.merge), args.learner_revision,
-                      args.study, [Path(d) for d in args.also_in])
+    table = _selected_table(args)
     print(regret_by_goal(table, _seed_list(args.seeds) if args.seeds else None), end="")
     return 0
 
@@ -174,7 +169,7 @@ def _compare(args: argparse.Namespace) -> int:
     except ModuleNotFoundError as exc:
         raise _analysis_import_error(exc) from None
     labels = _method_list(args.methods) or []
-    if len(labels) != 2:
+    if len(labels) != 2:  # before reading any run: the labels are checked against what is found
         raise UserError(f"--methods: give exactly two labels, got {len(labels)}")
     studies = [(study_name(Path(root)), by_method(Path(root), labels, parse_merges(args.merge), args.learner_revision))
                for root in args.studies]
@@ -199,6 +194,15 @@ def _conditions(args: argparse.Namespace) -> int:
         figure(runs, Path(args.figure))
         print(f"\nlearning curves: {args.figure}")
     return 0
+
+
+def _selected_table(args: argparse.Namespace, notes: list[str] | None = None) -> dict:
+    """The runs of RUNS_DIR chosen by the selection flags (:func:`_selection_flags`), by method and seed."""
+    from safe_curricula.analysis.methods import parse_merges
+    from safe_curricula.analysis.tables import by_method
+
+    return by_method(Path(args.runs_dir), _method_list(args.methods), parse_merges(args.merge), args.learner_revision,
+                     args.study, [Path(d) for d in args.also_in], notes)
 
 
 def _method_list(text: str | None) -> list[str] | None:
