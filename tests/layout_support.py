@@ -15,6 +15,7 @@ from pathlib import Path
 
 from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment import manifest, packed, snapshots
+from safe_curricula.experiment.io import FINISHED_LOGS_GZIPPED
 
 
 def to_record_layout(run_dir: Path) -> None:
@@ -35,10 +36,11 @@ def to_legacy_layout(run_dir: Path) -> None:
     for iteration, payload in snapshots.read_records(run_dir / snapshots.FILENAME).items():
         (folder / f"iteration-{iteration:04d}.npz").write_bytes(payload)
     (run_dir / snapshots.FILENAME).unlink()
-    gzipped = run_dir / "eval_contexts.csv.gz"
-    if gzipped.exists():
-        (run_dir / "eval_contexts.csv").write_bytes(gzip.decompress(gzipped.read_bytes()))
-        gzipped.unlink()
+    for name in FINISHED_LOGS_GZIPPED:  # plain, as before the finished logs were gzipped
+        gzipped = run_dir / f"{name}.gz"
+        if gzipped.exists():
+            (run_dir / name).write_bytes(gzip.decompress(gzipped.read_bytes()))
+            gzipped.unlink()
     if (run_dir / "checkpoint" / ckpt.FILENAME).exists():
         payload = ckpt.load_checkpoint(run_dir / "checkpoint")
         del payload["logs"]["snapshots"]

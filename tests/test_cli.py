@@ -8,6 +8,7 @@ import sys
 import pytest
 
 from safe_curricula.cli import main
+from verify_support import log_lines
 
 SMALL = ["--total-steps", "1600", "--num-envs", "4", "steps_per_iteration=800", "eval_every=1",
          "learner.steps_per_epoch=800", "learner.update_iters=2", "--quiet"]
@@ -65,12 +66,13 @@ def test_a_run_killed_before_its_first_checkpoint_restarts_on_resume(capsys, tmp
     argv = ["train", "--curriculum", "default", "--out", str(tmp_path), *SMALL]
     assert main(argv) == 0
     run_dir = next(tmp_path.iterdir())
-    finished = (run_dir / "metrics.csv").read_text().splitlines()
+    finished = log_lines(run_dir / "metrics.csv")
     (run_dir / "summary.json").unlink()
     shutil.rmtree(run_dir / "checkpoint")
-    (run_dir / "metrics.csv").write_text("\n".join(finished[:2]) + "\n")  # header + iteration 1 (eval_every=1)
+    (run_dir / "metrics.csv.gz").unlink()  # as it was before the finish: plain, and only iteration 1 (eval_every=1)
+    (run_dir / "metrics.csv").write_text("".join(finished[:2]))
     assert main([*argv, "--resume"]) == 0
-    restarted = (run_dir / "metrics.csv").read_text().splitlines()
+    restarted = log_lines(run_dir / "metrics.csv")
     assert [row.split(",")[0] for row in restarted] == [row.split(",")[0] for row in finished]
 
 

@@ -37,9 +37,9 @@ def test_compact_gives_the_files_the_train_loop_writes_now_and_a_second_pass_cha
     checkpoints = [contents(copy).pop(CHECKPOINT) for copy in copies]
     assert len(contents(copies[0])) == 9  # 6 files, 2 snapshots, the checkpoint
     assert main(["compact", str(study)]) == 0
-    out = capsys.readouterr().out  # per run: 2 snapshots and a plain log become the packed file, the gzip, a manifest
+    out = capsys.readouterr().out  # per run: 2 snapshots and 2 plain logs become the packed file, 2 gzips, a manifest
     assert re.fullmatch(rf"{study}: 18 files, [\d.]+ MB -> 18 files, [\d.]+ MB; 4 snapshots moved into "
-                        r"curriculum.snapshots, 2 eval_contexts.csv gzipped, 2 runs' snapshots packed into "
+                        r"curriculum.snapshots, 4 logs gzipped, 2 runs' snapshots packed into "
                         r"curriculum.npz\n", out), out
     for copy, run, checkpoint in zip(copies, trained, checkpoints):
         now, then = contents(copy), contents(run)
@@ -48,7 +48,7 @@ def test_compact_gives_the_files_the_train_loop_writes_now_and_a_second_pass_cha
         assert now == then
     compacted = [contents(copy) for copy in copies]
     assert main(["compact", str(study)]) == 0
-    assert ("0 snapshots moved into curriculum.snapshots, 0 eval_contexts.csv gzipped, 0 runs' snapshots packed"
+    assert ("0 snapshots moved into curriculum.snapshots, 0 logs gzipped, 0 runs' snapshots packed"
             in capsys.readouterr().out)
     assert [contents(copy) for copy in copies] == compacted
 

@@ -1,5 +1,7 @@
 """PPO-Lagrangian: GAE and bootstrapping, the multiplier rule, the jitted update, learning sanity."""
 
+import csv
+import io
 from pathlib import Path
 
 import jax
@@ -10,6 +12,7 @@ import pytest
 from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.experiment.config import resolve_config
 from safe_curricula.experiment.evaluation import evaluate
+from safe_curricula.experiment.io import read_log
 from safe_curricula.experiment.train import Trainer
 from safe_curricula.learners import learner_config, make_learner
 from safe_curricula.learners.rollout import RolloutBuffer, gae, successor_values
@@ -117,9 +120,7 @@ def run_fixed_context(tmp_path: Path, context, total_steps):
     trainer = Trainer(cfg, tmp_path)
     trainer.progress = False
     trainer.run()
-    import csv
-
-    rows = list(csv.DictReader((tmp_path / "metrics.csv").open()))
+    rows = list(csv.DictReader(io.StringIO(read_log(tmp_path / "metrics.csv").decode())))
     return trainer, rows
 
 

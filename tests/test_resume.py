@@ -18,8 +18,8 @@ from safe_curricula.experiment.train import Trainer, train
 NONDETERMINISTIC = {"wall_time", "steps_per_s"}
 LOGS = ("metrics.csv", "eval.csv", "eval_contexts.csv", "sweep.csv")
 #: what a finished run keeps (beside its git-ignored checkpoint/)
-FINISHED_FILES = ["config.yaml", "curriculum.npz", "eval.csv", "eval_contexts.csv.gz", "manifest.json", "metrics.csv",
-                  "summary.json", "sweep.csv"]
+FINISHED_FILES = ["config.yaml", "curriculum.npz", "eval.csv", "eval_contexts.csv.gz", "manifest.json",
+                  "metrics.csv.gz", "summary.json", "sweep.csv"]
 
 
 def small_config(curriculum="uniform"):

@@ -7,7 +7,8 @@ import pytest
 
 from safe_curricula.errors import SnapshotError
 from safe_curricula.experiment import packed, snapshots
-from safe_curricula.experiment.io import gzip_log, log_path, read_log
+from safe_curricula.experiment.grid import last_env_steps
+from safe_curricula.experiment.io import gzip_log, log_path, logged_rows, read_log
 
 
 def payload(iteration: int) -> bytes:
@@ -149,6 +150,15 @@ def test_a_gzipped_log_is_deterministic_and_reads_as_the_plain_one(tmp_path):
         assert not path.exists() and log_path(path) == logs[-1] and read_log(path) == text
     assert logs[0].read_bytes() == logs[1].read_bytes() == gzip.compress(text, mtime=0)
     assert logs[0].read_bytes()[3] == 0  # no flags: no file name in the header
+
+
+def test_a_log_counts_its_rows_and_last_steps_plain_or_gzipped(tmp_path):
+    path = tmp_path / "metrics.csv"
+    path.write_bytes(b"iteration,env_steps\r\n1,800\r\n2,1600\r\n")
+    assert logged_rows(path) == 2 and last_env_steps(path) == 1600
+    gzip_log(path)
+    assert logged_rows(path) == 2 and last_env_steps(path) == 1600
+    assert logged_rows(tmp_path / "absent.csv") == 0 and last_env_steps(tmp_path / "absent.csv") == 0
 
 
 def run_arrays(iteration: int) -> dict:

@@ -8,19 +8,25 @@ nothing here reads it, only the manifest covers it.
 
 from __future__ import annotations
 
+import gzip
 import json
 import shutil
 from pathlib import Path
 
 from safe_curricula.experiment.config import RunConfig, write_config
 from safe_curricula.experiment.integrity import expected_iterations
+from safe_curricula.experiment.io import log_path, read_log
 from safe_curricula.experiment.manifest import write_manifest
 
 EPISODES_PER_ITERATION = 2
 
 
 def finished_run(cfg: RunConfig, out: Path, wall_time_s: float = 60.0, manifest: bool = True) -> Path:
-    """``out/<run name>`` as ``cfg``'s run leaves it when it finishes (without ``manifest``: as before manifests)."""
+    """``out/<run name>`` as ``cfg``'s run leaves it when it finishes (without ``manifest``: as before manifests).
+
+    Its logs are plain, as runs finished before the large logs were gzipped keep them: readers take
+    either form, and a plain log is what the damage below is easiest to read in.
+    """
     run_dir = Path(out) / cfg.run_name()
     run_dir.mkdir(parents=True, exist_ok=True)
     write_config(cfg, run_dir / "config.yaml")
@@ -44,10 +50,25 @@ def finished_run(cfg: RunConfig, out: Path, wall_time_s: float = 60.0, manifest:
     return run_dir
 
 
+def log_text(path: Path) -> str:
+    """The text of log ``path``, kept plain or gzipped (a real finished run's metrics.csv is gzipped)."""
+    return read_log(path).decode()
+
+
+def log_lines(path: Path) -> list[str]:
+    """The lines of log ``path`` with their ends, kept plain or gzipped."""
+    return log_text(path).splitlines(keepends=True)
+
+
+def rewrite_log(path: Path, text: str) -> None:
+    """Replace the content of log ``path`` in the form it is kept in (plain, or ``<name>.gz``)."""
+    kept = log_path(path)
+    kept.write_bytes(gzip.compress(text.encode(), mtime=0) if kept != path else text.encode())
+
+
 def cut_lines(path: Path, keep: int) -> None:
     """Keep the header and ``keep`` rows of a log: cut at a line boundary, it reads as a shorter run."""
-    lines = path.read_text().splitlines(keepends=True)
-    path.write_text("".join(lines[: keep + 1]))
+    rewrite_log(path, "".join(log_lines(path)[: keep + 1]))
 
 
 def cut_mid_line(path: Path) -> None:

@@ -457,7 +457,8 @@ def build_parser() -> argparse.ArgumentParser:
                              description="For every run directory below each RUNS_DIR: move its curriculum/"
                                          "iteration-*.npz snapshots into one curriculum.snapshots file (every array "
                                          "compared before a file is deleted), gzip a finished run's "
-                                         "eval_contexts.csv and record its files in its manifest.json (a damaged "
+                                         "metrics.csv and eval_contexts.csv, pack its snapshots into "
+                                         "curriculum.npz and record its files in its manifest.json (a damaged "
                                          "run gets none). A run another process writes is left alone with a "
                                          "warning (exit status 1).")
     compact.add_argument("runs_dirs", nargs="+", metavar="RUNS_DIR",

@@ -2,6 +2,7 @@
 every way of getting it wrong is one line from the CLI."""
 
 import csv
+import io
 import os
 import subprocess
 import sys
@@ -12,6 +13,7 @@ from api_support import write_dist_info
 
 from safe_curricula import EnvSpec, train
 from safe_curricula.cli import main
+from safe_curricula.experiment.io import read_log
 
 MODULE = textwrap.dedent('''
     import gymnasium as gym
@@ -75,7 +77,7 @@ def user_module(tmp_path, monkeypatch):
 def rows(path):
     """A log's rows without wall-clock columns (the loop's and the teacher's stage clock)."""
     return [{k: v for k, v in row.items() if k not in ("wall_time", "steps_per_s") and not k.startswith("curriculum_time_")}
-            for row in csv.DictReader(path.open())]
+            for row in csv.DictReader(io.StringIO(read_log(path).decode()))]
 
 
 def test_a_user_env_trains_with_scg_and_resumes_bit_exactly(user_module, tmp_path):

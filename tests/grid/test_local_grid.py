@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from fault_support import disk  # noqa: F401 - a fixture
-from verify_support import cut_lines, finished_run
+from verify_support import cut_lines, finished_run, log_text
 
 from safe_curricula.config_util import to_plain
 from safe_curricula.experiment.config import write_config
@@ -62,7 +62,7 @@ def test_interrupted_grid_resumes_partial_runs_and_reuses_finished_ones(tiny_stu
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=60)
     before = {p.parent.parent.name: p.read_bytes() for p in checkpoints()}
-    first_rows = {name: (out / name / "metrics.csv").read_text().splitlines()[:2] for name in before}
+    first_rows = {name: log_text(out / name / "metrics.csv").splitlines()[:2] for name in before}
     complete_before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/summary.json")}
     assert len(complete_before) < 2, "the grid finished before it was interrupted; nothing was tested"
     assert not any("running" in line for line in (out / "grid.json").read_text().splitlines())
@@ -85,8 +85,8 @@ def test_interrupted_grid_resumes_partial_runs_and_reuses_finished_ones(tiny_stu
     for name, rows in first_rows.items():
         if name not in complete_before:
             # resumed, not restarted: the rows logged before the interrupt are kept as they were
-            assert (out / name / "metrics.csv").read_text().splitlines()[:2] == rows
-            iterations = [line.split(",")[0] for line in (out / name / "metrics.csv").read_text().splitlines()[1:]]
+            assert log_text(out / name / "metrics.csv").splitlines()[:2] == rows
+            iterations = [line.split(",")[0] for line in log_text(out / name / "metrics.csv").splitlines()[1:]]
             assert iterations == [str(i) for i in range(1, 5)]  # no iteration lost or duplicated
     status = json.loads((out / "grid.json").read_text())
     assert all(entry["status"] == "complete" for entry in status.values())
@@ -109,7 +109,7 @@ def test_two_drivers_on_one_output_directory_train_each_run_once(tiny_study, tmp
     runs = sorted(p.parent for p in out.glob("*/summary.json"))
     assert len(runs) == 2
     for run_dir in runs:
-        iterations = [line.split(",")[0] for line in (run_dir / "metrics.csv").read_text().splitlines()[1:]]
+        iterations = [line.split(",")[0] for line in log_text(run_dir / "metrics.csv").splitlines()[1:]]
         assert iterations == ["1", "2"], run_dir.name  # one writer per run: no iteration twice
     # whichever driver wrote grid.json last, it re-read the other's runs: every run is complete there
     assert {entry["status"] for entry in json.loads((out / "grid.json").read_text()).values()} == {"complete"}

@@ -1,6 +1,7 @@
 """The Ray backend on a real local cluster, isolated in a network namespace with only loopback."""
 
 import csv
+import io
 import json
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -8,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from netns_support import needs_namespace, run_loopback_only
+from verify_support import log_text
 
 pytest.importorskip("ray", reason="the Ray backend needs the [ray] extra")
 
@@ -23,8 +25,7 @@ def run_driver(study: Path, out: Path, *flags: str) -> dict:
 
 
 def iterations(run_dir: Path) -> list[int]:
-    with (run_dir / "metrics.csv").open() as handle:
-        return [int(row["iteration"]) for row in csv.DictReader(handle)]
+    return [int(row["iteration"]) for row in csv.DictReader(io.StringIO(log_text(run_dir / "metrics.csv")))]
 
 
 def test_ray_grid_survives_a_killed_worker_without_losing_or_duplicating_runs(tiny_study, tmp_path):

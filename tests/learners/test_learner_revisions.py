@@ -12,6 +12,7 @@ and today's code gives the same ones. Re-record them the same way, never from ne
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from dataclasses import replace
@@ -24,6 +25,7 @@ import pytest
 
 from safe_curricula.errors import ConfigError, DeprecatedNameWarning
 from safe_curricula.experiment.config import resolve_config
+from safe_curricula.experiment.io import read_log
 from safe_curricula.experiment.train import Trainer, staggered_cuts, train
 from safe_curricula.learners.networks import GaussianActor
 
@@ -39,7 +41,7 @@ TINY = {
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
-    return [{k: v for k, v in row.items() if k not in NONDETERMINISTIC} for row in csv.DictReader(path.open())]
+    return [{k: v for k, v in row.items() if k not in NONDETERMINISTIC} for row in csv.DictReader(io.StringIO(read_log(path).decode()))]
 
 
 def _tiny_run(tmp_path: Path, env: str, learner: str) -> dict[str, list]:

@@ -40,7 +40,7 @@ SWEEP_COLUMNS = ("success", "return", "cost")
 EVAL_CONTEXT_COLUMNS = ("iteration", "mode", "context_index", "target", "return", "cost", "success", "length")
 CONFIG_KEYS = ("env", "curriculum", "learner", "seed")
 SCHEDULE_KEYS = ("total_steps", "steps_per_iteration", "eval_every")  # what the logged iterations must be
-RUN_MARKERS = ("config.yaml", "metrics.csv", "eval.csv", "summary.json")
+RUN_MARKERS = ("config.yaml", "metrics.csv", "metrics.csv.gz", "eval.csv", "summary.json")
 PAPER_EVAL_MODE = "stochastic"  # the paper evaluates with sampled actions (experiments.md §4)
 #: libyaml's safe loader when PyYAML has it: the pure-Python one takes 13 ms a config, and a
 #: report reads every run's config twice (choosing the methods, then loading the chosen runs).

@@ -3,7 +3,7 @@
 A run of the legacy layout keeps one ``curriculum/iteration-NNNN.npz`` per snapshot, 100 files
 for 500 iterations. Compaction moves them into the run's ``curriculum.snapshots``
 (:func:`~safe_curricula.experiment.snapshots.migrate`, which compares every array before it
-deletes a file). A finished run's ``eval_contexts.csv`` is gzipped and its snapshots packed into
+deletes a file). A finished run's ``metrics.csv`` and ``eval_contexts.csv`` are gzipped and its snapshots packed into
 ``curriculum.npz`` (:func:`~safe_curricula.experiment.snapshots.pack`), as a run that finishes
 now does.
 
@@ -20,11 +20,8 @@ from pathlib import Path
 
 from safe_curricula.errors import UserError
 from safe_curricula.experiment import manifest, packed, snapshots
-from safe_curricula.experiment.io import gzip_log, runs_below
+from safe_curricula.experiment.io import FINISHED_LOGS_GZIPPED, gzip_log, runs_below
 from safe_curricula.experiment.lock import RunLock
-
-EVAL_CONTEXTS = "eval_contexts.csv"
-
 
 @dataclass(frozen=True)
 class Footprint:
@@ -56,7 +53,7 @@ class Compaction:
 
     def describe(self) -> str:
         return (f"{self.root}: {self.before.describe()} -> {self.after.describe()}; {self.moved} snapshots moved "
-                f"into {snapshots.FILENAME}, {self.gzipped} {EVAL_CONTEXTS} gzipped, {self.packed} runs' "
+                f"into {snapshots.FILENAME}, {self.gzipped} logs gzipped, {self.packed} runs' "
                 f"snapshots packed into {packed.FILENAME}")
 
 
@@ -83,12 +80,13 @@ def compact_runs(root: Path) -> Compaction:
 
 
 def _gzip_finished(run_dir: Path) -> int:
-    """Gzip the eval-contexts log of a finished run (an unfinished one still appends to it)."""
-    log = run_dir / EVAL_CONTEXTS
-    if not (run_dir / "summary.json").is_file() or not log.is_file():
+    """Gzip the large logs of a finished run (an unfinished one still appends to them); how many."""
+    if not (run_dir / "summary.json").is_file():
         return 0
-    gzip_log(log)
-    return 1
+    logs = [run_dir / name for name in FINISHED_LOGS_GZIPPED if (run_dir / name).is_file()]
+    for log in logs:
+        gzip_log(log)
+    return len(logs)
 
 
 def _pack_finished(run_dir: Path) -> int:

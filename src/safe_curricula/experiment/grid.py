@@ -20,6 +20,7 @@ import shutil
 import signal
 import traceback
 import warnings
+import zlib
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import suppress
@@ -33,7 +34,7 @@ from safe_curricula.config_util import build_dataclass, to_plain
 from safe_curricula.errors import NumericError, RunLockedError, RunWarning, StorageError
 from safe_curricula.experiment.config import RunConfig
 from safe_curricula.experiment.equivalents import EquivalentRuns, describe
-from safe_curricula.experiment.io import atomic_write_text
+from safe_curricula.experiment.io import atomic_write_text, log_path, read_log
 from safe_curricula.experiment.lock import FILENAME as LOCK_FILENAME
 from safe_curricula.experiment.lock import RunLock, live_holder, locked_message
 from safe_curricula.experiment.manifest import FILENAME as MANIFEST
@@ -261,14 +262,18 @@ def _stat(path: Path) -> os.stat_result | None:
 
 
 def last_env_steps(metrics: Path) -> int:
-    """Env steps of a run's last logged iteration (cheap: reads the file's tail)."""
+    """Env steps of a run's last logged iteration (cheap while it is written: reads the file's tail;
+    a log gzipped at a run's finish is read whole)."""
     try:
-        with metrics.open("rb") as handle:
-            handle.seek(0, os.SEEK_END)
-            handle.seek(max(0, handle.tell() - 4096))
-            lines = handle.read().decode(errors="replace").strip().splitlines()
+        if log_path(metrics) != metrics:
+            lines = read_log(metrics).decode(errors="replace").strip().splitlines()
+        else:
+            with metrics.open("rb") as handle:
+                handle.seek(0, os.SEEK_END)
+                handle.seek(max(0, handle.tell() - 4096))
+                lines = handle.read().decode(errors="replace").strip().splitlines()
         return int(lines[-1].split(",")[1]) if len(lines) > 1 else 0
-    except (OSError, ValueError, IndexError):
+    except (OSError, EOFError, zlib.error, ValueError, IndexError):
         return 0
 
 

@@ -128,6 +128,11 @@ class CsvLog:
         self.rows = max(len(kept) - 1, 0)
 
 
+#: The logs a finished run keeps gzipped (``<name>.gz``): its two large ones. Readers find either
+#: form through :func:`log_path`; ``eval.csv`` stays plain (a few kB, read by people too).
+FINISHED_LOGS_GZIPPED = ("metrics.csv", "eval_contexts.csv")
+
+
 def gzip_log(path: Path) -> Path:
     """Replace a log no one appends to any more by ``<name>.gz``; returns the new file.
 
@@ -147,6 +152,14 @@ def gzip_log(path: Path) -> Path:
     with storage(path):
         path.unlink()
     return target
+
+
+def logged_rows(path: Path) -> int:
+    """Rows (after the header) of a CSV log kept plain or gzipped; 0 if it does not exist. Reads only."""
+    if not log_path(path).exists():
+        return 0
+    with storage(log_path(path), "read"):
+        return max(len(read_log(path).splitlines()) - 1, 0)
 
 
 def log_path(path: Path) -> Path:

@@ -19,7 +19,7 @@ from safe_curricula.errors import CheckpointError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment import manifest, packed, snapshots
 from safe_curricula.experiment.config import RunConfig, read_run_config, write_config
-from safe_curricula.experiment.io import CsvLog, storage
+from safe_curricula.experiment.io import logged_rows, storage
 from safe_curricula.experiment.lock import FILENAME as LOCK_FILENAME
 from safe_curricula.experiment.lock import RunLock
 
@@ -83,8 +83,7 @@ def checkpoint_lost(run_dir: Path, cfg: RunConfig) -> bool:
     """
     if (run_dir / "checkpoint" / ckpt.FILENAME).exists():
         return False
-    metrics = run_dir / "metrics.csv"
-    return (CsvLog(metrics).rows if metrics.exists() else 0) > cfg.eval_every
+    return logged_rows(run_dir / "metrics.csv") > cfg.eval_every
 
 
 def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
@@ -97,6 +96,7 @@ def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
                               "delete the directory to restart (in a grid: --restart-lost)")
     for name in LOGS:
         (run_dir / name).unlink(missing_ok=True)
+        (run_dir / f"{name}.gz").unlink(missing_ok=True)
     (run_dir / snapshots.FILENAME).unlink(missing_ok=True)
     (run_dir / packed.FILENAME).unlink(missing_ok=True)  # an earlier attempt's, had it finished
     for snapshot in snapshots.legacy_files(run_dir).values():

@@ -16,10 +16,13 @@ near 1 means the grouping does not matter for that run.
 from __future__ import annotations
 
 import argparse
+import io
 from pathlib import Path
 
 import pandas as pd
 import yaml
+
+from safe_curricula.experiment.io import read_log
 
 
 def condition(config: dict) -> str:
@@ -30,7 +33,7 @@ def condition(config: dict) -> str:
 
 def row(run: Path) -> dict:
     config = yaml.safe_load((run / "config.yaml").read_text())
-    metrics = pd.read_csv(run / "metrics.csv")
+    metrics = pd.read_csv(io.BytesIO(read_log(run / "metrics.csv")))  # plain or gzipped
     cost = metrics["train_discounted_cost"].fillna(0.0).clip(lower=0.0)  # as the regret: max(0, mean - 0)
     episodes = metrics["episodes"].fillna(0)
     weighted = float((cost * episodes).sum() / episodes.sum() * len(metrics))

@@ -16,7 +16,10 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 from pathlib import Path
+
+from safe_curricula.experiment.io import read_log
 
 #: column -> (OmniSafe's progress.csv column, our metrics.csv column)
 COLUMNS = {
@@ -30,7 +33,7 @@ COLUMNS = {
 
 
 def rows_at(path: Path, steps_column: str, at: list[float]) -> list[dict[str, str]]:
-    rows = list(csv.DictReader(path.open()))
+    rows = list(csv.DictReader(io.StringIO(read_log(path).decode())))  # plain or gzipped
     steps = [float(r[steps_column]) for r in rows]
     picked = []
     for target in at:

@@ -8,10 +8,12 @@ are reproducible from config and seed); the probes print that check before they 
 """
 
 import csv
+import io
 from dataclasses import replace
 from pathlib import Path
 
 from safe_curricula.experiment.config import RunConfig
+from safe_curricula.experiment.io import read_log
 from safe_curricula.experiment.train import Trainer
 
 #: committed runs of curricula revised since: their revision-0 behaviour is this preset, bit for bit.
@@ -31,8 +33,7 @@ def rerun_to(cfg: RunConfig, out: Path, stop: int, progress: bool = False) -> Tr
 
 
 def metrics_rows(run_dir: Path) -> list[dict[str, str]]:
-    with (run_dir / "metrics.csv").open() as handle:
-        return list(csv.DictReader(handle))
+    return list(csv.DictReader(io.StringIO(read_log(run_dir / "metrics.csv").decode())))  # plain or gzipped
 
 
 def print_reproduction_check(source: Path, out: Path, stop: int) -> None:

@@ -14,12 +14,14 @@ on the left, the multiplier, and how the run's CV regret splits over iteration w
 
 from __future__ import annotations
 
+import io
 import json
 import sys
 from pathlib import Path
 
 import pandas as pd
 
+from safe_curricula.experiment.io import read_log
 from safe_curricula.experiment.snapshots import run_snapshots
 
 RUNS = Path(__file__).resolve().parents[1] / "runs"
@@ -41,7 +43,7 @@ def main() -> None:
     finished = [path.parent for path in RUNS.glob(f"maze-{curriculum}-ppo_lag-s*/summary.json")]
     print("iteration: costly share of training episodes left/right of g_x = -3 [particle share left] multiplier")
     for run_dir in sorted(finished, key=lambda d: json.loads((d / "summary.json").read_text())["seed"]):
-        metrics = pd.read_csv(run_dir / "metrics.csv").set_index("iteration")
+        metrics = pd.read_csv(io.BytesIO(read_log(run_dir / "metrics.csv"))).set_index("iteration")  # plain or gzipped
         cells = []
         for iteration in ITERATIONS:
             left, right, particles = cost_shares(run_dir, iteration)
