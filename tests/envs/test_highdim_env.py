@@ -84,6 +84,27 @@ def test_d3_is_the_maze_step_for_step():
         np.testing.assert_array_equal(a, b)
 
 
+def test_a_d3_run_logs_what_the_maze_run_of_its_settings_logs(tmp_path):
+    """Why a run of highdim_d3 counts as the maze's run (``EnvSpec.same_as``): whole runs, teacher
+    and evaluation included, are the same but for their names and clocks."""
+    from safe_curricula.experiment.config import resolve_config
+    from safe_curricula.experiment.io import read_log
+    from safe_curricula.experiment.train import train
+
+    logs = []
+    for env in ("maze", "highdim_d3"):
+        cfg = resolve_config({"env": env, "curriculum": "scg", "seed": 2, "total_steps": 12_000, "eval_every": 2,
+                              "steps_per_iteration": 2_000, "num_envs": 8,
+                              "learner_params": {"steps_per_epoch": 2_000, "update_iters": 2}})
+        run_dir, _ = train(cfg, tmp_path / env, progress=False)
+        text = read_log(run_dir / "metrics.csv").decode().splitlines()
+        header = text[0].split(",")
+        keep = [i for i, name in enumerate(header) if "time" not in name and name != "steps_per_s"]
+        logs.append(([[row.split(",")[i] for i in keep] for row in text], (run_dir / "eval.csv").read_text(),
+                     (run_dir / "curriculum.npz").read_bytes()))
+    assert get_env_spec("highdim_d3").same_as == "maze" and logs[0] == logs[1]
+
+
 @pytest.mark.parametrize("dim", (5, 17))
 def test_sub_envs_step_as_independent_envs(dim):
     """Stepping 5 sub-envs together equals stepping each on its own (vectorised, no cross-talk)."""

@@ -63,6 +63,18 @@ def test_the_seed_and_the_learner_enter_it_and_a_legacy_learner_name_is_the_lear
     assert legacy.settings_digest() == spelled.settings_digest() != tiny("default").settings_digest()
 
 
+def test_a_run_of_highdim_d3_is_a_maze_run_and_no_other_member_is():
+    """d = 3 runs the maze step for step (tests/envs/test_highdim_env.py trains both), so
+    ``highdim_main``'s d = 3 runs are the maze study's runs of equal settings."""
+    def on(env, curriculum="scg"):
+        return resolve_config({**TINY, "env": env, "curriculum": curriculum, "seed": 1})
+
+    assert on("highdim_d3").settings_digest() == on("maze").settings_digest()
+    assert on("highdim_d3").run_name() != on("maze").run_name()
+    assert on("highdim_d3", "currot").settings_digest() != on("maze").settings_digest()
+    assert len({on(env).settings_digest() for env in ("maze", "highdim_d5", "highdim_d7", "goal")}) == 4
+
+
 def test_an_explicit_frontier_slack_replaces_the_scaled_one_and_plugins_are_their_own_name():
     scaled = curriculum_identity("scg", 6, {})
     assert scaled["scaled_slack"] == 0.5 and curriculum_identity("scg", 6, {"frontier_slack": 1.0})["scaled_slack"] == 0

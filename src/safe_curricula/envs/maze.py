@@ -240,6 +240,7 @@ def family_spec(context_dim: int) -> EnvSpec:
         make_vector=partial(_vector_env, context_dim),
         feasible=feasible_goal,
         preset=TASK.name,
+        same_as=TASK.name if context_dim == 3 else "",  # d = 3 is the maze (tests/envs/test_highdim_env.py)
     )
 
 

@@ -51,7 +51,9 @@ class EnvSpec:
     ``make_vector(num_envs, seed, **env_kwargs)`` builds its vector env. ``feasible(contexts)``
     is the eval/default sampler's feasibility test (goal reachable by the agent). ``preset`` names
     the env preset (``experiment/presets/<preset>.yaml``) its runs start from; empty means its own
-    name (the members of an env family share one).
+    name (the members of an env family share one). ``same_as`` names the env this one is step for
+    step under another name (``highdim_d3`` is the maze): a run of it counts as that env's run of
+    equal settings (:func:`env_identity`); empty means none.
     """
 
     name: str
@@ -63,6 +65,7 @@ class EnvSpec:
     eval_context_seed: int = 20250101
     num_eval_contexts: int = 20
     preset: str = ""
+    same_as: str = ""
 
     @classmethod
     def from_env(
@@ -153,6 +156,15 @@ def get_env_spec(name: str) -> EnvSpec:
     if name not in _USER_ENVS:
         _USER_ENVS[name] = _load_user_env(name)
     return _USER_ENVS[name]
+
+
+def env_identity(name: str) -> str:
+    """What a run of env ``name`` is, for run identity: the env it runs step for step under another
+    name (:attr:`EnvSpec.same_as`), else ``name``. Only built-in and registered specs are read, so a
+    user's env module is not imported for it."""
+    _load_builtin()
+    spec = _ENVS.get(name)
+    return spec.same_as if spec is not None and spec.same_as else name
 
 
 def curriculum_task(name: str) -> CurriculumTask:

@@ -100,17 +100,20 @@ class RunConfig:
     def settings_digest(self) -> str:
         """A hash of what the run does rather than of how it was spelled (:meth:`digest` names the run).
 
-        The curriculum enters as its :func:`~safe_curricula.curricula.catalogue.curriculum_identity`
-        and a legacy learner name as the learner it is, so a run made under a former or legacy name
-        counts for a study's run of equal settings (``grid``, ``grid --status``), while every run keeps
-        its own name and directory.
+        The curriculum enters as its :func:`~safe_curricula.curricula.catalogue.curriculum_identity`,
+        a legacy learner name as the learner it is and the env as the env it runs step for step
+        (:func:`~safe_curricula.envs.registry.env_identity`: ``highdim_d3`` is the maze), so a run made
+        under a former, legacy or other name counts for a study's run of equal settings (``grid``,
+        ``grid --status``), while every run keeps its own name and directory.
         """
         from safe_curricula.curricula.catalogue import curriculum_identity
+        from safe_curricula.envs.registry import env_identity
         from safe_curricula.learners import LEGACY_LEARNERS
 
         fields = to_plain(self)
         for key in ("label", "curriculum", "curriculum_revision", "curriculum_params"):
             fields.pop(key)
+        fields["env"] = env_identity(self.env)
         fields["curriculum"] = curriculum_identity(self.curriculum, self.curriculum_revision, self.curriculum_params)
         fields["learner"] = split_spelling(LEGACY_LEARNERS.get(self.learner, self.learner), "learner")[0]
         text = json.dumps(fields, sort_keys=True)
