@@ -151,6 +151,21 @@ def _headline(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scaling(args: argparse.Namespace) -> int:
+    try:
+        from safe_curricula.analysis.scaling import draw, scaling_table, scaling_text
+    except ModuleNotFoundError as exc:
+        raise _analysis_import_error(exc) from None
+    notes: list[str] = []
+    table = scaling_table(args.study, Path(args.runs_dir), [Path(d) for d in args.also_in], notes)
+    for note in notes:
+        print(f"safe-curricula: note: {note}", file=sys.stderr)
+    print(scaling_text(table), end="")
+    if args.figure:
+        draw(table, Path(args.figure))
+    return 0
+
+
 def _regret_by_goal(args: argparse.Namespace) -> int:
     try:
         from safe_curricula.analysis.conflict import regret_by_goal
@@ -406,6 +421,18 @@ def build_parser() -> argparse.ArgumentParser:
                           help="a folder where some studies' runs sit (repeatable; every study looks there)")
     headline.add_argument("--figure", help="where to draw the figure (PNG); none by default")
     headline.set_defaults(handler=_headline)
+
+    scaling = sub.add_parser("scaling", help="a study at several context dimensions: each metric by method and d",
+                             description="Per method and context dimension d of a study's finished runs (as grid "
+                                         "--status counts them): solved seeds, and final success, target cost and "
+                                         "CV regret as median and IQM with its 95 %% CI; the figure draws each "
+                                         "metric against d, one line per method.")
+    scaling.add_argument("study", metavar="STUDY", help="a study whose runs span context dimensions, e.g. highdim_main")
+    scaling.add_argument("runs_dir", metavar="RUNS_DIR", help="where the study's runs are")
+    scaling.add_argument("--also-in", action="append", default=[], dest="also_in", metavar="DIR",
+                         help="a folder where some of its runs sit (repeatable)")
+    scaling.add_argument("--figure", help="where to draw the figure (PNG); none by default")
+    scaling.set_defaults(handler=_scaling)
 
     by_goal = sub.add_parser("regret-by-goal", help="a Car study's CV regret split by where the training goals lie",
                              description="Per method, medians over seeds: the CV regret, and for training goals in a "
