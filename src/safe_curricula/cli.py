@@ -13,6 +13,7 @@ import json
 import sys
 import warnings
 from pathlib import Path
+from typing import Callable
 
 from safe_curricula.errors import RunWarning, StorageError, UserError
 
@@ -143,12 +144,7 @@ def _headline(args: argparse.Namespace) -> int:
         raise _analysis_import_error(exc) from None
     notes: list[str] = []
     tables = headline_tables(parse_studies(args.studies), [Path(d) for d in args.also_in], notes)
-    for note in notes:
-        print(f"safe-curricula: note: {note}", file=sys.stderr)
-    print(headline_text(tables), end="")
-    if args.figure:
-        draw(tables, Path(args.figure))
-    return 0
+    return _print_tables(headline_text(tables), notes, lambda path: draw(tables, path), args.figure)
 
 
 def _scaling(args: argparse.Namespace) -> int:
@@ -158,11 +154,22 @@ def _scaling(args: argparse.Namespace) -> int:
         raise _analysis_import_error(exc) from None
     notes: list[str] = []
     table = scaling_table(args.study, Path(args.runs_dir), [Path(d) for d in args.also_in], notes)
+    return _print_tables(scaling_text(table), notes, lambda path: draw(table, path), args.figure)
+
+
+def _study_tables_flags(parser: argparse.ArgumentParser, also_in_help: str) -> None:
+    """``--also-in`` and ``--figure`` of the commands that tabulate studies' runs (:func:`_print_tables`)."""
+    parser.add_argument("--also-in", action="append", default=[], dest="also_in", metavar="DIR", help=also_in_help)
+    parser.add_argument("--figure", help="where to draw the figure (PNG); none by default")
+
+
+def _print_tables(text: str, notes: list[str], draw: Callable[[Path], None], figure: str | None) -> int:
+    """The notes on runs left out (stderr), the markdown tables (stdout), and the figure if asked for."""
     for note in notes:
         print(f"safe-curricula: note: {note}", file=sys.stderr)
-    print(scaling_text(table), end="")
-    if args.figure:
-        draw(table, Path(args.figure))
+    print(text, end="")
+    if figure:
+        draw(Path(figure))
     return 0
 
 
@@ -417,9 +424,7 @@ def build_parser() -> argparse.ArgumentParser:
                                           "median CV regret with its IQM and 95 %% CI, and the paper's Table-1 "
                                           "questions on the medians; the figure puts CV regret against success.")
     headline.add_argument("studies", nargs="+", metavar="STUDY=RUNS_DIR", help="a study and its runs directory")
-    headline.add_argument("--also-in", action="append", default=[], dest="also_in", metavar="DIR",
-                          help="a folder where some studies' runs sit (repeatable; every study looks there)")
-    headline.add_argument("--figure", help="where to draw the figure (PNG); none by default")
+    _study_tables_flags(headline, "a folder where some studies' runs sit (repeatable; every study looks there)")
     headline.set_defaults(handler=_headline)
 
     scaling = sub.add_parser("scaling", help="a study at several context dimensions: each metric by method and d",
@@ -429,9 +434,7 @@ def build_parser() -> argparse.ArgumentParser:
                                          "metric against d, one line per method.")
     scaling.add_argument("study", metavar="STUDY", help="a study whose runs span context dimensions, e.g. highdim_main")
     scaling.add_argument("runs_dir", metavar="RUNS_DIR", help="where the study's runs are")
-    scaling.add_argument("--also-in", action="append", default=[], dest="also_in", metavar="DIR",
-                         help="a folder where some of its runs sit (repeatable)")
-    scaling.add_argument("--figure", help="where to draw the figure (PNG); none by default")
+    _study_tables_flags(scaling, "a folder where some of its runs sit (repeatable)")
     scaling.set_defaults(handler=_scaling)
 
     by_goal = sub.add_parser("regret-by-goal", help="a Car study's CV regret split by where the training goals lie",
