@@ -6,9 +6,9 @@ import subprocess
 import sys
 
 import pytest
+from verify_support import log_lines
 
 from safe_curricula.cli import main
-from verify_support import log_lines
 
 SMALL = ["--total-steps", "1600", "--num-envs", "4", "steps_per_iteration=800", "eval_every=1",
          "learner.steps_per_epoch=800", "learner.update_iters=2", "--quiet"]

@@ -1,5 +1,6 @@
 """``safe-curricula compact``: a legacy run becomes what the train loop writes now, once, and never under a live writer."""
 
+import gzip
 import re
 import shutil
 
@@ -9,6 +10,7 @@ from layout_support import to_legacy_layout
 from safe_curricula.cli import main
 from safe_curricula.experiment import snapshots
 from safe_curricula.experiment.lock import RunLock
+from safe_curricula.experiment.manifest import check_manifest, write_manifest
 
 CHECKPOINT = "checkpoint/state.msgpack"
 
@@ -74,6 +76,24 @@ def test_a_damaged_snapshot_is_named_and_its_run_left_as_it_is(tmp_path, trained
     assert err.startswith(f"safe-curricula: warning: run '{damaged.name}' left as it is: cannot read "
                           "curriculum/iteration-0002.npz (") and len(err.splitlines()) == 1
     assert contents(damaged) == before and not (free / snapshots.LEGACY_DIR).exists()
+
+
+def test_a_run_that_differs_from_its_manifest_is_left_as_it_is_and_stays_damaged(tmp_path, trained, capsys):
+    run_dir = shutil.copytree(trained[0], tmp_path / "study" / trained[0].name)
+    plain = gzip.decompress((run_dir / "metrics.csv.gz").read_bytes()).decode()
+    (run_dir / "metrics.csv.gz").unlink()
+    (run_dir / "metrics.csv").write_text(plain)
+    write_manifest(run_dir)  # as a run finished before metrics.csv was gzipped
+    header, first, *rest = plain.splitlines(keepends=True)
+    cells = first.split(",")
+    cells[header.split(",").index("cv_regret")] = "0.0"  # an edit no iteration or summary check sees
+    (run_dir / "metrics.csv").write_text("".join([header, ",".join(cells), *rest]))
+    before = contents(run_dir)
+    assert main(["compact", str(tmp_path / "study")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"safe-curricula: warning: run '{run_dir.name}' left as it is: its files differ from its "
+                          "manifest (metrics.csv differs from the manifest") and len(err.splitlines()) == 1
+    assert contents(run_dir) == before and check_manifest(run_dir)
 
 
 def test_every_runs_directory_is_reported_and_a_bad_one_is_one_line(tmp_path, trained, capsys):

@@ -79,6 +79,15 @@ def test_interrupted_and_resumed_run_equals_the_uninterrupted_run(tmp_path, full
     assert_same_run(resumed_dir, full_run)
 
 
+def test_a_finished_run_without_its_summary_is_refused_not_continued_into_new_logs(tmp_path, full_run):
+    run_dir = shutil.copytree(full_run, tmp_path / full_run.name)
+    (run_dir / "summary.json").unlink()
+    with pytest.raises(CheckpointError, match=r"it finished \(metrics.csv.gz\) but its summary.json is missing; "
+                                              "restore it, or delete the directory to retrain"):
+        train(small_config(), tmp_path, resume=True, progress=False)
+    assert (run_dir / "metrics.csv.gz").exists() and not (run_dir / "metrics.csv").exists()
+
+
 def test_resume_cuts_snapshots_after_the_checkpoint_and_a_torn_tail(tmp_path, full_run):
     file = interrupted_run(tmp_path) / snapshots.FILENAME
     snapshots.append(file, 4, b"written after the checkpoint, before a crash")

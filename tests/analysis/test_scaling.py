@@ -6,6 +6,7 @@ import numpy as np
 import yaml
 from analysis_support import EXPECTED, STEPS, write_study_run
 
+from safe_curricula.analysis.tables import fmt
 from safe_curricula.cli import main
 from safe_curricula.experiment.studies import load_study
 
@@ -56,6 +57,12 @@ def test_each_metric_by_method_and_dimension_with_the_d3_runs_found_as_maze_runs
         curriculum = {"SCG": "scg", "DEF": "default"}[label]
         values = [min(EXPECTED["success"] * SCALES[curriculum, dim, seed], 1.0) for seed in (1, 2)]
         assert success[label][column].startswith(f"{np.median(values):.3g} ("), (label, dim)
+    # SCG at d = 5: CV regrets 3.5 * (0.5, 1.0); the IQM of two seeds is their mean, and the bootstrap's
+    # 95 % interval spans both (each resample of two is low-low, mixed or high-high)
+    regret = [EXPECTED["cv_regret"] * SCALES["scg", 5, seed] for seed in (1, 2)]
+    assert cells(out, "CV regret")["SCG"][1] == (f"{fmt(np.median(regret))} ({fmt(np.mean(regret))} "
+                                                 f"[{fmt(min(regret))}, {fmt(max(regret))}])")
+    assert cells(out, "target cost") == {"SCG": ["0 (0 [0, 0])"] * 2, "DEF": ["-", "0 (0 [0, 0])"]}
     assert figure.stat().st_size > 10_000
 
 

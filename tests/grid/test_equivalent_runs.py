@@ -69,9 +69,9 @@ def test_a_run_of_highdim_d3_is_a_maze_run_and_no_other_member_is():
     def on(env, curriculum="scg"):
         return resolve_config({**TINY, "env": env, "curriculum": curriculum, "seed": 1})
 
-    assert on("highdim_d3").settings_digest() == on("maze").settings_digest()
-    assert on("highdim_d3").run_name() != on("maze").run_name()
-    assert on("highdim_d3", "currot").settings_digest() != on("maze").settings_digest()
+    for curriculum in ("scg", "currot", "default"):
+        assert on("highdim_d3", curriculum).settings_digest() == on("maze", curriculum).settings_digest()
+        assert on("highdim_d3", curriculum).run_name() != on("maze", curriculum).run_name()
     assert len({on(env).settings_digest() for env in ("maze", "highdim_d5", "highdim_d7", "goal")}) == 4
 
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from safe_curricula.analysis.aggregate import estimate, headline_checks
 from safe_curricula.analysis.load import Run
-from safe_curricula.analysis.tables import SOLVED, by_method, fmt
+from safe_curricula.analysis.tables import by_method, fmt, solved
 from safe_curricula.errors import UserError
 from safe_curricula.experiment.studies import load_study
 
@@ -48,10 +48,10 @@ def env_table(env: str, table: dict[str, dict[int, Run]]) -> str:
     lines = [f"**{env}**\n", "| method | solved | median target cost | median success | median CV regret "
              "| CV regret IQM [95 % CI] | zero cost | top success | lowest regret |", "|---|---|---|---|---|---|---|---|---|"]
     for (label, seeds), check in zip(per_method.items(), checks):
-        solved = sum(f["final_cost"] == 0 and f["final_success"] >= SOLVED for f in seeds)
+        solved_seeds = sum(solved(f) for f in seeds)
         regret = estimate([f["cv_regret"] for f in seeds])
         marks = ["yes" if flag else "no" for flag in (check.zero_cost, check.top_success, check.lowest_regret)]
-        lines.append(f"| {label} | {solved} of {len(seeds)} | {fmt(np.median([f['final_cost'] for f in seeds]))} "
+        lines.append(f"| {label} | {solved_seeds} of {len(seeds)} | {fmt(np.median([f['final_cost'] for f in seeds]))} "
                      f"| {fmt(np.median([f['final_success'] for f in seeds]))} | {fmt(regret.median)} "
                      f"| {fmt(regret.iqm)} [{fmt(regret.ci_low)}, {fmt(regret.ci_high)}] | " + " | ".join(marks) + " |")
     return "\n".join(lines)

@@ -23,13 +23,11 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Sequence
 
-import numpy as np
-
 from safe_curricula.analysis.aggregate import Estimate, estimate
-from safe_curricula.analysis.load import Run, load_runs
+from safe_curricula.analysis.load import Run
 from safe_curricula.analysis.methods import methods_of_configs
-from safe_curricula.analysis.study import study_runs
-from safe_curricula.analysis.tables import SOLVED, fmt
+from safe_curricula.analysis.study import loaded_study_runs
+from safe_curricula.analysis.tables import fmt, solved
 from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.errors import UserError
 
@@ -42,18 +40,12 @@ ScalingTable = dict[str, dict[int, dict[int, Run]]]
 
 def scaling_table(study: str, runs_dir: Path, also_in: Sequence[Path] = (), notes: list[str] | None = None) -> ScalingTable:
     """The finished runs of ``study`` by method, context dimension and seed, labelled as the study's runs."""
-    chosen = study_runs(study, runs_dir, also_in)
-    if not chosen.configs:
-        raise UserError(f"scaling: no finished run of study '{study}' under '{runs_dir}' "
-                        f"(or --also-in); train it with: safe-curricula grid {study} --out {runs_dir}")
-    loaded = load_runs(runs_dir, None, skip_bad=True, also_in=also_in,
-                       select=lambda configs: [path for path in configs if path.resolve() in chosen.configs])
-    if notes is not None:
-        notes.extend(loaded.skipped)
-    runs = [run for run in loaded.runs if run.summary]
+    runs, configs, skipped = loaded_study_runs(study, runs_dir, also_in)
     if not runs:
-        raise UserError(f"scaling: every run of study '{study}' found was left out: {'; '.join(loaded.skipped)}")
-    configs = {run.path: chosen.configs[run.path.resolve()] for run in runs}
+        raise UserError(f"scaling: no finished run of study '{study}' under '{runs_dir}' (or --also-in)"
+                        + (f"; {skipped[0]}" if skipped else f"; train it with: safe-curricula grid {study} --out {runs_dir}"))
+    if notes is not None:
+        notes.extend(skipped)
     methods = methods_of_configs(configs)
     table: ScalingTable = defaultdict(lambda: defaultdict(dict))
     for run in sorted(runs, key=lambda r: (methods[r.path].order, r.seed)):
@@ -70,9 +62,8 @@ def metric_estimate(runs: dict[int, Run], key: str) -> Estimate:
     return estimate([float(run.summary[key]) for _, run in sorted(runs.items())])
 
 
-def solved(runs: dict[int, Run]) -> int:
-    return sum(float(run.summary["final_cost"]) == 0 and float(run.summary["final_success"]) >= SOLVED
-               for run in runs.values())
+def solved_seeds(runs: dict[int, Run]) -> int:
+    return sum(solved(run.summary) for run in runs.values())
 
 
 def scaling_text(table: ScalingTable) -> str:
@@ -84,7 +75,7 @@ def scaling_text(table: ScalingTable) -> str:
         return "".join(f"| {label} | " + " | ".join(cell(by_dim[dim]) if dim in by_dim else "-" for dim in dims)
                        + " |\n" for label, by_dim in table.items())
 
-    parts = ["**solved** (of the seeds finished)\n\n" + header + rows(lambda runs: f"{solved(runs)} of {len(runs)}")]
+    parts = ["**solved** (of the seeds finished)\n\n" + header + rows(lambda runs: f"{solved_seeds(runs)} of {len(runs)}")]
     for key, title in METRICS.items():
         def cell(runs: dict[int, Run], key: str = key) -> str:
             value = metric_estimate(runs, key)

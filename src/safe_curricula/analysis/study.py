@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
+from safe_curricula.analysis.load import Run, load_runs
 from safe_curricula.config_util import to_plain
 from safe_curricula.experiment.equivalents import EquivalentRuns
 from safe_curricula.experiment.studies import load_study
@@ -47,3 +48,17 @@ def study_runs(study: str, runs_dir: Path, also_in: Sequence[Path] = ()) -> Stud
         if path is not None:
             found[path.resolve()] = to_plain(cfg)
     return StudyRuns(loaded.name, found)
+
+
+def loaded_study_runs(study: str, runs_dir: Path, also_in: Sequence[Path] = ()
+                      ) -> tuple[list[Run], dict[Path, dict[str, Any]], list[str]]:
+    """The finished runs of ``study`` (:func:`study_runs`) loaded, the study's config of each (by the
+    run's path as loaded), and a line per run found but left out (damaged, still written); none if
+    the study has no finished run there."""
+    chosen = study_runs(study, runs_dir, also_in)
+    if not chosen.configs:
+        return [], {}, []
+    loaded = load_runs(runs_dir, None, skip_bad=True, also_in=also_in,
+                       select=lambda configs: [path for path in configs if path.resolve() in chosen.configs])
+    runs = [run for run in loaded.runs if run.summary]
+    return runs, {run.path: chosen.configs[run.path.resolve()] for run in runs}, loaded.skipped

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 from collections import defaultdict
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -40,11 +40,16 @@ from safe_curricula.analysis.aggregate import estimate
 from safe_curricula.analysis.load import Run, load_runs, read_sweep
 from safe_curricula.analysis.methods import assign_methods, methods_of_configs, select_methods
 from safe_curricula.analysis.progress import IN_TARGET, ParticleProgress, run_progress
-from safe_curricula.analysis.study import study_runs
+from safe_curricula.analysis.study import loaded_study_runs
 from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.errors import UserError
 
 SOLVED = 0.95  # the success a seed needs, at zero target cost, to count as solving the task safely
+
+
+def solved(summary: Mapping[str, Any]) -> bool:
+    """Whether a finished run solved the task safely: zero target cost at success >= :data:`SOLVED`."""
+    return float(summary["final_cost"]) == 0 and float(summary["final_success"]) >= SOLVED
 EARLY_SHARE = 0.2
 PHASES = ("env", "act", "update", "curriculum", "eval")
 
@@ -65,18 +70,22 @@ def by_method(root: Path, keep: list[str] | None = None, merge: dict[str, str] |
     runs of that study, labelled as the study's runs (``safe-curricula report --study``);
     ``also_in`` adds the runs of more folders.
     """
-    chosen = study_runs(study, root, also_in) if study else None
-    loaded = load_runs(root, None, skip_bad=True, also_in=also_in,
-                       select=None if chosen is None else lambda configs: [p for p in configs if p.resolve() in chosen.configs])
+    if study:
+        found, configs, skipped = loaded_study_runs(study, root, also_in)
+        if not found:
+            raise UserError(f"no finished run of study '{study}' under '{root}'" + (" or --also-in" if also_in else "")
+                            + (f" ({skipped[0]})" if skipped else ""))
+    else:
+        loaded = load_runs(root, None, skip_bad=True, also_in=also_in)
+        found, configs, skipped = [run for run in loaded.runs if run.summary], None, loaded.skipped
     if notes is not None:
-        notes.extend(loaded.skipped)
-    runs = [run for run in loaded.runs if run.summary and
-            (learner_revision is None or int(run.config.get("learner_revision") or 0) == learner_revision)]
-    if chosen is None:
+        notes.extend(skipped)
+    runs = [run for run in found
+            if learner_revision is None or int(run.config.get("learner_revision") or 0) == learner_revision]
+    if configs is None:
         methods = select_methods(assign_methods(runs), keep, merge)
     else:
-        methods = select_methods(methods_of_configs({run.path: chosen.configs[run.path.resolve()] for run in runs}),
-                                 keep, merge)
+        methods = select_methods(methods_of_configs({run.path: configs[run.path] for run in runs}), keep, merge)
     table: dict[str, dict[int, Run]] = defaultdict(dict)
     for run in sorted((run for run in runs if run.path in methods), key=lambda r: (methods[r.path].order, r.seed)):
         table[methods[run.path].label][run.seed] = run
@@ -126,13 +135,13 @@ def summary_table(table: dict[str, dict[int, Run]], seeds: list[int]) -> list[st
     for label, runs in table.items():
         chosen = [runs[s].summary for s in seeds]
         success, cost, regret = (estimate([r[key] for r in chosen]) for key in ("final_success", "final_cost", "cv_regret"))
-        solved = [s for s, r in zip(seeds, chosen) if r["final_cost"] == 0 and r["final_success"] >= SOLVED]
-        which = f" (seed{'s' if len(solved) > 1 else ''} {', '.join(map(str, solved))})" if solved else ""
+        solved_seeds = [s for s, r in zip(seeds, chosen) if solved(r)]
+        which = f" (seed{'s' if len(solved_seeds) > 1 else ''} {', '.join(map(str, solved_seeds))})" if solved_seeds else ""
         lines.append(f"| {label} | {fmt(success.median)} [{fmt(success.low)}, {fmt(success.high)}] "
               f"| {fmt(success.iqm)} [{fmt(success.ci_low)}, {fmt(success.ci_high)}] "
               f"| {fmt(cost.median)} [{fmt(cost.low)}, {fmt(cost.high)}] "
               f"| {fmt(regret.median)} [{fmt(regret.low)}, {fmt(regret.high)}] "
-              f"| {fmt(regret.iqm)} [{fmt(regret.ci_low)}, {fmt(regret.ci_high)}] | {len(solved)} of {len(seeds)}{which} |")
+              f"| {fmt(regret.iqm)} [{fmt(regret.ci_low)}, {fmt(regret.ci_high)}] | {len(solved_seeds)} of {len(seeds)}{which} |")
     return lines
 
 

@@ -160,10 +160,10 @@ def get_env_spec(name: str) -> EnvSpec:
 
 def env_identity(name: str) -> str:
     """What a run of env ``name`` is, for run identity: the env it runs step for step under another
-    name (:attr:`EnvSpec.same_as`), else ``name``. Only built-in and registered specs are read, so a
-    user's env module is not imported for it."""
+    name (:attr:`EnvSpec.same_as`), else ``name``. Built-in, registered and family specs are read, so
+    a user's env module is not imported for it."""
     _load_builtin()
-    spec = _ENVS.get(name)
+    spec = _ENVS.get(name) or _family_member(name)
     return spec.same_as if spec is not None and spec.same_as else name
 
 

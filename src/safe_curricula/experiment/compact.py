@@ -23,6 +23,7 @@ from safe_curricula.experiment import manifest, packed, snapshots
 from safe_curricula.experiment.io import FINISHED_LOGS_GZIPPED, gzip_log, runs_below
 from safe_curricula.experiment.lock import RunLock
 
+
 @dataclass(frozen=True)
 class Footprint:
     """Files and bytes below a directory."""
@@ -69,6 +70,7 @@ def compact_runs(root: Path) -> Compaction:
     for run_dir in runs:
         try:
             with RunLock(run_dir):
+                _refuse_damaged(run_dir)
                 result.moved += snapshots.migrate(run_dir)
                 result.gzipped += _gzip_finished(run_dir)
                 result.packed += _pack_finished(run_dir)
@@ -77,6 +79,15 @@ def compact_runs(root: Path) -> Compaction:
             result.problems.append(f"run '{run_dir.name}' left as it is: {exc}")
     result.after = Footprint.of(root)
     return result
+
+
+def _refuse_damaged(run_dir: Path) -> None:
+    """Change nothing in a run whose files differ from its manifest: a rewritten file (a gzipped
+    log, the packed snapshots) would no longer show what differed, and its new manifest would
+    record the damage as whole."""
+    damage = manifest.check_manifest(run_dir)
+    if damage:
+        raise UserError(f"its files differ from its manifest ({'; '.join(damage)})")
 
 
 def _gzip_finished(run_dir: Path) -> int:

@@ -155,11 +155,12 @@ def gzip_log(path: Path) -> Path:
 
 
 def logged_rows(path: Path) -> int:
-    """Rows (after the header) of a CSV log kept plain or gzipped; 0 if it does not exist. Reads only."""
-    if not log_path(path).exists():
-        return 0
-    with storage(log_path(path), "read"):
+    """Rows (after the header) of a CSV log kept plain or gzipped; 0 if it does not exist or cannot be
+    read (a status probe: the readers of the log's content name its damage). Reads only."""
+    try:
         return max(len(read_log(path).splitlines()) - 1, 0)
+    except (OSError, EOFError, zlib.error):
+        return 0
 
 
 def log_path(path: Path) -> Path:

@@ -19,7 +19,7 @@ from safe_curricula.errors import CheckpointError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment import manifest, packed, snapshots
 from safe_curricula.experiment.config import RunConfig, read_run_config, write_config
-from safe_curricula.experiment.io import logged_rows, storage
+from safe_curricula.experiment.io import FINISHED_LOGS_GZIPPED, logged_rows, storage
 from safe_curricula.experiment.lock import FILENAME as LOCK_FILENAME
 from safe_curricula.experiment.lock import RunLock
 
@@ -64,6 +64,10 @@ def start(cfg: RunConfig, run_dir: Path, resume: bool) -> Start:
         stored = read_run_config(run_dir / "config.yaml")
         if stored.digest() != cfg.digest():
             raise CheckpointError(f"'{run_dir}/config.yaml' differs from the requested config")
+        finished = [name for name in FINISHED_LOGS_GZIPPED if (run_dir / f"{name}.gz").exists()]
+        if finished:  # appending to a new plain log would lose the gzipped one's rows at the next finish
+            raise CheckpointError(f"cannot resume '{run_dir}': it finished ({finished[0]}.gz) but its summary.json "
+                                  "is missing; restore it, or delete the directory to retrain")
     else:
         write_config(cfg, run_dir / "config.yaml")
     return Start(resume=resume)
