@@ -45,13 +45,13 @@ from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.errors import UserError
 
 SOLVED = 0.95  # the success a seed needs, at zero target cost, to count as solving the task safely
+EARLY_SHARE = 0.2
+PHASES = ("env", "act", "update", "curriculum", "eval")
 
 
 def solved(summary: Mapping[str, Any]) -> bool:
     """Whether a finished run solved the task safely: zero target cost at success >= :data:`SOLVED`."""
     return float(summary["final_cost"]) == 0 and float(summary["final_success"]) >= SOLVED
-EARLY_SHARE = 0.2
-PHASES = ("env", "act", "update", "curriculum", "eval")
 
 
 def fmt(x: float) -> str:

@@ -3,9 +3,9 @@
 A run of the legacy layout keeps one ``curriculum/iteration-NNNN.npz`` per snapshot, 100 files
 for 500 iterations. Compaction moves them into the run's ``curriculum.snapshots``
 (:func:`~safe_curricula.experiment.snapshots.migrate`, which compares every array before it
-deletes a file). A finished run's ``metrics.csv`` and ``eval_contexts.csv`` are gzipped and its snapshots packed into
-``curriculum.npz`` (:func:`~safe_curricula.experiment.snapshots.pack`), as a run that finishes
-now does.
+deletes a file). A finished run's ``metrics.csv`` and ``eval_contexts.csv`` are gzipped and its
+snapshots packed into ``curriculum.npz`` (:func:`~safe_curricula.experiment.snapshots.pack`), as a
+run that finishes now does; a run whose files differ from its manifest is left as it is.
 
 It holds each run's lock while it works, so a run that a live process writes is left alone. An
 unfinished run that nobody writes is compacted too: its legacy checkpoint counts no snapshot
