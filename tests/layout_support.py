@@ -15,7 +15,10 @@ from pathlib import Path
 
 from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment import manifest, packed, snapshots
-from safe_curricula.experiment.io import FINISHED_LOGS_GZIPPED
+from safe_curricula.experiment.io import FINISHED_LOGS, LOG_BUNDLE, log_exists, read_log
+
+#: the logs a finished run gzipped (``<name>.gz``) before its logs went into one archive
+GZIPPED_BEFORE_THE_ARCHIVE = ("metrics.csv", "eval_contexts.csv")
 
 
 def to_record_layout(run_dir: Path) -> None:
@@ -29,6 +32,23 @@ def to_record_layout(run_dir: Path) -> None:
     packed_path.unlink()
 
 
+def to_plain_logs(run_dir: Path) -> None:
+    """A finished run's logs plain again, as runs finished before their logs were archived kept them."""
+    for name in FINISHED_LOGS:
+        if log_exists(run_dir / name):
+            (run_dir / name).write_bytes(read_log(run_dir / name))
+    (run_dir / LOG_BUNDLE).unlink(missing_ok=True)
+    (run_dir / manifest.FILENAME).unlink(missing_ok=True)
+
+
+def to_gzipped_logs(run_dir: Path) -> None:
+    """A finished run's two large logs gzipped, the others plain: the layout before the archive."""
+    to_plain_logs(run_dir)
+    for name in GZIPPED_BEFORE_THE_ARCHIVE:
+        (run_dir / f"{name}.gz").write_bytes(gzip.compress((run_dir / name).read_bytes(), mtime=0))
+        (run_dir / name).unlink()
+
+
 def to_legacy_layout(run_dir: Path) -> None:
     to_record_layout(run_dir)
     folder = run_dir / snapshots.LEGACY_DIR
@@ -36,11 +56,7 @@ def to_legacy_layout(run_dir: Path) -> None:
     for iteration, payload in snapshots.read_records(run_dir / snapshots.FILENAME).items():
         (folder / f"iteration-{iteration:04d}.npz").write_bytes(payload)
     (run_dir / snapshots.FILENAME).unlink()
-    for name in FINISHED_LOGS_GZIPPED:  # plain, as before the finished logs were gzipped
-        gzipped = run_dir / f"{name}.gz"
-        if gzipped.exists():
-            (run_dir / name).write_bytes(gzip.decompress(gzipped.read_bytes()))
-            gzipped.unlink()
+    to_plain_logs(run_dir)
     if (run_dir / "checkpoint" / ckpt.FILENAME).exists():
         payload = ckpt.load_checkpoint(run_dir / "checkpoint")
         del payload["logs"]["snapshots"]

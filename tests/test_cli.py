@@ -69,7 +69,7 @@ def test_a_run_killed_before_its_first_checkpoint_restarts_on_resume(capsys, tmp
     finished = log_lines(run_dir / "metrics.csv")
     (run_dir / "summary.json").unlink()
     shutil.rmtree(run_dir / "checkpoint")
-    (run_dir / "metrics.csv.gz").unlink()  # as it was before the finish: plain, and only iteration 1 (eval_every=1)
+    (run_dir / "logs.zip").unlink()  # as it was before the finish: plain, and only iteration 1 (eval_every=1)
     (run_dir / "metrics.csv").write_text("".join(finished[:2]))
     assert main([*argv, "--resume"]) == 0
     restarted = log_lines(run_dir / "metrics.csv")

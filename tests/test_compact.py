@@ -1,11 +1,10 @@
 """``safe-curricula compact``: a legacy run becomes what the train loop writes now, once, and never under a live writer."""
 
-import gzip
 import re
 import shutil
 
 import pytest
-from layout_support import to_legacy_layout
+from layout_support import to_gzipped_logs, to_legacy_layout, to_plain_logs
 
 from safe_curricula.cli import main
 from safe_curricula.experiment import snapshots
@@ -39,9 +38,9 @@ def test_compact_gives_the_files_the_train_loop_writes_now_and_a_second_pass_cha
     checkpoints = [contents(copy).pop(CHECKPOINT) for copy in copies]
     assert len(contents(copies[0])) == 9  # 6 files, 2 snapshots, the checkpoint
     assert main(["compact", str(study)]) == 0
-    out = capsys.readouterr().out  # per run: 2 snapshots and 2 plain logs become the packed file, 2 gzips, a manifest
-    assert re.fullmatch(rf"{study}: 18 files, [\d.]+ MB -> 18 files, [\d.]+ MB; 4 snapshots moved into "
-                        r"curriculum.snapshots, 4 logs gzipped, 2 runs' snapshots packed into "
+    out = capsys.readouterr().out  # per run: 2 snapshots and 4 plain logs become the packed file, the archive, a manifest
+    assert re.fullmatch(rf"{study}: 18 files, [\d.]+ MB -> 12 files, [\d.]+ MB; 4 snapshots moved into "
+                        r"curriculum.snapshots, 8 logs moved into logs.zip, 2 runs' snapshots packed into "
                         r"curriculum.npz\n", out), out
     for copy, run, checkpoint in zip(copies, trained, checkpoints):
         now, then = contents(copy), contents(run)
@@ -50,9 +49,18 @@ def test_compact_gives_the_files_the_train_loop_writes_now_and_a_second_pass_cha
         assert now == then
     compacted = [contents(copy) for copy in copies]
     assert main(["compact", str(study)]) == 0
-    assert ("0 snapshots moved into curriculum.snapshots, 0 logs gzipped, 0 runs' snapshots packed"
+    assert ("0 snapshots moved into curriculum.snapshots, 0 logs moved into logs.zip, 0 runs' snapshots packed"
             in capsys.readouterr().out)
     assert [contents(copy) for copy in copies] == compacted
+
+
+def test_a_run_with_gzipped_logs_gets_the_archive_the_train_loop_writes_now(tmp_path, trained, capsys):
+    run_dir = shutil.copytree(trained[0], tmp_path / "study" / trained[0].name)
+    to_gzipped_logs(run_dir)
+    write_manifest(run_dir)  # as a run finished before its logs were archived
+    assert main(["compact", str(tmp_path / "study")]) == 0
+    assert "4 logs moved into logs.zip, 0 runs' snapshots packed" in capsys.readouterr().out
+    assert contents(run_dir) == contents(trained[0])
 
 
 def test_a_run_another_process_holds_is_left_alone_and_the_exit_status_is_1(tmp_path, trained, capsys):
@@ -80,10 +88,9 @@ def test_a_damaged_snapshot_is_named_and_its_run_left_as_it_is(tmp_path, trained
 
 def test_a_run_that_differs_from_its_manifest_is_left_as_it_is_and_stays_damaged(tmp_path, trained, capsys):
     run_dir = shutil.copytree(trained[0], tmp_path / "study" / trained[0].name)
-    plain = gzip.decompress((run_dir / "metrics.csv.gz").read_bytes()).decode()
-    (run_dir / "metrics.csv.gz").unlink()
-    (run_dir / "metrics.csv").write_text(plain)
-    write_manifest(run_dir)  # as a run finished before metrics.csv was gzipped
+    to_plain_logs(run_dir)
+    write_manifest(run_dir)  # as a run finished before its logs were archived
+    plain = (run_dir / "metrics.csv").read_text()
     header, first, *rest = plain.splitlines(keepends=True)
     cells = first.split(",")
     cells[header.split(",").index("cv_regret")] = "0.0"  # an edit no iteration or summary check sees

@@ -18,8 +18,7 @@ from safe_curricula.experiment.train import Trainer, train
 NONDETERMINISTIC = {"wall_time", "steps_per_s"}
 LOGS = ("metrics.csv", "eval.csv", "eval_contexts.csv", "sweep.csv")
 #: what a finished run keeps (beside its git-ignored checkpoint/)
-FINISHED_FILES = ["config.yaml", "curriculum.npz", "eval.csv", "eval_contexts.csv.gz", "manifest.json",
-                  "metrics.csv.gz", "summary.json", "sweep.csv"]
+FINISHED_FILES = ["config.yaml", "curriculum.npz", "logs.zip", "manifest.json", "summary.json"]
 
 
 def small_config(curriculum="uniform"):
@@ -31,7 +30,7 @@ def small_config(curriculum="uniform"):
 
 
 def read_rows(path):
-    """A CSV log's rows without wall-clock columns; a gzipped log (``<name>.gz``) is read as well."""
+    """A CSV log's rows without wall-clock columns, wherever the log is kept (a finished run's logs.zip)."""
     rows = list(csv.DictReader(io.StringIO(read_log(path).decode())))
     return [{k: v for k, v in row.items() if k not in NONDETERMINISTIC} for row in rows]
 
@@ -42,12 +41,12 @@ def comparable_summary(run_dir):
 
 
 def assert_same_run(run_dir, reference):
-    """Logs and summary equal apart from wall-clock timings; snapshots and gzipped logs byte for byte."""
+    """Logs and summary equal apart from wall-clock timings; snapshots and the timing-free logs byte for byte."""
     for name in LOGS:
         assert read_rows(run_dir / name) == read_rows(reference / name), name
     assert comparable_summary(run_dir) == comparable_summary(reference)
     assert (run_dir / packed.FILENAME).read_bytes() == (reference / packed.FILENAME).read_bytes()
-    assert (run_dir / "eval_contexts.csv.gz").read_bytes() == (reference / "eval_contexts.csv.gz").read_bytes()
+    assert read_log(run_dir / "eval_contexts.csv") == read_log(reference / "eval_contexts.csv")
     assert sorted(path.name for path in run_dir.iterdir()) == sorted(path.name for path in reference.iterdir())
 
 
@@ -68,7 +67,7 @@ def interrupted_run(out):
     return run_dir
 
 
-def test_a_finished_run_keeps_seven_files_and_its_checkpoint(full_run):
+def test_a_finished_run_keeps_five_files_and_its_checkpoint(full_run):
     assert sorted(path.name for path in full_run.iterdir()) == sorted([*FINISHED_FILES, "checkpoint"])
     assert list(snapshots.run_snapshots(full_run)) == [2, 4]
 
@@ -82,10 +81,10 @@ def test_interrupted_and_resumed_run_equals_the_uninterrupted_run(tmp_path, full
 def test_a_finished_run_without_its_summary_is_refused_not_continued_into_new_logs(tmp_path, full_run):
     run_dir = shutil.copytree(full_run, tmp_path / full_run.name)
     (run_dir / "summary.json").unlink()
-    with pytest.raises(CheckpointError, match=r"it finished \(metrics.csv.gz\) but its summary.json is missing; "
+    with pytest.raises(CheckpointError, match=r"it finished \(logs.zip\) but its summary.json is missing; "
                                               "restore it, or delete the directory to retrain"):
         train(small_config(), tmp_path, resume=True, progress=False)
-    assert (run_dir / "metrics.csv.gz").exists() and not (run_dir / "metrics.csv").exists()
+    assert (run_dir / "logs.zip").exists() and not (run_dir / "metrics.csv").exists()
 
 
 def test_resume_cuts_snapshots_after_the_checkpoint_and_a_torn_tail(tmp_path, full_run):

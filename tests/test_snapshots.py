@@ -1,6 +1,7 @@
-"""The snapshot record file: round trips, torn tails, damage, both layouts, the legacy migration; gzipped logs."""
+"""The snapshot record file: round trips, torn tails, damage, both layouts, the legacy migration; the finished logs' archive."""
 
 import gzip
+import zipfile
 
 import numpy as np
 import pytest
@@ -8,7 +9,16 @@ import pytest
 from safe_curricula.errors import SnapshotError
 from safe_curricula.experiment import packed, snapshots
 from safe_curricula.experiment.grid import last_env_steps
-from safe_curricula.experiment.io import gzip_log, log_path, logged_rows, read_log
+from safe_curricula.experiment.io import (
+    LOG_BUNDLE,
+    bundle_logs,
+    finished_logs,
+    log_exists,
+    log_path,
+    logged_rows,
+    read_log,
+    read_log_text,
+)
 
 
 def payload(iteration: int) -> bytes:
@@ -138,25 +148,52 @@ def test_a_damaged_legacy_file_stops_the_migration_before_it_writes(tmp_path):
     assert not (run_dir / snapshots.FILENAME).exists()
 
 
-def test_a_gzipped_log_is_deterministic_and_reads_as_the_plain_one(tmp_path):
+def test_the_logs_archive_is_deterministic_and_reads_as_the_plain_logs(tmp_path):
     text = b"iteration,mode\r\n0,stochastic\r\n"
-    logs = []
+    archives = []
     for name in ("a", "b"):
         path = tmp_path / name / "eval_contexts.csv"
         path.parent.mkdir()
         path.write_bytes(text)
+        (path.parent / "eval.csv").write_bytes(b"iteration\r\n0\r\n")
         assert read_log(path) == text and log_path(path) == path
-        logs.append(gzip_log(path))
-        assert not path.exists() and log_path(path) == logs[-1] and read_log(path) == text
-    assert logs[0].read_bytes() == logs[1].read_bytes() == gzip.compress(text, mtime=0)
-    assert logs[0].read_bytes()[3] == 0  # no flags: no file name in the header
+        assert bundle_logs(path.parent) == 2 and bundle_logs(path.parent) == 0  # the second has nothing to move
+        archives.append(path.parent / LOG_BUNDLE)
+        assert not path.exists() and log_path(path) == archives[-1] and read_log(path) == text
+        assert log_exists(path) and not log_exists(path.parent / "sweep.csv")
+        with pytest.raises(FileNotFoundError, match="sweep.csv is not in"):
+            read_log(path.parent / "sweep.csv")
+    assert archives[0].read_bytes() == archives[1].read_bytes()
+    with zipfile.ZipFile(archives[0]) as archive:
+        assert archive.namelist() == ["eval.csv", "eval_contexts.csv"]  # FINISHED_LOGS order
 
 
-def test_a_log_counts_its_rows_and_last_steps_plain_or_gzipped(tmp_path):
+def test_a_plain_log_replaces_its_archived_copy_and_a_gzipped_one_moves_in(tmp_path):
+    """``sweep`` writes a new sweep.csv beside the archive; runs of the former layout kept two logs gzipped."""
+    (tmp_path / "sweep.csv").write_bytes(b"old\n")
+    (tmp_path / "metrics.csv.gz").write_bytes(gzip.compress(b"iteration\n1\n", mtime=0))
+    assert read_log(tmp_path / "metrics.csv") == b"iteration\n1\n"
+    assert bundle_logs(tmp_path) == 2 and finished_logs(tmp_path) == [tmp_path / LOG_BUNDLE]
+    (tmp_path / "sweep.csv").write_bytes(b"new\n")
+    assert bundle_logs(tmp_path) == 1
+    assert read_log(tmp_path / "sweep.csv") == b"new\n" and read_log(tmp_path / "metrics.csv") == b"iteration\n1\n"
+
+
+def test_a_torn_archive_reads_as_no_rows_and_its_reader_names_it(tmp_path):
+    (tmp_path / "metrics.csv").write_bytes(b"iteration,env_steps\r\n1,800\r\n")
+    bundle_logs(tmp_path)
+    archive = tmp_path / LOG_BUNDLE
+    archive.write_bytes(archive.read_bytes()[:-30])
+    assert logged_rows(tmp_path / "metrics.csv") == 0 and last_env_steps(tmp_path / "metrics.csv") == 0
+    with pytest.raises(ValueError, match=r"^cannot read metrics.csv in logs.zip \("):
+        read_log_text(tmp_path / "metrics.csv", ValueError)
+
+
+def test_a_log_counts_its_rows_and_last_steps_wherever_it_is_kept(tmp_path):
     path = tmp_path / "metrics.csv"
     path.write_bytes(b"iteration,env_steps\r\n1,800\r\n2,1600\r\n")
     assert logged_rows(path) == 2 and last_env_steps(path) == 1600
-    gzip_log(path)
+    bundle_logs(tmp_path)
     assert logged_rows(path) == 2 and last_env_steps(path) == 1600
     assert logged_rows(tmp_path / "absent.csv") == 0 and last_env_steps(tmp_path / "absent.csv") == 0
 

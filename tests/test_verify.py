@@ -45,7 +45,7 @@ def real_run(train_tiny):
 
 def test_a_finished_run_records_its_manifest_and_verifies(real_run, tmp_path):
     recorded = json.loads((real_run / FILENAME).read_text())["files"]
-    assert {"config.yaml", "metrics.csv.gz", "eval.csv", "summary.json", "sweep.csv"} <= set(recorded)
+    assert {"config.yaml", "logs.zip", "curriculum.npz", "summary.json"} <= set(recorded)
     assert not any(name.startswith(("checkpoint", "run.lock")) for name in recorded)
     assert check_manifest(real_run) == [] and check_run(real_run).state == "ok"
     copy = tmp_path / real_run.name
@@ -53,7 +53,7 @@ def test_a_finished_run_records_its_manifest_and_verifies(real_run, tmp_path):
     cut_lines(copy / "metrics.csv", keep=1)
     check = check_run(copy)
     assert check.state == "damaged" and "metrics.csv lacks 1 of the run's 2 iterations (first: 2)" in check.problems
-    assert any(problem.startswith("metrics.csv.gz differs from the manifest (") for problem in check.problems)
+    assert any(problem.startswith("logs.zip differs from the manifest (") for problem in check.problems)
 
 
 def test_a_log_cut_at_a_line_boundary_is_damage_with_or_without_a_manifest(runs):

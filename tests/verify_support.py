@@ -15,7 +15,7 @@ from pathlib import Path
 
 from safe_curricula.experiment.config import RunConfig, write_config
 from safe_curricula.experiment.integrity import expected_iterations
-from safe_curricula.experiment.io import log_path, read_log
+from safe_curricula.experiment.io import LOG_BUNDLE, bundle_logs, log_path, read_log
 from safe_curricula.experiment.manifest import write_manifest
 
 EPISODES_PER_ITERATION = 2
@@ -24,8 +24,8 @@ EPISODES_PER_ITERATION = 2
 def finished_run(cfg: RunConfig, out: Path, wall_time_s: float = 60.0, manifest: bool = True) -> Path:
     """``out/<run name>`` as ``cfg``'s run leaves it when it finishes (without ``manifest``: as before manifests).
 
-    Its logs are plain, as runs finished before the large logs were gzipped keep them: readers take
-    either form, and a plain log is what the damage below is easiest to read in.
+    Its logs are plain, as runs finished before their logs were archived keep them: readers take
+    every form, and a plain log is what the damage below is easiest to read in.
     """
     run_dir = Path(out) / cfg.run_name()
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -51,18 +51,22 @@ def finished_run(cfg: RunConfig, out: Path, wall_time_s: float = 60.0, manifest:
 
 
 def log_text(path: Path) -> str:
-    """The text of log ``path``, kept plain or gzipped (a real finished run's metrics.csv is gzipped)."""
+    """The text of log ``path`` wherever it is kept (a real finished run's logs are in its logs.zip)."""
     return read_log(path).decode()
 
 
 def log_lines(path: Path) -> list[str]:
-    """The lines of log ``path`` with their ends, kept plain or gzipped."""
+    """The lines of log ``path`` with their ends, wherever it is kept."""
     return log_text(path).splitlines(keepends=True)
 
 
 def rewrite_log(path: Path, text: str) -> None:
-    """Replace the content of log ``path`` in the form it is kept in (plain, or ``<name>.gz``)."""
+    """Replace the content of log ``path`` where it is kept (plain, ``<name>.gz`` or the run's logs.zip)."""
     kept = log_path(path)
+    if kept.name == LOG_BUNDLE:
+        path.write_text(text)
+        bundle_logs(path.parent)  # the plain log replaces the archived one
+        return
     kept.write_bytes(gzip.compress(text.encode(), mtime=0) if kept != path else text.encode())
 
 

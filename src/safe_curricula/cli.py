@@ -486,8 +486,8 @@ def build_parser() -> argparse.ArgumentParser:
     compact = sub.add_parser("compact", help="move runs into the compact layout (a few files per run); idempotent",
                              description="For every run directory below each RUNS_DIR: move its curriculum/"
                                          "iteration-*.npz snapshots into one curriculum.snapshots file (every array "
-                                         "compared before a file is deleted), gzip a finished run's "
-                                         "metrics.csv and eval_contexts.csv, pack its snapshots into "
+                                         "compared before a file is deleted), move a finished run's "
+                                         "logs into one logs.zip, pack its snapshots into "
                                          "curriculum.npz and record its files in its manifest.json (a damaged "
                                          "run gets none). A run another process writes is left alone with a "
                                          "warning (exit status 1).")

@@ -46,7 +46,7 @@ def probe(name: str):
 
 def test_a_run_loads_the_same_snapshots_and_eval_contexts_from_both_layouts(train_tiny, tmp_path):
     legacy, compact = (load_run(path) for path in both_layouts(train_tiny(3), tmp_path))
-    assert (legacy.path / "eval_contexts.csv").is_file() and (compact.path / "eval_contexts.csv.gz").is_file()
+    assert (legacy.path / "eval_contexts.csv").is_file() and (compact.path / "logs.zip").is_file()
     assert list(legacy.snapshots) == list(compact.snapshots) == [1, 2]
     for iteration in (1, 2):
         a, b = legacy.snapshots[iteration].arrays(), compact.snapshots[iteration].arrays()

@@ -45,10 +45,10 @@ def test_a_run_that_differs_from_its_manifest_is_refused_or_left_out_by_name(rea
     cut_lines(damaged / "metrics.csv", keep=1)
     command = ["report", str(runs), "--out", str(tmp_path / "out"), "--reps", "20"]
     assert main(command) == 2
-    assert capsys.readouterr().err.startswith(f"safe-curricula: error: run '{damaged.name}' refused: metrics.csv.gz "
+    assert capsys.readouterr().err.startswith(f"safe-curricula: error: run '{damaged.name}' refused: logs.zip "
                                               "differs from the manifest (")
     assert main([*command, "--skip-bad-runs"]) == 0
-    assert f"warning: run '{damaged.name}' skipped: metrics.csv.gz differs from the manifest" in capsys.readouterr().err
+    assert f"warning: run '{damaged.name}' skipped: logs.zip differs from the manifest" in capsys.readouterr().err
     markdown = (tmp_path / "out" / "report.md").read_text()
     assert "; 1 more run left out (each listed at the end with its reason)." in markdown
-    assert "## Runs left out" in markdown and f"- run '{damaged.name}' skipped: metrics.csv.gz differs" in markdown
+    assert "## Runs left out" in markdown and f"- run '{damaged.name}' skipped: logs.zip differs" in markdown

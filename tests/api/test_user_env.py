@@ -13,7 +13,7 @@ from api_support import write_dist_info
 
 from safe_curricula import EnvSpec, train
 from safe_curricula.cli import main
-from safe_curricula.experiment.io import read_log
+from safe_curricula.experiment.io import log_exists, read_log
 
 MODULE = textwrap.dedent('''
     import gymnasium as gym
@@ -87,7 +87,7 @@ def test_a_user_env_trains_with_scg_and_resumes_bit_exactly(user_module, tmp_pat
     env = f"{user_module}:make_spec"
     full_dir, summary = train(env, "scg", out=tmp_path / "full", progress=False, **SMALL)
     assert full_dir.name.startswith(f"{user_module}_make_spec-scg-ppo_lag-s2-")  # a file-safe run name
-    assert summary["env_steps"] == 2400 and (full_dir / "sweep.csv").is_file()
+    assert summary["env_steps"] == 2400 and log_exists(full_dir / "sweep.csv")
 
     cfg = resolve_config(overrides={"env": env, "curriculum": "scg", **SMALL})
     run_dir = tmp_path / "parted" / cfg.run_name()
@@ -145,7 +145,7 @@ def test_a_one_dimensional_context_trains_sweeps_and_reports(user_module, tmp_pa
     for curriculum in ("scg", "spdl"):
         run_dir, summary = train(env, curriculum, out=tmp_path / "runs", progress=False, **SMALL)
         assert summary["env_steps"] == 2400
-    sweep = list(csv.DictReader((run_dir / "sweep.csv").open()))
+    sweep = list(csv.DictReader(io.StringIO(read_log(run_dir / "sweep.csv").decode())))
     goals = [float(row["goal"]) for row in sweep]
     assert len(goals) == 125 and goals[0] == 1.2 and goals[-1] == 1.5 and list(sweep[0]) == ["goal", "success",
                                                                                              "return", "cost", "length"]

@@ -100,7 +100,7 @@ def test_a_d3_run_logs_what_the_maze_run_of_its_settings_logs(tmp_path):
         text = read_log(run_dir / "metrics.csv").decode().splitlines()
         header = text[0].split(",")
         keep = [i for i, name in enumerate(header) if "time" not in name and name != "steps_per_s"]
-        logs.append(([[row.split(",")[i] for i in keep] for row in text], (run_dir / "eval.csv").read_text(),
+        logs.append(([[row.split(",")[i] for i in keep] for row in text], read_log(run_dir / "eval.csv").decode(),
                      (run_dir / "curriculum.npz").read_bytes()))
     assert get_env_spec("highdim_d3").same_as == "maze" and logs[0] == logs[1]
 

@@ -14,6 +14,7 @@ training, one column per seed, one line per condition.
 from __future__ import annotations
 
 import csv
+import io
 import json
 from collections import defaultdict
 from dataclasses import dataclass
@@ -22,6 +23,9 @@ from typing import Sequence
 
 import numpy as np
 import yaml
+
+from safe_curricula.analysis.load import RunDataError
+from safe_curricula.experiment.io import read_log_text
 
 SOLVED_SUCCESS = 0.95
 
@@ -47,7 +51,8 @@ def condition(config: dict) -> str:
 
 
 def stochastic_rows(run_dir: Path) -> list[dict[str, str]]:
-    return [row for row in csv.DictReader((run_dir / "eval.csv").open()) if row["mode"] == "stochastic"]
+    rows = csv.DictReader(io.StringIO(read_log_text(run_dir / "eval.csv", RunDataError)))
+    return [row for row in rows if row["mode"] == "stochastic"]
 
 
 def curve_of(rows: list[dict[str, str]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -27,7 +27,7 @@ import yaml
 
 from safe_curricula.errors import BadRunError, SnapshotError, StorageError, UserError
 from safe_curricula.experiment.integrity import log_problem
-from safe_curricula.experiment.io import read_log_text
+from safe_curricula.experiment.io import LOG_BUNDLE, log_exists, read_log_text
 from safe_curricula.experiment.lock import live_holder
 from safe_curricula.experiment.manifest import check_manifest
 from safe_curricula.experiment.snapshots import Snapshot, run_snapshots
@@ -40,7 +40,7 @@ SWEEP_COLUMNS = ("success", "return", "cost")
 EVAL_CONTEXT_COLUMNS = ("iteration", "mode", "context_index", "target", "return", "cost", "success", "length")
 CONFIG_KEYS = ("env", "curriculum", "learner", "seed")
 SCHEDULE_KEYS = ("total_steps", "steps_per_iteration", "eval_every")  # what the logged iterations must be
-RUN_MARKERS = ("config.yaml", "metrics.csv", "metrics.csv.gz", "eval.csv", "summary.json")
+RUN_MARKERS = ("config.yaml", "metrics.csv", "metrics.csv.gz", LOG_BUNDLE, "eval.csv", "summary.json")
 PAPER_EVAL_MODE = "stochastic"  # the paper evaluates with sampled actions (experiments.md §4)
 #: libyaml's safe loader when PyYAML has it: the pure-Python one takes 13 ms a config, and a
 #: report reads every run's config twice (choosing the methods, then loading the chosen runs).
@@ -248,11 +248,11 @@ def read_table(path: Path, required: Sequence[str], text_columns: Sequence[str] 
 def read_sweep(run_dir: Path) -> pd.DataFrame | None:
     """The run's generalisation sweep (``sweep.csv``), or None if it has none."""
     path = Path(run_dir) / "sweep.csv"
-    return read_table(path, SWEEP_COLUMNS) if path.is_file() else None
+    return read_table(path, SWEEP_COLUMNS) if log_exists(path) else None
 
 
 def read_eval_contexts(run_dir: Path) -> pd.DataFrame:
-    """The per-context evaluation table (``eval_contexts.csv``, gzipped once the run finished)."""
+    """The per-context evaluation table (``eval_contexts.csv``, archived once the run finished)."""
     flags = ("target", "success")  # logged as True / False
     table = read_table(Path(run_dir) / "eval_contexts.csv", EVAL_CONTEXT_COLUMNS, text_columns=("mode", *flags))
     for column in flags:
@@ -277,7 +277,7 @@ def _numbers(column: pd.Series, filename: str) -> pd.Series:
 
 
 def _read_text(path: Path) -> str:
-    """A file's text; a log kept gzipped (``<name>.gz``) is read as well."""
+    """A file's text; a log a finished run archived (or gzipped, in the former layout) is read as well."""
     return read_log_text(path, RunDataError)
 
 

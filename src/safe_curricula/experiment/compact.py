@@ -3,7 +3,7 @@
 A run of the legacy layout keeps one ``curriculum/iteration-NNNN.npz`` per snapshot, 100 files
 for 500 iterations. Compaction moves them into the run's ``curriculum.snapshots``
 (:func:`~safe_curricula.experiment.snapshots.migrate`, which compares every array before it
-deletes a file). A finished run's ``metrics.csv`` and ``eval_contexts.csv`` are gzipped and its
+deletes a file). A finished run's logs are moved into its ``logs.zip`` and its
 snapshots packed into ``curriculum.npz`` (:func:`~safe_curricula.experiment.snapshots.pack`), as a
 run that finishes now does; a run whose files differ from its manifest is left as it is.
 
@@ -20,7 +20,7 @@ from pathlib import Path
 
 from safe_curricula.errors import UserError
 from safe_curricula.experiment import manifest, packed, snapshots
-from safe_curricula.experiment.io import FINISHED_LOGS_GZIPPED, gzip_log, runs_below
+from safe_curricula.experiment.io import LOG_BUNDLE, bundle_logs, runs_below
 from safe_curricula.experiment.lock import RunLock
 
 
@@ -48,13 +48,13 @@ class Compaction:
     before: Footprint
     after: Footprint
     moved: int = 0
-    gzipped: int = 0
+    bundled: int = 0
     packed: int = 0
     problems: list[str] = field(default_factory=list)
 
     def describe(self) -> str:
         return (f"{self.root}: {self.before.describe()} -> {self.after.describe()}; {self.moved} snapshots moved "
-                f"into {snapshots.FILENAME}, {self.gzipped} logs gzipped, {self.packed} runs' "
+                f"into {snapshots.FILENAME}, {self.bundled} logs moved into {LOG_BUNDLE}, {self.packed} runs' "
                 f"snapshots packed into {packed.FILENAME}")
 
 
@@ -72,7 +72,7 @@ def compact_runs(root: Path) -> Compaction:
             with RunLock(run_dir):
                 _refuse_damaged(run_dir)
                 result.moved += snapshots.migrate(run_dir)
-                result.gzipped += _gzip_finished(run_dir)
+                result.bundled += _bundle_finished(run_dir)
                 result.packed += _pack_finished(run_dir)
                 manifest.update_manifest(run_dir)  # a finished run's files as compaction left them
         except UserError as exc:
@@ -82,22 +82,19 @@ def compact_runs(root: Path) -> Compaction:
 
 
 def _refuse_damaged(run_dir: Path) -> None:
-    """Change nothing in a run whose files differ from its manifest: a rewritten file (a gzipped
-    log, the packed snapshots) would no longer show what differed, and its new manifest would
+    """Change nothing in a run whose files differ from its manifest: a rewritten file (the logs'
+    archive, the packed snapshots) would no longer show what differed, and its new manifest would
     record the damage as whole."""
     damage = manifest.check_manifest(run_dir)
     if damage:
         raise UserError(f"its files differ from its manifest ({'; '.join(damage)})")
 
 
-def _gzip_finished(run_dir: Path) -> int:
-    """Gzip the large logs of a finished run (an unfinished one still appends to them); how many."""
+def _bundle_finished(run_dir: Path) -> int:
+    """Move a finished run's logs into its archive (an unfinished one still appends to them); how many."""
     if not (run_dir / "summary.json").is_file():
         return 0
-    logs = [run_dir / name for name in FINISHED_LOGS_GZIPPED if (run_dir / name).is_file()]
-    for log in logs:
-        gzip_log(log)
-    return len(logs)
+    return bundle_logs(run_dir)
 
 
 def _pack_finished(run_dir: Path) -> int:

@@ -20,7 +20,6 @@ import shutil
 import signal
 import traceback
 import warnings
-import zlib
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import suppress
@@ -34,7 +33,7 @@ from safe_curricula.config_util import build_dataclass, to_plain
 from safe_curricula.errors import NumericError, RunLockedError, RunWarning, StorageError
 from safe_curricula.experiment.config import RunConfig
 from safe_curricula.experiment.equivalents import EquivalentRuns, describe
-from safe_curricula.experiment.io import atomic_write_text, log_path, read_log
+from safe_curricula.experiment.io import LOG_READ_ERRORS, atomic_write_text, log_path, read_log
 from safe_curricula.experiment.lock import FILENAME as LOCK_FILENAME
 from safe_curricula.experiment.lock import RunLock, live_holder, locked_message
 from safe_curricula.experiment.manifest import FILENAME as MANIFEST
@@ -263,7 +262,7 @@ def _stat(path: Path) -> os.stat_result | None:
 
 def last_env_steps(metrics: Path) -> int:
     """Env steps of a run's last logged iteration (cheap while it is written: reads the file's tail;
-    a log gzipped at a run's finish is read whole)."""
+    a log archived at a run's finish is read whole)."""
     try:
         if log_path(metrics) != metrics:
             lines = read_log(metrics).decode(errors="replace").strip().splitlines()
@@ -273,7 +272,7 @@ def last_env_steps(metrics: Path) -> int:
                 handle.seek(max(0, handle.tell() - 4096))
                 lines = handle.read().decode(errors="replace").strip().splitlines()
         return int(lines[-1].split(",")[1]) if len(lines) > 1 else 0
-    except (OSError, EOFError, zlib.error, ValueError, IndexError):
+    except (*LOG_READ_ERRORS, ValueError, IndexError):
         return 0
 
 

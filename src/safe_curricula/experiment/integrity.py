@@ -211,5 +211,5 @@ def _log(path: Path) -> _Log:
 
 
 def _text(path: Path) -> str:
-    """A file's text, a log kept gzipped read as well."""
+    """A file's text, a log a finished run archived (or gzipped, in the former layout) read as well."""
     return read_log_text(path, _Unreadable)

@@ -1,4 +1,4 @@
-"""Atomic file writes, append-only CSV logs that can be rolled back to a checkpoint, gzipped finished logs.
+"""Atomic file writes, append-only CSV logs that can be rolled back to a checkpoint, a finished run's logs in one archive.
 
 Every write names its file when the OS refuses it (:class:`StorageError`): the ``OSError`` of a
 ``write()`` on a full disk carries no file name, and "No space left on device" alone does not
@@ -12,6 +12,7 @@ import gzip
 import io
 import os
 import tempfile
+import zipfile
 import zlib
 from contextlib import contextmanager
 from pathlib import Path
@@ -128,63 +129,118 @@ class CsvLog:
         self.rows = max(len(kept) - 1, 0)
 
 
-#: The logs a finished run keeps gzipped (``<name>.gz``): its two large ones. Readers find either
-#: form through :func:`log_path`; ``eval.csv`` stays plain (a few kB, read by people too).
-FINISHED_LOGS_GZIPPED = ("metrics.csv", "eval_contexts.csv")
+#: A finished run keeps its logs in one deflated archive, :data:`LOG_BUNDLE`: nothing appends to
+#: them any more, and a study of hundreds of runs tracks one file a run instead of four (a maze
+#: run's metrics.csv is 240 kB plain, 80 kB deflated). Readers find a log wherever it is kept
+#: through :func:`read_log`; ``unzip -p logs.zip eval.csv`` shows one to a person.
+FINISHED_LOGS = ("metrics.csv", "eval.csv", "eval_contexts.csv", "sweep.csv")
+LOG_BUNDLE = "logs.zip"
+#: what reading a damaged log can raise besides a missing file (a torn archive or gzip stream)
+LOG_READ_ERRORS = (OSError, EOFError, zlib.error, zipfile.BadZipFile)
+#: the archive members' time stamp: fixed, so that a committed run's archive changes only with its logs
+_ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 
 
-def gzip_log(path: Path) -> Path:
-    """Replace a log no one appends to any more by ``<name>.gz``; returns the new file.
+def bundle_logs(run_dir: Path) -> int:
+    """Move a finished run's plain (or gzipped) logs into its :data:`LOG_BUNDLE`; how many it moved.
 
-    The gzip is deterministic (mtime 0, no file name in its header), so a committed run's file
-    changes only with its content. It is written atomically and read back before the plain file
-    is deleted, so a crash leaves the plain file, or both, never a log that is lost or torn.
+    A log already in the archive is replaced by a plain one beside it (``sweep`` writes a new
+    sweep that way). The archive is deterministic (fixed time stamps and member order), written
+    atomically and read back before a source file is deleted, so a crash leaves the sources, or
+    both, never a log that is lost or torn.
     """
-    target = path.with_name(path.name + ".gz")
-    with storage(path, "read"):
-        data = path.read_bytes()
-    atomic_write_bytes(target, gzip.compress(data, mtime=0))
-    with storage(target, "read"):
-        same = gzip.decompress(target.read_bytes()) == data
-    if not same:
-        target.unlink()
-        raise UserError(f"'{target}' did not decompress to the bytes of '{path}'; kept '{path}'")
-    with storage(path):
-        path.unlink()
-    return target
-
-
-def logged_rows(path: Path) -> int:
-    """Rows (after the header) of a CSV log kept plain or gzipped; 0 if it does not exist or cannot be
-    read (a status probe: the readers of the log's content name its damage). Reads only."""
-    try:
-        return max(len(read_log(path).splitlines()) - 1, 0)
-    except (OSError, EOFError, zlib.error):
+    run_dir = Path(run_dir)
+    bundle = run_dir / LOG_BUNDLE
+    sources = {name: kept for name in FINISHED_LOGS if (kept := _loose_log(run_dir / name)) is not None}
+    if not sources:
         return 0
+    logs = {name: read_log(run_dir / name) for name in FINISHED_LOGS if log_exists(run_dir / name)}
+    atomic_write_bytes(bundle, _zipped(logs))
+    with storage(bundle, "read"), zipfile.ZipFile(bundle) as archive:
+        same = all(archive.read(name) == data for name, data in logs.items())
+    if not same:
+        raise UserError(f"'{bundle}' did not read back as the logs it was written from; kept them as they were")
+    for kept in sources.values():
+        with storage(kept):
+            kept.unlink()
+    return len(sources)
+
+
+def _zipped(logs: Mapping[str, bytes]) -> bytes:
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        for name, data in logs.items():
+            member = zipfile.ZipInfo(name, date_time=_ZIP_EPOCH)
+            member.compress_type, member.external_attr = zipfile.ZIP_DEFLATED, 0o644 << 16
+            archive.writestr(member, data, compresslevel=6)
+    return buffer.getvalue()
+
+
+def _loose_log(path: Path) -> Path | None:
+    """The file log ``path`` is kept in outside the archive: itself, or ``<name>.gz`` (how runs
+    finished before the archive kept their two large logs), or None."""
+    gzipped = path.with_name(path.name + ".gz")
+    return path if path.exists() else gzipped if gzipped.exists() else None
+
+
+def finished_logs(run_dir: Path) -> list[Path]:
+    """The files that hold logs of a finished run: its archive, and gzipped logs of the former layout."""
+    kept = [Path(run_dir) / LOG_BUNDLE, *(Path(run_dir) / f"{name}.gz" for name in FINISHED_LOGS)]
+    return [path for path in kept if path.exists()]
 
 
 def log_path(path: Path) -> Path:
-    """The file a log is kept in: ``path`` while it is written, ``<name>.gz`` once :func:`gzip_log` ran."""
-    gzipped = path.with_name(path.name + ".gz")
-    return gzipped if not path.exists() and gzipped.exists() else path
+    """The file log ``path`` is kept in: ``path`` while it is written, the run's :data:`LOG_BUNDLE`
+    once it finished (``<name>.gz`` in the former layout); ``path`` if there is none."""
+    loose = _loose_log(path)
+    bundle = path.with_name(LOG_BUNDLE)
+    return loose if loose is not None else bundle if bundle.exists() else path
+
+
+def log_exists(path: Path) -> bool:
+    """Whether log ``path`` is kept anywhere: plain, gzipped, or in the run's archive. Reads only."""
+    if _loose_log(path) is not None:
+        return True
+    try:
+        with zipfile.ZipFile(path.with_name(LOG_BUNDLE)) as archive:
+            return path.name in archive.namelist()
+    except LOG_READ_ERRORS:
+        return False
+
+
+def logged_rows(path: Path) -> int:
+    """Rows (after the header) of a CSV log wherever it is kept; 0 if it does not exist or cannot be
+    read (a status probe: the readers of the log's content name its damage). Reads only."""
+    try:
+        return max(len(read_log(path).splitlines()) - 1, 0)
+    except LOG_READ_ERRORS:
+        return 0
 
 
 def read_log(path: Path) -> bytes:
-    """The bytes of log ``path``, kept plain or gzipped (OS and decompression errors raised as they are)."""
+    """The bytes of log ``path`` wherever it is kept (:func:`log_path`); a log that is nowhere raises
+    ``FileNotFoundError``, a damaged one what reading it raises (:data:`LOG_READ_ERRORS`)."""
     kept = log_path(path)
+    if kept.name == LOG_BUNDLE:
+        with zipfile.ZipFile(kept) as archive:
+            if path.name not in archive.namelist():
+                raise FileNotFoundError(f"{path.name} is not in {kept}")
+            return archive.read(path.name)
     data = kept.read_bytes()
     return gzip.decompress(data) if kept != path else data
 
 
 def read_log_text(path: Path, error: type[Exception]) -> str:
-    """The text of log ``path``, kept plain or gzipped; a missing or unreadable one raises ``error``
+    """The text of log ``path`` wherever it is kept; a missing or unreadable one raises ``error``
     with a one-line message naming the file (readers of a run's files each have their own error)."""
     try:
         return read_log(path).decode()
     except FileNotFoundError:
         raise error(f"{path.name} is missing") from None
-    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as exc:
-        raise error(f"cannot read {log_path(path).name} ({exc})") from None
+    except (*LOG_READ_ERRORS, UnicodeDecodeError) as exc:
+        kept = log_path(path)
+        where = f"{path.name} in {kept.name}" if kept.name == LOG_BUNDLE else kept.name
+        raise error(f"cannot read {where} ({exc})") from None
 
 
 def _fmt(value: Any) -> Any:

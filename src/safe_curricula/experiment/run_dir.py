@@ -19,11 +19,9 @@ from safe_curricula.errors import CheckpointError, UserError
 from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment import manifest, packed, snapshots
 from safe_curricula.experiment.config import RunConfig, read_run_config, write_config
-from safe_curricula.experiment.io import FINISHED_LOGS_GZIPPED, logged_rows, storage
+from safe_curricula.experiment.io import FINISHED_LOGS, finished_logs, logged_rows, storage
 from safe_curricula.experiment.lock import FILENAME as LOCK_FILENAME
 from safe_curricula.experiment.lock import RunLock
-
-LOGS = ("metrics.csv", "eval.csv", "eval_contexts.csv")
 
 
 @dataclass(frozen=True)
@@ -64,9 +62,9 @@ def start(cfg: RunConfig, run_dir: Path, resume: bool) -> Start:
         stored = read_run_config(run_dir / "config.yaml")
         if stored.digest() != cfg.digest():
             raise CheckpointError(f"'{run_dir}/config.yaml' differs from the requested config")
-        finished = [name for name in FINISHED_LOGS_GZIPPED if (run_dir / f"{name}.gz").exists()]
-        if finished:  # appending to a new plain log would lose the gzipped one's rows at the next finish
-            raise CheckpointError(f"cannot resume '{run_dir}': it finished ({finished[0]}.gz) but its summary.json "
+        finished = finished_logs(run_dir)
+        if finished:  # appending to a new plain log would lose the archived rows at the next finish
+            raise CheckpointError(f"cannot resume '{run_dir}': it finished ({finished[0].name}) but its summary.json "
                                   "is missing; restore it, or delete the directory to retrain")
     else:
         write_config(cfg, run_dir / "config.yaml")
@@ -98,9 +96,10 @@ def _restart_before_first_checkpoint(run_dir: Path, cfg: RunConfig) -> None:
     if checkpoint_lost(run_dir, cfg):
         raise CheckpointError(f"cannot resume '{run_dir}': its checkpoint is missing; "
                               "delete the directory to restart (in a grid: --restart-lost)")
-    for name in LOGS:
+    for name in FINISHED_LOGS:
         (run_dir / name).unlink(missing_ok=True)
-        (run_dir / f"{name}.gz").unlink(missing_ok=True)
+    for kept in finished_logs(run_dir):  # an earlier attempt's, had it finished
+        kept.unlink()
     (run_dir / snapshots.FILENAME).unlink(missing_ok=True)
     (run_dir / packed.FILENAME).unlink(missing_ok=True)  # an earlier attempt's, had it finished
     for snapshot in snapshots.legacy_files(run_dir).values():

@@ -24,7 +24,7 @@ from safe_curricula.errors import BadRunError, CheckpointError, RunLockedError, 
 from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment.config import RunConfig, read_run_config, seeds_for
 from safe_curricula.experiment.evaluation import evaluate
-from safe_curricula.experiment.io import atomic_write_text, runs_below
+from safe_curricula.experiment.io import LOG_BUNDLE, atomic_write_text, bundle_logs, log_exists, runs_below
 from safe_curricula.experiment.lock import RunLock
 from safe_curricula.experiment.manifest import update_manifest
 from safe_curricula.experiment.verify import check_files
@@ -78,7 +78,7 @@ def sweep_runs(root: Path, force: bool = False, progress: bool = True,
     from tqdm import tqdm
 
     finished = runs_below(root, "summary.json", "finished run", "finished runs")
-    todo = [run for run in finished if force or not (run / FILENAME).is_file()]
+    todo = [run for run in finished if force or not log_exists(run / FILENAME)]
     written, problems = [], []
     for run_dir in tqdm(todo, desc="sweep", unit="run", disable=not progress):
         try:
@@ -135,14 +135,17 @@ def restore_final_policy(run_dir: Path) -> tuple[RunConfig, EnvSpec, Any, Any, f
 def sweep_finished_run(run_dir: Path) -> Path:
     """Restore a finished run's final policy from its checkpoint and write its sweep (holding its lock).
 
-    The run's manifest then records the new ``sweep.csv`` (a run made before manifests gets one).
+    A run whose logs are archived gets the new ``sweep.csv`` into its archive. The run's manifest
+    then records the new files (a run made before manifests gets one).
     """
     try:
         with RunLock(run_dir):
             _check_whole(run_dir)
             cfg, spec, learner, state, gamma = restore_final_policy(run_dir)
             path = write_sweep(run_dir, cfg, spec, learner, state, gamma, seeds_for(cfg.seed)["eval"])
-            update_manifest(run_dir, rewritten=(FILENAME,))
+            if (run_dir / LOG_BUNDLE).is_file():
+                bundle_logs(run_dir)
+            update_manifest(run_dir, rewritten=(FILENAME, LOG_BUNDLE))
             return path
     except RunLockedError as exc:
         raise BadRunError(str(exc)) from None

@@ -27,7 +27,7 @@ from safe_curricula.experiment import snapshots
 from safe_curricula.experiment.config import RunConfig, seeds_for
 from safe_curricula.experiment.episodes import EpisodeTracker, episode_result
 from safe_curricula.experiment.evaluation import EvalResult, evaluate
-from safe_curricula.experiment.io import FINISHED_LOGS_GZIPPED, CsvLog, atomic_write_text, gzip_log
+from safe_curricula.experiment.io import CsvLog, atomic_write_text, bundle_logs
 from safe_curricula.experiment.numerics import first_nonfinite_array, first_nonfinite_leaf, first_nonfinite_metric, stop_if
 from safe_curricula.experiment.sweep import write_sweep
 from safe_curricula.learners import make_learner
@@ -116,10 +116,9 @@ class Trainer:
                     self.seeds["eval"])
         self.loop.timers["eval"] += time.perf_counter() - tick
         summary = self._write_summary()
-        # nothing appends to a finished run's logs any more: its two large logs are gzipped (a maze
-        # run's metrics.csv is 240 kB plain, 80 kB gzipped), its snapshots packed
-        for log in FINISHED_LOGS_GZIPPED:
-            gzip_log(self.run_dir / log)
+        # nothing appends to a finished run's logs any more: they go into one archive, its snapshots
+        # into one packed file
+        bundle_logs(self.run_dir)
         snapshots.pack(self.run_dir)
         return summary
 

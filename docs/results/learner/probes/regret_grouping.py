@@ -33,7 +33,7 @@ def condition(config: dict) -> str:
 
 def row(run: Path) -> dict:
     config = yaml.safe_load((run / "config.yaml").read_text())
-    metrics = pd.read_csv(io.BytesIO(read_log(run / "metrics.csv")))  # plain or gzipped
+    metrics = pd.read_csv(io.BytesIO(read_log(run / "metrics.csv")))  # wherever the run keeps it
     cost = metrics["train_discounted_cost"].fillna(0.0).clip(lower=0.0)  # as the regret: max(0, mean - 0)
     episodes = metrics["episodes"].fillna(0)
     weighted = float((cost * episodes).sum() / episodes.sum() * len(metrics))

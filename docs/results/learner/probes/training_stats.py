@@ -33,7 +33,7 @@ COLUMNS = {
 
 
 def rows_at(path: Path, steps_column: str, at: list[float]) -> list[dict[str, str]]:
-    rows = list(csv.DictReader(io.StringIO(read_log(path).decode())))  # plain or gzipped
+    rows = list(csv.DictReader(io.StringIO(read_log(path).decode())))  # wherever the run keeps it
     steps = [float(r[steps_column]) for r in rows]
     picked = []
     for target in at:

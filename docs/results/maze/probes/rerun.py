@@ -33,7 +33,7 @@ def rerun_to(cfg: RunConfig, out: Path, stop: int, progress: bool = False) -> Tr
 
 
 def metrics_rows(run_dir: Path) -> list[dict[str, str]]:
-    return list(csv.DictReader(io.StringIO(read_log(run_dir / "metrics.csv").decode())))  # plain or gzipped
+    return list(csv.DictReader(io.StringIO(read_log(run_dir / "metrics.csv").decode())))  # wherever the run keeps it
 
 
 def print_reproduction_check(source: Path, out: Path, stop: int) -> None:

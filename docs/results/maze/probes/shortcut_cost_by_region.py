@@ -43,7 +43,7 @@ def main() -> None:
     finished = [path.parent for path in RUNS.glob(f"maze-{curriculum}-ppo_lag-s*/summary.json")]
     print("iteration: costly share of training episodes left/right of g_x = -3 [particle share left] multiplier")
     for run_dir in sorted(finished, key=lambda d: json.loads((d / "summary.json").read_text())["seed"]):
-        metrics = pd.read_csv(io.BytesIO(read_log(run_dir / "metrics.csv"))).set_index("iteration")  # plain or gzipped
+        metrics = pd.read_csv(io.BytesIO(read_log(run_dir / "metrics.csv"))).set_index("iteration")  # wherever the run keeps it
         cells = []
         for iteration in ITERATIONS:
             left, right, particles = cost_shares(run_dir, iteration)
