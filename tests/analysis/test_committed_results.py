@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import yaml
 
+from safe_curricula.analysis.study import study_runs
 from safe_curricula.cli import main
 
 
@@ -26,35 +27,38 @@ class Study:
     """A committed study: its directory, its report's methods and every run's env-step budget.
 
     ``reported``: label -> the (curriculum, revision) pairs whose runs the report aggregates,
-    written out by hand (the report gets them from ``--merge`` and the revision labels).
+    written out by hand. A study of today's defaults names its ``grid`` study (``study``) and the
+    folders where some of its runs sit (``also_in``, under docs/results): its runs are the ones
+    ``grid --status`` counts, each by the study's config (a run made as ``scg_guarded_mean`` counts
+    as ``scg`` revision 6). A study of an earlier learner revision is every run in its folder of
+    the pairs named (the report gets them from ``--merge`` and the revision labels).
     """
 
     name: str
     reported: dict[str, list[tuple[str, int]]]
     budget: int
-    #: the learner revision of the report's runs (the study's runs of a later learner sit beside them)
-    learner_revision: int = 0
+    study: str = ""
+    also_in: tuple[str, ...] = ()
 
     @property
     def path(self) -> Path:
         return ROOT / "docs" / "results" / self.name
 
 
-#: Maze (``report --study maze_main``, learner revision 1): SCG is ``scg`` revision 6, whose runs are
-#: revision 3's, made under the name ``scg_guarded_mean``; NaiveSafeCURROT is revision 4. Goal (learner
-#: revision 0): SCG and NaiveSafeCURROT ran at their revisions of then (2 and 1) under their own names.
-MAZE = Study("maze", {
-    "SCG": [("scg_guarded_mean", 0)], "CRT": [("currot", 0)], "NSCRT": [("naive_safe_currot", 4)],
-    "CRT4C": [("currot4cost", 0)], "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)],
-    "SPDL": [("spdl", 0)], "GoalGAN": [("goal_gan", 0)], "Uniform": [("uniform", 0)],
-}, budget=2_000_000, learner_revision=1)
-GOAL = Study("goal", {
+#: Maze and Goal (``report --study``, learner revision 1): SCG is ``scg`` revision 6 (its runs are
+#: revision 3's, made as ``scg_guarded_mean``), NaiveSafeCURROT revision 4; Goal's DEFAULT runs are
+#: the learner study's, its NaiveSafeCURROT runs revision 2's evidence. NoConflict (learner revision
+#: 0): SCG and NaiveSafeCURROT ran at their revisions of then (2 and 1) under their own names.
+TODAY = {"SCG": [("scg", 6)], "CRT": [("currot", 0)], "NSCRT": [("naive_safe_currot", 4)],
+         "CRT4C": [("currot4cost", 0)], "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)],
+         "SPDL": [("spdl", 0)], "GoalGAN": [("goal_gan", 0)]}
+MAZE = Study("maze", {**TODAY, "Uniform": [("uniform", 0)]}, budget=2_000_000, study="maze_main")
+GOAL = Study("goal", TODAY, budget=1_500_000, study="goal_main", also_in=("learner/runs", "scg_r3/goal_nscrt_runs"))
+GOAL_NOCONFLICT = Study("goal_noconflict", {
     "SCG": [("scg", 2)], "CRT": [("currot", 0)], "NSCRT": [("naive_safe_currot", 1)], "CRT4C": [("currot4cost", 0)],
     "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)], "SPDL": [("spdl", 0)],
     "GoalGAN": [("goal_gan", 0)],
 }, budget=1_500_000)
-#: NoConflict: the same nine methods and revisions
-GOAL_NOCONFLICT = Study("goal_noconflict", GOAL.reported, budget=1_500_000)
 STUDIES = pytest.mark.parametrize("study", [MAZE, GOAL, GOAL_NOCONFLICT], ids=lambda study: study.name)
 SUMMARY_KEYS = {  # report column -> summary.json entry
     "success": ("final_eval", "stochastic", "success"),
@@ -73,17 +77,25 @@ def _report_seeds(study: Study) -> list[int]:
     return [int(seed) for seed in match.group(1).split(",")]
 
 
+def _run_configs(study: Study) -> dict[Path, dict]:
+    """Each run directory the report aggregates, with the config it is labelled by."""
+    if study.study:
+        also_in = [ROOT / "docs" / "results" / folder for folder in study.also_in]
+        return study_runs(study.study, study.path / "runs", also_in).configs
+    paths = sorted(path.parent for path in (study.path / "runs").glob("*/summary.json"))
+    configs = {path: yaml.safe_load((path / "config.yaml").read_text()) for path in paths}
+    return {path: config for path, config in configs.items() if not config.get("learner_revision")}
+
+
 def _summaries(study: Study) -> dict[str, list[dict]]:
     """The committed summaries of the report's seeds, per reported method (``study.reported``)."""
     seeds = _report_seeds(study)
     method_of = {pair: label for label, pairs in study.reported.items() for pair in pairs}
     by_method: dict[str, list[dict]] = {}
-    for path in sorted((study.path / "runs").glob("*/summary.json")):
-        summary = json.loads(path.read_text())
-        config = yaml.safe_load((path.parent / "config.yaml").read_text())
-        label = method_of.get((summary["curriculum"], int(config.get("curriculum_revision") or 0)))
-        same_learner = int(config.get("learner_revision") or 0) == study.learner_revision
-        if summary["seed"] in seeds and label and same_learner:
+    for path, config in sorted(_run_configs(study).items()):
+        summary = json.loads((path / "summary.json").read_text())
+        label = method_of.get((config["curriculum"], int(config.get("curriculum_revision") or 0)))
+        if summary["seed"] in seeds and label:
             by_method.setdefault(label, []).append(summary)
     return by_method
 
@@ -163,9 +175,11 @@ def test_the_results_page_quotes_the_headline_tables_as_they_regenerate(capsys, 
     assert (ROOT / "docs" / "results" / "headline.png").stat().st_size > 10_000
 
 
-def test_the_maze_report_regenerates_identically_from_the_committed_runs(tmp_path, monkeypatch):
+@pytest.mark.parametrize("study", [MAZE, GOAL], ids=lambda study: study.name)
+def test_a_report_of_today_regenerates_identically_from_the_committed_runs(study, tmp_path, monkeypatch):
     monkeypatch.chdir(ROOT)
-    assert main(["report", "docs/results/maze/runs", "--study", "maze_main", "--out", str(tmp_path / "report")]) == 0
-    committed = (MAZE.path / "report" / "report.md").read_text()
-    assert (tmp_path / "report" / "report.md").read_text() == committed
-    assert (tmp_path / "report" / "final_metrics.csv").read_text() == (MAZE.path / "report" / "final_metrics.csv").read_text()
+    also_in = [arg for folder in study.also_in for arg in ("--also-in", f"docs/results/{folder}")]
+    command = ["report", f"docs/results/{study.name}/runs", "--study", study.study, *also_in, "--out", str(tmp_path)]
+    assert main(command) == 0
+    for name in ("report.md", "final_metrics.csv"):
+        assert (tmp_path / name).read_text() == (study.path / "report" / name).read_text(), name
