@@ -151,8 +151,8 @@ def bundle_logs(run_dir: Path) -> int:
     """
     run_dir = Path(run_dir)
     bundle = run_dir / LOG_BUNDLE
-    sources = {name: kept for name in FINISHED_LOGS if (kept := _loose_log(run_dir / name)) is not None}
-    if not sources:
+    moved = [name for name in FINISHED_LOGS if _loose_log(run_dir / name) is not None]
+    if not moved:
         return 0
     logs = {name: read_log(run_dir / name) for name in FINISHED_LOGS if log_exists(run_dir / name)}
     atomic_write_bytes(bundle, _zipped(logs))
@@ -160,10 +160,11 @@ def bundle_logs(run_dir: Path) -> int:
         same = all(archive.read(name) == data for name, data in logs.items())
     if not same:
         raise UserError(f"'{bundle}' did not read back as the logs it was written from; kept them as they were")
-    for kept in sources.values():
-        with storage(kept):
-            kept.unlink()
-    return len(sources)
+    for name in moved:  # both forms, should a crash have left a plain log beside its gzipped copy
+        for kept in (run_dir / name, run_dir / f"{name}.gz"):
+            with storage(kept):
+                kept.unlink(missing_ok=True)
+    return len(moved)
 
 
 def _zipped(logs: Mapping[str, bytes]) -> bytes:
