@@ -78,6 +78,7 @@ def test_retreat_goes_to_accepted_contexts_else_to_the_best_margin_ones():
 @pytest.mark.parametrize("params, field", [
     ({"gp_robust_scale": -0.1}, "gp_robust_scale"),
     ({"stuck_patience": -1}, "stuck_patience"),
+    ({"stuck_backoff": 0.5}, "stuck_backoff"),
     ({"gp_robust_scale": 0.25, "interpolation": "reference"}, "gp_robust_scale"),
     ({"gp_fit_points": -5}, "gp_fit_points"),
     ({"gp_robust_scale": 0.25, "gp_robust_mode": "median"}, "gp_robust_mode"),

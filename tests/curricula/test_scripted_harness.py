@@ -110,3 +110,22 @@ def test_a_learner_that_needs_practice_is_waited_for_by_revision_5_and_retreated
     (old, old_resets, _), (new, new_resets, new_waits) = runs["scg@3"], runs["scg@5"]
     assert old_resets >= 5 and old.w2[-1] > 0.9 * old.w2[0]  # it kept retreating, back where it began
     assert new_resets == 0 and new_waits >= 1 and new.w2[-1] < 0.6 * old.w2[-1]
+
+
+def test_a_patience_that_doubles_after_each_retreat_keeps_the_progress_of_a_learner_that_needs_practice():
+    """The practice learner of the test above, seed 4, 80 updates. Revision 3 retreats after every 10
+    stuck updates (8 times) and ends where it began (squared W2 183 -> 186); with ``stuck_backoff: 2``
+    the teacher waits 10, then 20, then 40 stuck updates: 2 retreats, and it ends at 71. Over seeds
+    1-5 and 120 updates: median 66 against revision 3's 141 (no retreat at all: 72). The first
+    retreat comes as early as revision 3's, so a teacher that can never move again is rescued as
+    soon (``test_no_movable_particle_freezes_scg_for_good_and_the_guard_retreats``), and a run with
+    at most one retreat is revision 3's to the bit."""
+    runs = {}
+    for backoff in (1.0, 2.0):
+        cur = make_curriculum("scg", MAZE, 4, {"stuck_backoff": backoff})
+        trace = run_harness(cur, ScriptedMazeLearner(4, initial_reach=-3.0, practice_rate=0.1), 80)
+        runs[backoff] = (trace.w2, cur.stuck_resets)
+    (steady_w2, steady_resets), (backoff_w2, backoff_resets) = runs[1.0], runs[2.0]
+    assert steady_resets >= 6 and steady_w2[-1] > 0.95 * steady_w2[0]
+    assert backoff_resets <= 3 and backoff_w2[-1] < 0.5 * steady_w2[-1]
+    assert np.array_equal(steady_w2[:19], backoff_w2[:19])  # the same teacher until revision 3 retreats again, at update 20

@@ -94,6 +94,10 @@ class ParticleConfig(abc.ABC):
       contexts where they began; if their mean shortfall against the thresholds shrank by more
       than the fraction p, or more of them became acceptable, the teacher waits another K
       updates instead (0: retreat after K stuck updates, whatever the learner does).
+    * ``stuck_backoff`` b >= 1: the patience before the r-th retreat is K b^(r-1) stuck updates
+      (1: K before every retreat). The first retreat comes as early as ever, so a teacher that can
+      never move again is rescued as soon; a learner that keeps improving at the frontier is given
+      ever longer before the particles are sent back again (with b = 2: 10, 20, 40 updates).
 
     ``interpolation = "reference"`` reproduces what the reference code computes instead (spec §2.9
     and the correction under D3): constraints along the pre-reset positions, cost lower bound 0
@@ -125,6 +129,7 @@ class ParticleConfig(abc.ABC):
     gp_robust_mode: str = "targets"
     stuck_patience: int = 0
     stuck_progress: float = 0.0
+    stuck_backoff: float = 1.0
     interpolation: str = "exact"
     solver_iterations: int = 14
     legacy_defects: tuple[str, ...] = ()
@@ -158,6 +163,7 @@ class ParticleConfig(abc.ABC):
               (self.return_optimism, self.cost_pessimism) == (0.0, 0.0), "gp_robust_mode",
               "'hyperparameters' gives no posterior std in signal units: keep return_optimism and cost_pessimism at 0")
         check(self.stuck_patience >= 0, "stuck_patience", "must be >= 0 updates (0 = never retreat)")
+        check(self.stuck_backoff >= 1, "stuck_backoff", "must be >= 1 (1 = the same patience before every retreat)")
         check(0 <= self.stuck_progress < 1, "stuck_progress", "must be a fraction in [0, 1) (0 = retreat whatever the learner does)")
         check(self.interpolation in INTERPOLATIONS, "interpolation", f"must be one of {', '.join(INTERPOLATIONS)}")
         check(self.solver_iterations >= 1, "solver_iterations", "must be >= 1")

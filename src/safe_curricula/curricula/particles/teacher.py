@@ -355,13 +355,18 @@ class ParticleCurriculum(Curriculum):
             return False
         if self.stuck_updates == 1 and self.config.stuck_progress > 0:
             self.stuck_window = StuckWindow.opened(particles[~self.task.target.contains(particles)], self.estimates.margin)
-        if self.stuck_updates < self.config.stuck_patience:
+        if self.stuck_updates < self._patience():
             return False
         if self.config.stuck_progress > 0 and self.stuck_window.improved(self.estimates.margin, self.config.stuck_progress):
             self.stuck_updates, self.stuck_waits = 0, self.stuck_waits + 1
             return False
         self.stuck_updates, self.stuck_resets = 0, self.stuck_resets + 1
         return True
+
+    def _patience(self) -> int:
+        """Stuck updates in a row before the next retreat: ``stuck_patience`` times ``stuck_backoff``
+        to the power of the retreats so far."""
+        return round(self.config.stuck_patience * self.config.stuck_backoff ** self.stuck_resets)
 
     def _idle(self) -> None:
         """An update with an empty success buffer moves nothing: for the stuck guard it is stuck."""
