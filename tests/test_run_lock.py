@@ -4,11 +4,13 @@ holder's lock is taken over with a warning, another host's is left alone."""
 import json
 import os
 import re
+import shutil
 import socket
 import subprocess
 
 import pytest
 from fault_support import SMALL_RUN, reference  # noqa: F401 - a fixture
+from layout_support import to_plain_logs
 from test_resume import assert_same_run
 
 from safe_curricula.cli import main
@@ -95,8 +97,9 @@ def test_a_lock_is_released_when_its_holder_fails(tmp_path):
         RunLock(tmp_path).acquire()
 
 
-def test_sweep_refuses_a_run_being_written_unless_told_to_skip_it(train_tiny, capsys):
-    run_dir = train_tiny(4)
+def test_sweep_refuses_a_run_being_written_unless_told_to_skip_it(train_tiny, tmp_path, capsys):
+    run_dir = shutil.copytree(train_tiny(4), tmp_path / "runs" / train_tiny(4).name)
+    to_plain_logs(run_dir)  # as a run finished before the sweep existed: plain logs, no sweep
     (run_dir / "sweep.csv").unlink()
     with RunLock(run_dir):
         assert main(["sweep", str(run_dir.parent), "--quiet"]) == 2

@@ -31,7 +31,7 @@ def test_own_env_trains_with_scg(tmp_path):
     assert "run directory:" in out and '"final_success"' in out
     [run_dir] = tmp_path.iterdir()
     assert run_dir.name.startswith("hazard_reach-scg-ppo_lag-s1-")
-    assert {"summary.json", "sweep.csv", "eval.csv", "checkpoint"} <= {p.name for p in run_dir.iterdir()}
+    assert {"summary.json", "logs.zip", "checkpoint"} <= {p.name for p in run_dir.iterdir()}
 
 
 def test_own_loop_learns_with_the_curriculum_only(tmp_path):
