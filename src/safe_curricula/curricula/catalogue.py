@@ -89,6 +89,8 @@ FAST_FIT = {"gp_fit_points": 100}
 #: through the buffers (``gp_fit_subset``), and path searches that refine the candidate directions'
 #: frontiers by 6 bisections and the chosen path's by 12 (from 20 and 20; a grid cell's 1/64 and
 #: 1/4096).
+#: A third candidate, a patience that doubles after each retreat (``stuck_backoff: 2``), stopped
+#: short in one of 15 maze seeds and solved 12; it stays a setting (docs/results/scg_backoff/README.md).
 PATIENT_RETREAT = {"stuck_progress": 0.1}
 FRONTIER_FIT = {"gp_fit_subset": "frontier"}
 FAST_SCAN = {"direction_bisections": 6, "frontier_bisections": 12}
