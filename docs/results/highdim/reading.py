@@ -1,0 +1,112 @@
+"""Where the particle teachers of `highdim_main` stop, per method and d: the tables of the README's reading.
+
+One study's tables as its README quotes them, kept to regenerate them; not a diagnostic (on your
+own runs: ``safe-curricula diagnose``), so it may break when internals move.
+
+Usage:
+    python docs/results/highdim/reading.py docs/results/highdim/runs --also-in docs/results/maze/runs
+
+The runs are ``highdim_main``'s finished ones (at d = 3 the maze study's runs of the same settings,
+as ``grid --also-in`` finds them). Per particle method and d, medians over the seeds of:
+
+- ``in box``: the share of the particles in the target box at the last snapshot, and split by the
+  context's parts: the plane goal (goal_x, goal_y) and the tolerance. A part in its box for few
+  particles is the part the teacher did not get to;
+- ``open spread``: the particles' standard deviation along the open goals (goal_3 ... goal_n), as a
+  share of the target's (uniform on [-2, 2]). The particles start at 0, inside the target's range,
+  so being in the box says nothing there; spreading out as the target does is the progress;
+- ``teacher success``: the success of the teacher's own episodes over the last 10 snapshots (the
+  learner's competence where the curriculum trains it);
+- ``first half in``: the first iteration at which half the particles were in the target box
+  ("-" when that never happened in a seed; the median over the seeds where it did, with their count).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from safe_curricula.analysis.study import loaded_study_runs
+from safe_curricula.contexts import Box
+from safe_curricula.envs.registry import curriculum_task
+from safe_curricula.experiment.snapshots import run_snapshots
+
+#: the last snapshots read for the teacher's success
+END = 10
+STUDY = "highdim_main"
+METHODS = ("scg", "naive_safe_currot", "currot")
+
+
+def part_boxes(target: Box) -> dict[str, tuple[Box, list[int]]]:
+    """The target box restricted to each part of the context, with the part's coordinates."""
+    d = target.dim
+    parts = {"plane": [0, 1], "tolerance": [d - 1]}
+    return {name: (Box(tuple(target.low[i] for i in idx), tuple(target.high[i] for i in idx)), idx)
+            for name, idx in parts.items()}
+
+
+def open_spread(particles: np.ndarray, target: Box) -> float:
+    """The particles' std along the open goals over the target's (uniform: width / sqrt(12)); nan at d = 3."""
+    open_idx = list(range(2, target.dim - 1))
+    if not open_idx:
+        return np.nan
+    target_std = (target.high_array[open_idx] - target.low_array[open_idx]) / np.sqrt(12.0)
+    return float(np.mean(particles[:, open_idx].std(axis=0) / target_std))
+
+
+def read_run(run) -> dict[str, float]:
+    """The last snapshot's in-box shares, the teacher's recent success and the first half-in iteration."""
+    target = curriculum_task(run.env).target
+    snapshots = run_snapshots(run.path)
+    iterations = sorted(snapshots)
+    last = snapshots[iterations[-1]].arrays()["curriculum_particles"].astype(np.float64)
+    row = {"in box": float(np.mean(target.contains(last)))}
+    for name, (box, idx) in part_boxes(target).items():
+        row[name] = float(np.mean(box.contains(last[:, idx])))
+    row["open spread"] = open_spread(last, target)
+    recent = [snapshots[it].arrays()["trace_success"] for it in iterations[-END:]]
+    row["teacher success"] = float(np.mean(np.concatenate(recent)))
+    first = next((it for it in iterations
+                  if np.mean(target.contains(snapshots[it].arrays()["curriculum_particles"].astype(np.float64))) >= 0.5),
+                 None)
+    row["first half in"] = np.nan if first is None else float(first)
+    return row
+
+
+def median_cell(values: list[float], key: str) -> str:
+    """The median over the seeds ("-" where the quantity does not exist at this d)."""
+    if key == "open spread" and all(np.isnan(values)):
+        return "-"
+    if key == "first half in":
+        reached = [v for v in values if not np.isnan(v)]
+        return "-" if not reached else f"{np.median(reached):.0f} ({len(reached)} of {len(values)})"
+    return f"{np.median(values):.2f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", type=Path)
+    parser.add_argument("--also-in", action="append", type=Path, default=[])
+    args = parser.parse_args()
+    runs, configs, _ = loaded_study_runs(STUDY, args.runs, args.also_in)
+    rows: dict[tuple[str, int], list[dict[str, float]]] = defaultdict(list)
+    for run in runs:
+        config = configs[run.path]
+        if "curriculum_particles" not in run.snapshots[min(run.snapshots)].arrays():
+            continue  # DEFAULT: no particles, its episodes are the target's
+        d = curriculum_task(config["env"]).target.dim
+        rows[(config["curriculum"], d)].append(read_run(run))
+    keys = ("in box", "plane", "tolerance", "open spread", "teacher success", "first half in")
+    print("| method | d | seeds | " + " | ".join(keys) + " |")
+    print("|---|---|---|" + "---|" * len(keys))
+    for method, d in sorted(rows, key=lambda key: (METHODS.index(key[0]) if key[0] in METHODS else 99, key[1])):
+        found = rows[(method, d)]
+        cells = [median_cell([r[k] for r in found], k) for k in keys]
+        print(f"| {method} | {d} | {len(found)} | " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main()
