@@ -9,8 +9,9 @@ import pytest
 from layout_support import to_legacy_layout
 
 from safe_curricula.cli import main
-from safe_curricula.errors import CheckpointError, SnapshotError, UserError
-from safe_curricula.experiment import packed, snapshots
+from safe_curricula.errors import CheckpointError, RunWarning, SnapshotError, UserError
+from safe_curricula.experiment import install, packed, snapshots
+from safe_curricula.experiment import train as train_module
 from safe_curricula.experiment.config import resolve_config, write_config
 from safe_curricula.experiment.io import read_log
 from safe_curricula.experiment.train import Trainer, train
@@ -76,6 +77,22 @@ def test_interrupted_and_resumed_run_equals_the_uninterrupted_run(tmp_path, full
     interrupted_run(tmp_path)
     resumed_dir, _ = train(small_config(), tmp_path, resume=True, progress=False)
     assert_same_run(resumed_dir, full_run)
+
+
+def test_a_run_records_the_install_it_trained_on(full_run):
+    recorded = json.loads((full_run / "summary.json").read_text())["installs"]
+    assert recorded == [install.current_install()]
+    assert recorded[0]["packages"]["jax"] and recorded[0]["packages"]["numpy"]
+
+
+def test_a_run_resumed_on_another_install_says_so_and_records_both(tmp_path, monkeypatch):
+    interrupted_run(tmp_path)
+    before = install.current_install()
+    after = {**before, "packages": {**before["packages"], "jax": "0.0.1"}}
+    monkeypatch.setattr(train_module, "current_install", lambda: after)
+    with pytest.warns(RunWarning, match=rf"started on another install \(jax {before['packages']['jax']} -> 0.0.1\)"):
+        run_dir, summary = train(small_config(), tmp_path, resume=True, progress=False)
+    assert summary["installs"] == [before, after]
 
 
 def test_a_finished_run_without_its_summary_is_refused_not_continued_into_new_logs(tmp_path, full_run):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,13 +21,14 @@ from tqdm import tqdm
 
 from safe_curricula.curricula.registry import make_curriculum, spelling
 from safe_curricula.envs.registry import get_env_spec
-from safe_curricula.errors import CheckpointError, UserError
+from safe_curricula.errors import CheckpointError, RunWarning, UserError
 from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment import run_dir as run_dir_lifecycle
 from safe_curricula.experiment import snapshots
 from safe_curricula.experiment.config import RunConfig, seeds_for
 from safe_curricula.experiment.episodes import EpisodeTracker, episode_result
 from safe_curricula.experiment.evaluation import EvalResult, evaluate
+from safe_curricula.experiment.install import current_install, differences
 from safe_curricula.experiment.io import CsvLog, atomic_write_text, bundle_logs
 from safe_curricula.experiment.numerics import first_nonfinite_array, first_nonfinite_leaf, first_nonfinite_metric, stop_if
 from safe_curricula.experiment.sweep import write_sweep
@@ -57,6 +59,9 @@ class LoopState:
     #: per sub-env, the length at which its first episode is cut (``stagger_starts``; 0 = no cut
     #: pending); empty once every sub-env's first episode has ended
     first_episode_cut: list = field(default_factory=list)
+    #: the installs the run trained on (:mod:`safe_curricula.experiment.install`), in order: one,
+    #: unless it was resumed on another install (empty in a checkpoint written before they were kept)
+    installs: list = field(default_factory=list)
 
 
 class Trainer:
@@ -78,7 +83,7 @@ class Trainer:
         self.learner_state = self.learner.init(jax.random.PRNGKey(self.seeds["learner"]))
         self.tracker = EpisodeTracker(cfg.num_envs, self.learner_cfg.gamma, self.curriculum.needs_trajectories)
         self.eval_contexts = self.spec.eval_contexts()
-        self.loop = LoopState()
+        self.loop = LoopState(installs=[current_install()])
         if self.learner_cfg.stagger_starts:
             self.loop.first_episode_cut = staggered_cuts(cfg.num_envs, self.spec.task.horizon)
         self.contexts = self.curriculum.sample(cfg.num_envs)
@@ -330,10 +335,23 @@ class Trainer:
             self.loop = LoopState(**payload["loop"])
         except (KeyError, TypeError, ValueError) as exc:
             raise CheckpointError(f"checkpoint in '{self.run_dir}' is incomplete or incompatible ({exc})") from None
+        self._note_install()
         self.metrics_log.truncate(payload["logs"]["metrics"])
         self.eval_log.truncate(payload["logs"]["eval"])
         self.eval_context_log.truncate(payload["logs"]["eval_contexts"])
         self._restore_snapshots(payload["logs"].get("snapshots"))
+
+    def _note_install(self) -> None:
+        """Add this install to the resumed run's, and warn where it differs from the one before: the
+        run then is not the run its config and seed train in one go on either install."""
+        install = current_install()
+        if self.loop.installs and self.loop.installs[-1] == install:
+            return
+        if self.loop.installs:
+            changed = ", ".join(differences(self.loop.installs[-1], install))
+            warnings.warn(f"run '{self.run_dir.name}' was started on another install ({changed}); it goes on, "
+                          f"but will not equal a run trained in one go on either", RunWarning, stacklevel=2)
+        self.loop.installs.append(install)
 
     def _restore_snapshots(self, recorded: int | None) -> None:
         """Cut the snapshot file back to the checkpoint, as the CSV logs are cut.
@@ -372,6 +390,7 @@ class Trainer:
             "wall_time_s": loop.wall_time,
             "steps_per_s": loop.env_steps / max(loop.wall_time, 1e-9),
             "time_breakdown_s": dict(loop.timers),
+            "installs": loop.installs,
         }
         atomic_write_text(self.run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
         return summary
