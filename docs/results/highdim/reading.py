@@ -19,6 +19,13 @@ as ``grid --also-in`` finds them). Per particle method and d, medians over the s
   learner's competence where the curriculum trains it);
 - ``first half in``: the first iteration at which half the particles were in the target box
   ("-" when that never happened in a seed; the median over the seeds where it did, with their count).
+
+A second table gives, per method (DEFAULT too) and d, the runs' wall time in minutes (median and
+range) and, for the particle teachers, the median over the seeds of each run's median update time
+and its largest stage (the stage clock the run logged, ``safe_curricula.analysis.teacher_time``);
+for runs made before the stage clock, the mean of their curriculum time over their updates, marked
+"(mean)".
+Wall and teacher times were measured with another run on the machine's other core.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from safe_curricula.analysis.study import loaded_study_runs
+from safe_curricula.analysis.teacher_time import UPDATES_COLUMN, mean_update_ms, per_update_times
 from safe_curricula.contexts import Box
 from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.experiment.snapshots import run_snapshots
@@ -38,6 +46,7 @@ from safe_curricula.experiment.snapshots import run_snapshots
 END = 10
 STUDY = "highdim_main"
 METHODS = ("scg", "naive_safe_currot", "currot")
+ORDER = (*METHODS, "default")
 
 
 def part_boxes(target: Box) -> dict[str, tuple[Box, list[int]]]:
@@ -76,6 +85,33 @@ def read_run(run) -> dict[str, float]:
     return row
 
 
+def run_times(run) -> dict[str, float | str]:
+    """The run's wall minutes, and for a particle teacher its median update ms and largest stage."""
+    row: dict[str, float | str] = {"wall min": run.summary["wall_time_s"] / 60.0}
+    times = per_update_times(run)
+    if times is not None:
+        stages = {stage: float(np.median(values)) for stage, values in times.items() if stage != "update"}
+        row["update ms"] = float(np.median(times["update"]))
+        row["largest stage"] = max(stages, key=stages.get)
+    elif UPDATES_COLUMN in run.metrics:
+        row["mean update ms"] = mean_update_ms(run)
+    return row
+
+
+def time_table(times: dict[tuple[str, int], list[dict]]) -> None:
+    print("| method | d | seeds | wall min (median, range) | teacher ms per update (median) | largest stage |")
+    print("|---|---|---|---|---|---|")
+    for (method, d), found in sorted(times.items(), key=lambda item: (ORDER.index(item[0][0]), item[0][1])):
+        wall = [r["wall min"] for r in found]
+        updates = [r["update ms"] for r in found if "update ms" in r]
+        stages = [r["largest stage"] for r in found if "largest stage" in r]
+        means = [r["mean update ms"] for r in found if "mean update ms" in r]
+        update = f"{np.median(updates):.1f}" if updates else f"{np.median(means):.1f} (mean)" if means else "-"
+        stage = max(set(stages), key=stages.count) if stages else "-"
+        print(f"| {method} | {d} | {len(found)} | {np.median(wall):.1f} ({min(wall):.1f}-{max(wall):.1f}) | "
+              f"{update} | {stage} |")
+
+
 def median_cell(values: list[float], key: str) -> str:
     """The median over the seeds ("-" where the quantity does not exist at this d)."""
     if key == "open spread" and all(np.isnan(values)):
@@ -93,19 +129,22 @@ def main() -> None:
     args = parser.parse_args()
     runs, configs, _ = loaded_study_runs(STUDY, args.runs, args.also_in)
     rows: dict[tuple[str, int], list[dict[str, float]]] = defaultdict(list)
+    times: dict[tuple[str, int], list[dict]] = defaultdict(list)
     for run in runs:
         config = configs[run.path]
-        if "curriculum_particles" not in run.snapshots[min(run.snapshots)].arrays():
-            continue  # DEFAULT: no particles, its episodes are the target's
-        d = curriculum_task(config["env"]).target.dim
-        rows[(config["curriculum"], d)].append(read_run(run))
+        key = (config["curriculum"], curriculum_task(config["env"]).target.dim)
+        times[key].append(run_times(run))
+        if "curriculum_particles" in run.snapshots[min(run.snapshots)].arrays():  # DEFAULT has none
+            rows[key].append(read_run(run))
     keys = ("in box", "plane", "tolerance", "open spread", "teacher success", "first half in")
     print("| method | d | seeds | " + " | ".join(keys) + " |")
     print("|---|---|---|" + "---|" * len(keys))
-    for method, d in sorted(rows, key=lambda key: (METHODS.index(key[0]) if key[0] in METHODS else 99, key[1])):
+    for method, d in sorted(rows, key=lambda key: (ORDER.index(key[0]), key[1])):
         found = rows[(method, d)]
         cells = [median_cell([r[k] for r in found], k) for k in keys]
         print(f"| {method} | {d} | {len(found)} | " + " | ".join(cells) + " |")
+    print()
+    time_table(times)
 
 
 if __name__ == "__main__":
