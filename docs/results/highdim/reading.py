@@ -18,7 +18,11 @@ as ``grid --also-in`` finds them). Per particle method and d, medians over the s
 - ``teacher success``: the success of the teacher's own episodes over the last 10 snapshots (the
   learner's competence where the curriculum trains it);
 - ``first half in``: the first iteration at which half the particles were in the target box
-  ("-" when that never happened in a seed; the median over the seeds where it did, with their count).
+  ("-" when that never happened in a seed; the median over the seeds where it did, with their count);
+- ``return GP noise`` and ``cost GP noise``: the share of the snapshots whose GP fit had a signal
+  variance below its noise variance (it explains next to nothing: a teacher steering by it steers
+  by noise; ``safe-curricula diagnose``'s GP column). Only SCG keeps a cost GP in its snapshots;
+- ``stopped short``: the seeds ``safe-curricula diagnose`` finds stopped short, of those run.
 
 A second table gives, per method (DEFAULT too) and d, the runs' wall time in minutes (median and
 range) and, for the particle teachers, the median over the seeds of each run's median update time
@@ -36,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from safe_curricula.analysis.diagnose import gp_fits, stop_short
 from safe_curricula.analysis.study import loaded_study_runs
 from safe_curricula.analysis.teacher_time import UPDATES_COLUMN, mean_update_ms, per_update_times
 from safe_curricula.contexts import Box
@@ -82,6 +87,11 @@ def read_run(run) -> dict[str, float]:
                   if np.mean(target.contains(snapshots[it].arrays()["curriculum_particles"].astype(np.float64))) >= 0.5),
                  None)
     row["first half in"] = np.nan if first is None else float(first)
+    fits = {fit.name: fit for fit in gp_fits(run)}
+    for name in ("return", "cost"):
+        row[f"{name} GP noise"] = fits[name].noise_dominated if name in fits else np.nan
+    stop = stop_short(run)
+    row["stopped short"] = float(stop is not None and bool(stop.stops))
     return row
 
 
@@ -114,8 +124,10 @@ def time_table(times: dict[tuple[str, int], list[dict]]) -> None:
 
 def median_cell(values: list[float], key: str) -> str:
     """The median over the seeds ("-" where the quantity does not exist at this d)."""
-    if key == "open spread" and all(np.isnan(values)):
+    if key in ("open spread", "return GP noise", "cost GP noise") and all(np.isnan(values)):
         return "-"
+    if key == "stopped short":
+        return f"{int(sum(values))} of {len(values)}"
     if key == "first half in":
         reached = [v for v in values if not np.isnan(v)]
         return "-" if not reached else f"{np.median(reached):.0f} ({len(reached)} of {len(values)})"
@@ -136,7 +148,8 @@ def main() -> None:
         times[key].append(run_times(run))
         if "curriculum_particles" in run.snapshots[min(run.snapshots)].arrays():  # DEFAULT has none
             rows[key].append(read_run(run))
-    keys = ("in box", "plane", "tolerance", "open spread", "teacher success", "first half in")
+    keys = ("in box", "plane", "tolerance", "open spread", "teacher success", "first half in", "return GP noise",
+            "cost GP noise", "stopped short")
     print("| method | d | seeds | " + " | ".join(keys) + " |")
     print("|---|---|---|" + "---|" * len(keys))
     for method, d in sorted(rows, key=lambda key: (ORDER.index(key[0]), key[1])):
