@@ -11,6 +11,9 @@ EXTRAS ?= dev,analysis,tensorboard,ray
 # test files run in parallel, one pytest-xdist worker per core; a file stays on one worker, so its
 # module-scoped fixtures (tiny real runs) are built once. TEST_WORKERS=0 runs them in this process.
 TEST_WORKERS ?= auto
+# a pip constraints file to install against, e.g. constraints/numerics.txt: the exact numeric stack
+# the committed runs were trained on (a run records its own in summary.json); empty: the newest allowed
+CONSTRAINTS ?=
 
 .PHONY: install demo test bench clean
 
@@ -20,7 +23,7 @@ $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python >= 3.11 is required"'
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[$(EXTRAS)]'
+	$(PY) -m pip install --quiet -e '.[$(EXTRAS)]' $(if $(CONSTRAINTS),--constraint $(CONSTRAINTS))
 	@touch $(STAMP)
 
 # A short real Safety-Maze run; re-running it reuses the finished run (or resumes an interrupted one).
