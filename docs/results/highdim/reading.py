@@ -12,6 +12,8 @@ as ``grid --also-in`` finds them). Per particle method and d, medians over the s
 - ``in box``: the share of the particles in the target box at the last snapshot, and split by the
   context's parts: the plane goal (goal_x, goal_y) and the tolerance. A part in its box for few
   particles is the part the teacher did not get to;
+- ``particle tolerance``: the particles' median tolerance (the target's is 0.5-1): how far from the
+  target's precision the teacher got;
 - ``open spread``: the particles' standard deviation along the open goals (goal_3 ... goal_n), as a
   share of the target's (uniform on [-2, 2]). The particles start at 0, inside the target's range,
   so being in the box says nothing there; spreading out as the target does is the progress;
@@ -80,6 +82,7 @@ def read_run(run) -> dict[str, float]:
     row = {"in box": float(np.mean(target.contains(last)))}
     for name, (box, idx) in part_boxes(target).items():
         row[name] = float(np.mean(box.contains(last[:, idx])))
+    row["particle tolerance"] = float(np.median(last[:, -1]))
     row["open spread"] = open_spread(last, target)
     recent = [snapshots[it].arrays()["trace_success"] for it in iterations[-END:]]
     row["teacher success"] = float(np.mean(np.concatenate(recent)))
@@ -148,7 +151,7 @@ def main() -> None:
         times[key].append(run_times(run))
         if "curriculum_particles" in run.snapshots[min(run.snapshots)].arrays():  # DEFAULT has none
             rows[key].append(read_run(run))
-    keys = ("in box", "plane", "tolerance", "open spread", "teacher success", "first half in", "return GP noise",
+    keys = ("in box", "plane", "tolerance", "particle tolerance", "open spread", "teacher success", "first half in", "return GP noise",
             "cost GP noise", "stopped short")
     print("| method | d | seeds | " + " | ".join(keys) + " |")
     print("|---|---|---|" + "---|" * len(keys))
