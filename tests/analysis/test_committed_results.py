@@ -183,3 +183,18 @@ def test_a_report_of_today_regenerates_identically_from_the_committed_runs(study
     assert main(command) == 0
     for name in ("report.md", "final_metrics.csv"):
         assert (tmp_path / name).read_text() == (study.path / "report" / name).read_text(), name
+
+
+#: the highdim README's scaling command, as it gives it; the README must quote what it prints
+SCALING = ["scaling", "highdim_main", "docs/results/highdim/runs", "--also-in", "docs/results/maze/runs"]
+
+
+def test_the_highdim_readme_quotes_the_scaling_tables_as_they_regenerate(capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(SCALING) == 0
+    blocks = capsys.readouterr().out.strip().split("\n\n")
+    readme = (ROOT / "docs" / "results" / "highdim" / "README.md").read_text()
+    assert len(blocks) == 8  # a title and a table per metric: solved, success, target cost, CV regret
+    for block in blocks:
+        assert block in readme, block.splitlines()[0]
+    assert (ROOT / "docs" / "results" / "highdim" / "scaling.png").stat().st_size > 10_000
