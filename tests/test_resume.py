@@ -10,6 +10,7 @@ from layout_support import to_legacy_layout
 
 from safe_curricula.cli import main
 from safe_curricula.errors import CheckpointError, RunWarning, SnapshotError, UserError
+from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment import install, packed, snapshots
 from safe_curricula.experiment import train as train_module
 from safe_curricula.experiment.config import resolve_config, write_config
@@ -93,6 +94,15 @@ def test_a_run_resumed_on_another_install_says_so_and_records_both(tmp_path, mon
     with pytest.warns(RunWarning, match=rf"started on another install \(jax {before['packages']['jax']} -> 0.0.1\)"):
         run_dir, summary = train(small_config(), tmp_path, resume=True, progress=False)
     assert summary["installs"] == [before, after]
+
+
+def test_a_run_resumed_from_a_checkpoint_older_than_the_installs_records_the_first_part_as_unknown(tmp_path):
+    run_dir = interrupted_run(tmp_path)
+    payload = ckpt.load_checkpoint(run_dir / "checkpoint")
+    del payload["loop"]["installs"]
+    ckpt.save_checkpoint(run_dir / "checkpoint", payload)
+    _, summary = train(small_config(), tmp_path, resume=True, progress=False)
+    assert summary["installs"] == [None, install.current_install()]
 
 
 def test_a_finished_run_without_its_summary_is_refused_not_continued_into_new_logs(tmp_path, full_run):

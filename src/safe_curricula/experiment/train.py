@@ -60,7 +60,7 @@ class LoopState:
     #: pending); empty once every sub-env's first episode has ended
     first_episode_cut: list = field(default_factory=list)
     #: the installs the run trained on (:mod:`safe_curricula.experiment.install`), in order: one,
-    #: unless it was resumed on another install (empty in a checkpoint written before they were kept)
+    #: unless it was resumed on another install; None for the part trained before runs kept them
     installs: list = field(default_factory=list)
 
 
@@ -333,6 +333,8 @@ class Trainer:
             self.contexts = np.asarray(payload["contexts"]).copy()
             self.obs = np.asarray(payload["obs"]).copy()
             self.loop = LoopState(**payload["loop"])
+            if "installs" not in payload["loop"]:
+                self.loop.installs = [None]  # a checkpoint from before installs were kept
         except (KeyError, TypeError, ValueError) as exc:
             raise CheckpointError(f"checkpoint in '{self.run_dir}' is incomplete or incompatible ({exc})") from None
         self._note_install()
@@ -345,10 +347,11 @@ class Trainer:
         """Add this install to the resumed run's, and warn where it differs from the one before: the
         run then is not the run its config and seed train in one go on either install."""
         install = current_install()
-        if self.loop.installs and self.loop.installs[-1] == install:
+        before = self.loop.installs[-1] if self.loop.installs else None
+        if before == install:
             return
-        if self.loop.installs:
-            changed = ", ".join(differences(self.loop.installs[-1], install))
+        if before is not None:
+            changed = ", ".join(differences(before, install))
             warnings.warn(f"run '{self.run_dir.name}' was started on another install ({changed}); it goes on, "
                           f"but will not equal a run trained in one go on either", RunWarning, stacklevel=2)
         self.loop.installs.append(install)
