@@ -47,7 +47,6 @@ from safe_curricula.analysis.study import loaded_study_runs
 from safe_curricula.analysis.teacher_time import UPDATES_COLUMN, mean_update_ms, per_update_times
 from safe_curricula.contexts import Box
 from safe_curricula.envs.registry import curriculum_task
-from safe_curricula.experiment.snapshots import run_snapshots
 
 #: the last snapshots read for the teacher's success
 END = 10
@@ -74,9 +73,9 @@ def open_spread(particles: np.ndarray, target: Box) -> float:
 
 
 def read_run(run) -> dict[str, float]:
-    """The last snapshot's in-box shares, the teacher's recent success and the first half-in iteration."""
+    """One particle run's row of the first table (its columns, as the module docstring names them)."""
     target = curriculum_task(run.env).target
-    snapshots = run_snapshots(run.path)
+    snapshots = run.snapshots
     iterations = sorted(snapshots)
     last = snapshots[iterations[-1]].arrays()["curriculum_particles"].astype(np.float64)
     row = {"in box": float(np.mean(target.contains(last)))}
@@ -151,8 +150,8 @@ def main() -> None:
         times[key].append(run_times(run))
         if "curriculum_particles" in run.snapshots[min(run.snapshots)].arrays():  # DEFAULT has none
             rows[key].append(read_run(run))
-    keys = ("in box", "plane", "tolerance", "particle tolerance", "open spread", "teacher success", "first half in", "return GP noise",
-            "cost GP noise", "stopped short")
+    keys = ("in box", "plane", "tolerance", "particle tolerance", "open spread", "teacher success", "first half in",
+            "return GP noise", "cost GP noise", "stopped short")
     print("| method | d | seeds | " + " | ".join(keys) + " |")
     print("|---|---|---|" + "---|" * len(keys))
     for method, d in sorted(rows, key=lambda key: (ORDER.index(key[0]), key[1])):
