@@ -4,8 +4,8 @@ depend on.
 Why: ``pyproject.toml`` pins lower bounds, so two installs of this project a few weeks apart can
 train the same config and seed to different numbers (a newer jaxlib, numpy or BLAS sums in
 another order, and the runs part from the first update on). A run that records its install lets a
-comparison tell an effect of a setting from a change of install: compare the ``install`` entries of
-two runs' ``summary.json`` before reading their difference as the setting's.
+comparison tell an effect of a setting from a change of install: compare the ``installs`` entries
+of two runs' ``summary.json`` before reading their difference as the setting's.
 """
 
 from __future__ import annotations

@@ -83,7 +83,8 @@ class Trainer:
         self.learner_state = self.learner.init(jax.random.PRNGKey(self.seeds["learner"]))
         self.tracker = EpisodeTracker(cfg.num_envs, self.learner_cfg.gamma, self.curriculum.needs_trajectories)
         self.eval_contexts = self.spec.eval_contexts()
-        self.loop = LoopState(installs=[current_install()])
+        self.install = current_install()
+        self.loop = LoopState(installs=[self.install])
         if self.learner_cfg.stagger_starts:
             self.loop.first_episode_cut = staggered_cuts(cfg.num_envs, self.spec.task.horizon)
         self.contexts = self.curriculum.sample(cfg.num_envs)
@@ -346,15 +347,14 @@ class Trainer:
     def _note_install(self) -> None:
         """Add this install to the resumed run's, and warn where it differs from the one before: the
         run then is not the run its config and seed train in one go on either install."""
-        install = current_install()
         before = self.loop.installs[-1] if self.loop.installs else None
-        if before == install:
+        if before == self.install:
             return
         if before is not None:
-            changed = ", ".join(differences(before, install))
+            changed = ", ".join(differences(before, self.install))
             warnings.warn(f"run '{self.run_dir.name}' was started on another install ({changed}); it goes on, "
                           f"but will not equal a run trained in one go on either", RunWarning, stacklevel=2)
-        self.loop.installs.append(install)
+        self.loop.installs.append(self.install)
 
     def _restore_snapshots(self, recorded: int | None) -> None:
         """Cut the snapshot file back to the checkpoint, as the CSV logs are cut.
