@@ -3,11 +3,13 @@
 import re
 import shutil
 
+import numpy as np
 import pytest
 from layout_support import to_gzipped_logs, to_legacy_layout, to_plain_logs
 
 from safe_curricula.cli import main
-from safe_curricula.experiment import snapshots
+from safe_curricula.envs.registry import curriculum_task
+from safe_curricula.experiment import packed, snapshots
 from safe_curricula.experiment.lock import RunLock
 from safe_curricula.experiment.manifest import check_manifest, write_manifest
 
@@ -41,7 +43,7 @@ def test_compact_gives_the_files_the_train_loop_writes_now_and_a_second_pass_cha
     out = capsys.readouterr().out  # per run: 2 snapshots and 4 plain logs become the packed file, the archive, a manifest
     assert re.fullmatch(rf"{study}: 18 files, [\d.]+ MB -> 12 files, [\d.]+ MB; 4 snapshots moved into "
                         r"curriculum.snapshots, 8 logs moved into logs.zip, 2 runs' snapshots packed into "
-                        r"curriculum.npz\n", out), out
+                        r"curriculum.npz, 0 repacked\n", out), out
     for copy, run, checkpoint in zip(copies, trained, checkpoints):
         now, then = contents(copy), contents(run)
         assert now.pop(CHECKPOINT) == checkpoint  # the legacy checkpoint is kept: a resume counts records by iteration
@@ -113,3 +115,34 @@ def test_every_runs_directory_is_reported_and_a_bad_one_is_one_line(tmp_path, tr
     (tmp_path / "empty").mkdir()
     assert main(["compact", str(tmp_path / "empty")]) == 2
     assert "no run directories under" in capsys.readouterr().err
+
+
+def as_first_packing(run_dir, particles):
+    """``run_dir``'s packed file as packing 1 wrote it (no ``packing`` entry, float32 particles), with
+    ``particles`` (float32) in each snapshot, and a manifest that records it so."""
+    path = run_dir / packed.FILENAME
+    with np.load(path) as data:
+        arrays = {name: data[name] for name in data.files if name != packed.PACKING_KEY}
+    iterations = len(arrays[packed.ITERATIONS])
+    arrays["curriculum_particles"] = np.concatenate([particles] * iterations)
+    arrays["curriculum_particles.rows"] = np.full(iterations, len(particles), dtype=np.int32)
+    np.savez_compressed(path, **arrays)
+    write_manifest(run_dir)
+
+
+def test_a_packed_file_of_the_first_packing_is_repacked_once_and_stays_whole(tmp_path, trained, capsys):
+    run_dir = shutil.copytree(trained[0], tmp_path / "study" / trained[0].name)
+    particles = np.random.default_rng(0).uniform(-4, 4, size=(2000, 3)).astype(np.float32)
+    as_first_packing(run_dir, particles)
+    before = (run_dir / packed.FILENAME).stat().st_size
+    assert main(["compact", str(tmp_path / "study")]) == 0
+    assert capsys.readouterr().out.endswith("0 runs' snapshots packed into curriculum.npz, 1 repacked\n")
+    assert not check_manifest(run_dir) and (run_dir / packed.FILENAME).stat().st_size < 0.75 * before
+    store = packed.PackedSnapshots(run_dir / packed.FILENAME)
+    assert store.packing == packed.PACKING
+    bounds = packed.task_bounds(curriculum_task("maze"))
+    assert np.array_equal(store.arrays(store.iterations[0])["curriculum_particles"],
+                          packed.half_within_bounds(particles, bounds))
+    repacked = contents(run_dir)
+    assert main(["compact", str(tmp_path / "study")]) == 0
+    assert capsys.readouterr().out.endswith(", 0 repacked\n") and contents(run_dir) == repacked

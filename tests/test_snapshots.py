@@ -235,6 +235,57 @@ def test_packing_keeps_what_the_figures_read_at_the_documented_precision(finishe
     assert snapshots.pack(run_dir) == 0  # nothing left to pack
 
 
+#: two context dimensions with the target box [0, 1] x [2, 3] in the space [-4, 4] x [0, 8]
+BOUNDS = np.array([[0.0, 2.0], [1.0, 3.0], [-4.0, 0.0], [4.0, 8.0]])
+
+
+def test_particles_are_kept_at_half_precision_on_their_side_of_every_bound(tmp_path):
+    near = np.array([[1.0001, 2.0], [0.9999, 3.0002], [-1e-5, 2.9999], [0.3712, 7.99999]])  # beside or on a bound
+    rest = np.random.default_rng(1).uniform([-4, 0], [4, 8], size=(2000, 2))
+    particles = np.concatenate([near, rest])
+    for name, bounds in (("half", BOUNDS), ("single", None)):
+        packed.write(tmp_path / name, {3: packed.packed_form({"curriculum_particles": particles}, bounds)})
+    single = particles.astype(np.float32)
+    read = packed.PackedSnapshots(tmp_path / "half").arrays(3)["curriculum_particles"]
+    assert np.array_equal(packed.PackedSnapshots(tmp_path / "single").arrays(3)["curriculum_particles"], single)
+    for bound in BOUNDS:  # every comparison with a bound answers as on the float32 particles
+        assert np.array_equal(np.sign(read - bound), np.sign(single.astype(np.float64) - bound))
+    beside = [(0, 0), (1, 0), (1, 1), (2, 1), (3, 1)]  # half precision would put these on a bound
+    assert all(read[i] == single[i] for i in beside) and read[2, 0] != single[2, 0] and read[3, 0] != single[3, 0]
+    assert np.allclose(read, single, rtol=2**-11, atol=2**-24) and not np.array_equal(read[4:], single[4:])
+    assert (tmp_path / "half").stat().st_size < 0.6 * (tmp_path / "single").stat().st_size
+
+
+def test_exceptions_that_do_not_fit_their_array_are_a_one_line_error(tmp_path):
+    particles = np.concatenate([[[1.0001, 2.5]], np.random.default_rng(3).uniform([-4, 0], [4, 8], size=(100, 2))])
+    packed.write(tmp_path / packed.FILENAME, {3: packed.packed_form({"curriculum_particles": particles}, BOUNDS)})
+    with np.load(tmp_path / packed.FILENAME) as data:
+        arrays = {name: data[name] for name in data.files}
+    arrays["curriculum_particles.exact_at"] = np.full_like(arrays["curriculum_particles.exact_at"], 10_000)
+    np.savez_compressed(tmp_path / packed.FILENAME, **arrays)
+    with pytest.raises(SnapshotError, match="is corrupt: the exceptions of 'curriculum_particles' do not fit it"):
+        packed.PackedSnapshots(tmp_path / packed.FILENAME).arrays(3)
+
+
+def test_repacking_rounds_particles_once_and_leaves_a_file_without_them_as_it_is(tmp_path):
+    particles = np.random.default_rng(2).uniform([-4, 0], [4, 8], size=(500, 2)).astype(np.float32)
+    first = {packed.ITERATIONS: np.array([3, 6], dtype=np.int32), "curriculum_particles": np.concatenate([particles] * 2),
+             "curriculum_particles.rows": np.array([500, 500], dtype=np.int32)}
+    np.savez_compressed(tmp_path / packed.FILENAME, **first)  # packing 1: no "packing" entry, float32 particles
+    assert packed.PackedSnapshots(tmp_path / packed.FILENAME).packing == 1
+    assert snapshots.repack(tmp_path, BOUNDS)
+    store = packed.PackedSnapshots(tmp_path / packed.FILENAME)
+    assert store.packing == packed.PACKING and store.iterations == [3, 6]
+    assert np.array_equal(store.arrays(6)["curriculum_particles"], packed.half_within_bounds(particles, BOUNDS))
+    repacked = (tmp_path / packed.FILENAME).read_bytes()
+    assert not snapshots.repack(tmp_path, BOUNDS) and (tmp_path / packed.FILENAME).read_bytes() == repacked
+    without = {packed.ITERATIONS: first[packed.ITERATIONS], "trace_success": np.array([True, False]),
+               "trace_success.rows": np.array([1, 1], dtype=np.int32)}
+    np.savez_compressed(tmp_path / packed.FILENAME, **without)
+    kept = (tmp_path / packed.FILENAME).read_bytes()
+    assert not snapshots.repack(tmp_path, BOUNDS) and (tmp_path / packed.FILENAME).read_bytes() == kept
+
+
 def test_a_packing_stopped_before_it_deleted_the_records_is_finished_by_the_next(finished):
     run_dir, _ = finished
     kept = (run_dir / snapshots.FILENAME).read_bytes()

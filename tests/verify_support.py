@@ -13,6 +13,9 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
+
+from safe_curricula.experiment import packed
 from safe_curricula.experiment.config import RunConfig, write_config
 from safe_curricula.experiment.integrity import expected_iterations
 from safe_curricula.experiment.io import LOG_BUNDLE, bundle_logs, log_path, read_log
@@ -39,7 +42,7 @@ def finished_run(cfg: RunConfig, out: Path, wall_time_s: float = 60.0, manifest:
     (run_dir / "metrics.csv").write_text("\n".join(metrics) + "\n")
     (run_dir / "eval.csv").write_text("\n".join(evaluation) + "\n")
     (run_dir / "sweep.csv").write_text("g_x,g_y,success\n0.0,0.0,1\n")
-    (run_dir / "curriculum.npz").write_bytes(bytes(range(256)))
+    packed.write(run_dir / packed.FILENAME, {1: packed.packed_form({"trace_success": np.array([True, False])})})
     summary = {"run": cfg.run_name(), "env_steps": logged[-1] * steps, "episodes": EPISODES_PER_ITERATION * len(logged),
                "final_success": 0.5, "final_return": -1.0, "final_cost": 0.125, "cv_regret": 0.5 * logged[-1],
                "cv_regret_reference": 0.25 * logged[-1], "cv_regret_eval": 0.125 * (len(evaluated) - 1),

@@ -5,7 +5,9 @@ for 500 iterations. Compaction moves them into the run's ``curriculum.snapshots`
 (:func:`~safe_curricula.experiment.snapshots.migrate`, which compares every array before it
 deletes a file). A finished run's logs are moved into its ``logs.zip`` and its
 snapshots packed into ``curriculum.npz`` (:func:`~safe_curricula.experiment.snapshots.pack`), as a
-run that finishes now does; a run whose files differ from its manifest is left as it is.
+run that finishes now does; a packed file of an earlier packing is repacked
+(:func:`~safe_curricula.experiment.snapshots.repack`: half-precision particles within the task's
+bounds). A run whose files differ from its manifest is left as it is.
 
 It holds each run's lock while it works, so a run that a live process writes is left alone. An
 unfinished run that nobody writes is compacted too: its legacy checkpoint counts no snapshot
@@ -18,8 +20,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
+from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.errors import UserError
 from safe_curricula.experiment import manifest, packed, snapshots
+from safe_curricula.experiment.config import load_yaml
 from safe_curricula.experiment.io import LOG_BUNDLE, bundle_logs, runs_below
 from safe_curricula.experiment.lock import RunLock
 
@@ -50,12 +56,13 @@ class Compaction:
     moved: int = 0
     bundled: int = 0
     packed: int = 0
+    repacked: int = 0
     problems: list[str] = field(default_factory=list)
 
     def describe(self) -> str:
         return (f"{self.root}: {self.before.describe()} -> {self.after.describe()}; {self.moved} snapshots moved "
                 f"into {snapshots.FILENAME}, {self.bundled} logs moved into {LOG_BUNDLE}, {self.packed} runs' "
-                f"snapshots packed into {packed.FILENAME}")
+                f"snapshots packed into {packed.FILENAME}, {self.repacked} repacked")
 
 
 def compact_runs(root: Path) -> Compaction:
@@ -73,8 +80,11 @@ def compact_runs(root: Path) -> Compaction:
                 _refuse_damaged(run_dir)
                 result.moved += snapshots.migrate(run_dir)
                 result.bundled += _bundle_finished(run_dir)
-                result.packed += _pack_finished(run_dir)
-                manifest.update_manifest(run_dir)  # a finished run's files as compaction left them
+                packed_now, repacked = _pack_finished(run_dir)
+                result.packed += packed_now
+                result.repacked += repacked
+                # a finished run's files as compaction left them; a repacked file was rewritten on purpose
+                manifest.update_manifest(run_dir, rewritten=(packed.FILENAME,) if repacked else ())
         except UserError as exc:
             result.problems.append(f"run '{run_dir.name}' left as it is: {exc}")
     result.after = Footprint.of(root)
@@ -97,8 +107,21 @@ def _bundle_finished(run_dir: Path) -> int:
     return bundle_logs(run_dir)
 
 
-def _pack_finished(run_dir: Path) -> int:
-    """Pack a finished run's snapshots (an unfinished one still appends to its record file)."""
+def _pack_finished(run_dir: Path) -> tuple[int, int]:
+    """Pack a finished run's snapshots (an unfinished one still appends to its record file), or
+    repack its packed file; (1, 0), (0, 1) or (0, 0)."""
     if not (run_dir / "summary.json").is_file():
-        return 0
-    return int(snapshots.pack(run_dir) > 0)
+        return 0, 0
+    bounds = _task_bounds(run_dir)
+    if snapshots.pack(run_dir, bounds):
+        return 1, 0
+    return 0, int(snapshots.repack(run_dir, bounds))
+
+
+def _task_bounds(run_dir: Path) -> np.ndarray | None:
+    """The bounds the run's particles keep their side of; None (particles kept float32) for an env
+    this process does not know."""
+    try:
+        return packed.task_bounds(curriculum_task(str(load_yaml(run_dir / "config.yaml", "run config")["env"])))
+    except (UserError, KeyError):
+        return None

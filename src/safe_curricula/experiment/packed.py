@@ -16,9 +16,21 @@ What is kept, and how finely:
   read the teacher's signals); the others are in ``metrics.csv`` as per-iteration means;
 - every curriculum array (particles, GP hyper-parameters, ...);
 - floats as float32, except the training contexts as float16 (3 significant digits: what the
-  context figures plot). Particles stay float32: the diagnostics test them against the target
-  box, and float16 moved 189 of 2.37 M committed particle positions across its boundary,
-  float32 none; integers and flags as they are.
+  context figures plot) and the particles as float16 wherever that keeps them on their side of
+  every bound of the target box and the context space (:func:`task_bounds`); the particles that
+  half precision would move across one (or onto it) stay float32. The diagnostics and figures
+  test particles only against those bounds, so every such test answers as on the exact
+  particles; plain float16 moved 189 of 2.37 M committed particle positions across the target
+  box's boundary. The rest of a particle is the figures' 3 significant digits. This halves a
+  many-dimensional run's file (a d = 17 run's 1.9 MB particles and contexts: 1.25 MB of
+  particles become 0.62 MB). A packer that does not know the task keeps them float32.
+- integers and flags as they are.
+
+An array packed to half precision with exceptions is stored as float16 (``<name>``) plus the
+exceptions' flat positions and float32 values (``<name>.exact_at``, ``<name>.exact``).
+``packing`` records the file's packing: 2 is this one; a file without it is packing 1 (every
+float32 kept whole), which ``safe-curricula compact`` repacks
+(:func:`~safe_curricula.experiment.snapshots.repack`).
 
 Readers get float64 back, the dtype of the running layout, so code that reads a
 snapshot cannot tell which layout it came from, except by the rounding.
@@ -37,18 +49,37 @@ import numpy as np
 
 from safe_curricula.errors import SnapshotError
 from safe_curricula.experiment.io import atomic_write_bytes, storage
+from safe_curricula.task import CurriculumTask
 
 FILENAME = "curriculum.npz"
 #: trace fields a packed run keeps (saved as ``trace_<field>``)
 KEPT_TRACE = ("context", "success", "cost", "discounted_cost", "teacher_return", "teacher_cost")
 #: arrays kept to half precision
 HALF_PRECISION = ("trace_context",)
+#: arrays kept to half precision wherever that keeps them on their side of the task's bounds
+HALF_WITHIN_BOUNDS = ("curriculum_particles",)
 ROWS = ".rows"
+EXACT_AT, EXACT = ".exact_at", ".exact"
 ITERATIONS = "iterations"
+PACKING_KEY = "packing"
+#: this module's packing (a file without ``packing`` is packing 1: float32 particles)
+PACKING = 2
+#: float16 plus exceptions (a flat int64 position and a float32 value: 12 bytes) is stored only
+#: when it is the smaller: fewer than one element in six an exception
+MAX_EXCEPTION_SHARE = 1 / 6
 
 
-def packed_form(arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """One snapshot's arrays as the packed file keeps them: kept names only, at their storage dtype.
+def task_bounds(task: CurriculumTask) -> np.ndarray:
+    """The bounds, per context dimension, that packed particles keep their side of: the target
+    box's and the context space's, shape (4, d)."""
+    target, space = task.target, task.space.bounds
+    return np.stack([target.low_array, target.high_array, space.low_array, space.high_array])
+
+
+def packed_form(arrays: Mapping[str, np.ndarray], bounds: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """One snapshot's arrays as the packed file keeps them: kept names only, at their storage dtype
+    and rounding; ``bounds`` (:func:`task_bounds`, or None: particles kept float32) are what the
+    particles keep their side of.
 
     A 0-d array is kept as one row. This is also what a reader of the packed file gets, up to the
     dtype (see :func:`_widened`), so a packing is checked by comparing against it.
@@ -57,15 +88,33 @@ def packed_form(arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     for name, value in arrays.items():
         if name.startswith("trace_") and name[len("trace_"):] not in KEPT_TRACE:
             continue
-        kept[name] = _narrowed(name, np.atleast_1d(np.asarray(value)))
+        kept[name] = _narrowed(name, np.atleast_1d(np.asarray(value)), bounds)
     return kept
+
+
+def half_within_bounds(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """``values`` (n, d) rounded to float16 wherever that keeps every element on the same side of
+    (or on) each of its column's ``bounds`` (k, d), and kept float32 elsewhere; as float32."""
+    exact = values.astype(np.float32)
+    half = exact.astype(np.float16).astype(np.float32)
+    wide_exact, wide_half = exact.astype(np.float64), half.astype(np.float64)
+    keeps_side = np.isfinite(half) | ~np.isfinite(exact)
+    for bound in np.asarray(bounds, dtype=np.float64):
+        keeps_side &= np.sign(wide_half - bound) == np.sign(wide_exact - bound)
+    return np.where(keeps_side, half, exact)
 
 
 def write(path: Path, snapshots: Mapping[int, Mapping[str, np.ndarray]]) -> None:
     """Pack the snapshots (by iteration, each already in :func:`packed_form`) into ``path``, atomically."""
+    atomic_write_bytes(path, encode(snapshots))
+
+
+def encode(snapshots: Mapping[int, Mapping[str, np.ndarray]]) -> bytes:
+    """The packed file's bytes for the snapshots (by iteration, each already in :func:`packed_form`)."""
     iterations = sorted(snapshots)
     names = list(dict.fromkeys(name for it in iterations for name in snapshots[it]))
-    packed: dict[str, np.ndarray] = {ITERATIONS: np.asarray(iterations, dtype=np.int32)}
+    packed: dict[str, np.ndarray] = {ITERATIONS: np.asarray(iterations, dtype=np.int32),
+                                     PACKING_KEY: np.asarray([PACKING], dtype=np.int32)}
     for name in names:
         present = [snapshots[it][name] for it in iterations if name in snapshots[it]]
         filled = [a for a in present if a.size] or present
@@ -76,27 +125,57 @@ def write(path: Path, snapshots: Mapping[int, Mapping[str, np.ndarray]]) -> None
         packed[name] = np.concatenate([a if a.size else np.zeros((0, *like.shape[1:]), like.dtype) for a in present])
         packed[name + ROWS] = np.asarray([len(snapshots[it][name]) if name in snapshots[it] else -1
                                           for it in iterations], dtype=np.int32)
+        if name in HALF_WITHIN_BOUNDS:
+            packed.update(_as_half_with_exceptions(name, packed[name]))
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **packed)
-    atomic_write_bytes(path, buffer.getvalue())
+    return buffer.getvalue()
+
+
+def _as_half_with_exceptions(name: str, values: np.ndarray) -> dict[str, np.ndarray]:
+    """``values`` as float16 plus the elements float16 does not hold exactly, if that is the smaller."""
+    if values.dtype != np.float32 or not values.size:
+        return {}
+    half = values.astype(np.float16)
+    inexact = np.flatnonzero(half.astype(np.float32) != values)  # NaN too: it is never equal
+    if len(inexact) >= MAX_EXCEPTION_SHARE * values.size:
+        return {}
+    return {name: half, name + EXACT_AT: inexact.astype(np.int64), name + EXACT: values.reshape(-1)[inexact]}
 
 
 class PackedSnapshots:
-    """The snapshots of one packed file; the file is read once, on first use."""
+    """The snapshots of one packed file; the file is read once, on first use (or given as ``content``:
+    its bytes, before they are written)."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, content: bytes | None = None) -> None:
         self.path = Path(path)
+        self.content = content
 
     @cached_property
     def _data(self) -> dict[str, np.ndarray]:
+        source = self.path if self.content is None else io.BytesIO(self.content)
         try:
-            with storage(self.path, "read"), np.load(self.path, allow_pickle=False) as data:
+            with storage(self.path, "read"), np.load(source, allow_pickle=False) as data:
                 found = {name: data[name] for name in data.files}
         except (ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
             raise SnapshotError(f"cannot read '{self.path}' ({exc})") from None
         if ITERATIONS not in found:
             raise SnapshotError(f"'{self.path}' is not a packed snapshot file: it has no '{ITERATIONS}'")
-        return found
+        return {name: self._with_exceptions(name, value, found[name + EXACT_AT], found.get(name + EXACT))
+                if name + EXACT_AT in found else value
+                for name, value in found.items() if not name.endswith((EXACT_AT, EXACT))}
+
+    def _with_exceptions(self, name: str, half: np.ndarray, at: np.ndarray, exact: np.ndarray | None) -> np.ndarray:
+        if exact is None or at.shape != exact.shape or (at.size and (at.min() < 0 or at.max() >= half.size)):
+            raise SnapshotError(f"'{self.path}' is corrupt: the exceptions of '{name}' do not fit it")
+        values = half.astype(np.float32)
+        values.reshape(-1)[at] = exact
+        return values
+
+    @cached_property
+    def packing(self) -> int:
+        """The file's packing (:data:`PACKING`; 1 for a file of before it was recorded)."""
+        return int(self._data[PACKING_KEY][0]) if PACKING_KEY in self._data else 1
 
     @cached_property
     def iterations(self) -> list[int]:
@@ -121,10 +200,14 @@ class PackedSnapshots:
                 for name, rows in self._slices.items() if rows[index] is not None}
 
 
-def _narrowed(name: str, value: np.ndarray) -> np.ndarray:
-    if value.dtype.kind == "f":
-        return value.astype(np.float16 if name in HALF_PRECISION else np.float32)
-    return value
+def _narrowed(name: str, value: np.ndarray, bounds: np.ndarray | None) -> np.ndarray:
+    if value.dtype.kind != "f":
+        return value
+    if name in HALF_PRECISION:
+        return value.astype(np.float16)
+    if name in HALF_WITHIN_BOUNDS and bounds is not None and value.ndim == 2 and value.shape[1] == bounds.shape[1]:
+        return half_within_bounds(value, bounds)
+    return value.astype(np.float32)
 
 
 def _widened(value: np.ndarray) -> np.ndarray:

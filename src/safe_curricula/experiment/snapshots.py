@@ -35,7 +35,7 @@ import numpy as np
 
 from safe_curricula.errors import SnapshotError
 from safe_curricula.experiment import packed
-from safe_curricula.experiment.io import storage
+from safe_curricula.experiment.io import atomic_write_bytes, storage
 
 FILENAME = "curriculum.snapshots"
 LEGACY_DIR = "curriculum"
@@ -270,27 +270,26 @@ def migrate(run_dir: Path) -> int:
     return len(legacy)
 
 
-def pack(run_dir: Path) -> int:
+def pack(run_dir: Path, bounds: np.ndarray | None = None) -> int:
     """Pack a finished run's snapshots into ``curriculum.npz``; returns how many it packed (0: none left).
 
-    Every snapshot is read before anything is written; the record file and legacy files are
+    ``bounds`` (:func:`~safe_curricula.experiment.packed.task_bounds` of the run's task) are what
+    the particles keep their side of at half precision; None keeps them float32. Every snapshot is
+    read before anything is written; the record file and legacy files are
     deleted only once the packed file has been read back and every snapshot compared with its
     packed form (names, and bits after the rounding). A packing stopped at any point loses
     nothing: the next one compares the packed file with what is left and deletes that. Only a
     finished run may be packed (nothing appends to it any more); the caller holds its lock.
     """
     run_dir = Path(run_dir)
-    originals = {iteration: packed.packed_form(s.arrays()) for iteration, s in _unpacked_snapshots(run_dir).items()}
+    originals = {iteration: packed.packed_form(s.arrays(), bounds)
+                 for iteration, s in _unpacked_snapshots(run_dir).items()}
     if not originals:
         return 0
     path = run_dir / packed.FILENAME
     if not path.is_file():
         packed.write(path, originals)
-    store = packed.PackedSnapshots(path)
-    for iteration, original in originals.items():
-        if iteration not in store.iterations or not _same(original, store.arrays(iteration), widen=True):
-            raise SnapshotError(f"'{path}' does not hold iteration {iteration} of the run's snapshots as "
-                                f"packed; the unpacked snapshots are kept")
+    _check_packed(packed.PackedSnapshots(path), originals, "the unpacked snapshots are kept")
     with storage(run_dir):
         (run_dir / FILENAME).unlink(missing_ok=True)
         for npz in legacy_files(run_dir).values():
@@ -298,6 +297,36 @@ def pack(run_dir: Path) -> int:
     if (run_dir / LEGACY_DIR).is_dir():
         _remove_legacy_dir(run_dir / LEGACY_DIR)
     return len(originals)
+
+
+def repack(run_dir: Path, bounds: np.ndarray | None = None) -> bool:
+    """Bring a packed file of an earlier packing into today's (:data:`~safe_curricula.experiment.packed.PACKING`);
+    True if it did. A file whose arrays today's packing would keep as they are is left alone (a
+    run without particles: rewriting it would change its bytes, not what it holds). The new bytes are read back and compared, snapshot by snapshot, with the packed
+    form of the old file's arrays before they replace it (atomically), so a failure leaves the old
+    file as it was. The rounding is for good: the float32 particles that half precision holds
+    within their bounds are kept at half precision from then on.
+    """
+    path = Path(run_dir) / packed.FILENAME
+    if not path.is_file():
+        return False
+    old = packed.PackedSnapshots(path)
+    if old.packing >= packed.PACKING:
+        return False
+    originals = {iteration: packed.packed_form(old.arrays(iteration), bounds) for iteration in old.iterations}
+    if all(_same(original, old.arrays(iteration), widen=True) for iteration, original in originals.items()):
+        return False
+    content = packed.encode(originals)
+    _check_packed(packed.PackedSnapshots(path, content), originals, "the earlier packing is kept")
+    atomic_write_bytes(path, content)
+    return True
+
+
+def _check_packed(store: packed.PackedSnapshots, originals: dict[int, dict[str, np.ndarray]], kept: str) -> None:
+    for iteration, original in originals.items():
+        if iteration not in store.iterations or not _same(original, store.arrays(iteration), widen=True):
+            raise SnapshotError(f"'{store.path}' does not hold iteration {iteration} of the run's snapshots as "
+                                f"packed; {kept}")
 
 
 def _same(original: dict[str, np.ndarray], stored: dict[str, np.ndarray], widen: bool = False) -> bool:

@@ -24,7 +24,7 @@ from safe_curricula.envs.registry import get_env_spec
 from safe_curricula.errors import CheckpointError, RunWarning, UserError
 from safe_curricula.experiment import checkpoint as ckpt
 from safe_curricula.experiment import run_dir as run_dir_lifecycle
-from safe_curricula.experiment import snapshots
+from safe_curricula.experiment import packed, snapshots
 from safe_curricula.experiment.config import RunConfig, seeds_for
 from safe_curricula.experiment.episodes import EpisodeTracker, episode_result
 from safe_curricula.experiment.evaluation import EvalResult, evaluate
@@ -125,7 +125,7 @@ class Trainer:
         # nothing appends to a finished run's logs any more: they go into one archive, its snapshots
         # into one packed file
         bundle_logs(self.run_dir)
-        snapshots.pack(self.run_dir)
+        snapshots.pack(self.run_dir, packed.task_bounds(self.spec.task))
         return summary
 
     # ------------------------------------------------------------------ rollout
