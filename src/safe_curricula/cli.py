@@ -193,8 +193,12 @@ def _compare(args: argparse.Namespace) -> int:
     labels = _method_list(args.methods) or []
     if len(labels) != 2:  # before reading any run: the labels are checked against what is found
         raise UserError(f"--methods: give exactly two labels, got {len(labels)}")
-    studies = [(study_name(Path(root)), by_method(Path(root), labels, parse_merges(args.merge), args.learner_revision))
-               for root in args.studies]
+    also_in = [Path(folder) for folder in args.also_in]
+    studies = []
+    for item in args.studies:  # RUNS_DIR, or STUDY=RUNS_DIR: exactly that study's runs, as grid --status counts them
+        study, _, root = item.rpartition("=")
+        table = by_method(Path(root), labels, parse_merges(args.merge), args.learner_revision, study or None, also_in)
+        studies.append((study_name(Path(root)), table))
     print(conflict_comparison(studies, labels, _seed_list(args.seeds) if args.seeds else None), end="")
     return 0
 
@@ -449,7 +453,11 @@ def build_parser() -> argparse.ArgumentParser:
                              description="Per study: each method's CV regret, success and target cost (median "
                                          "[min, max]) and the paired regret difference, over the seeds both methods "
                                          "finished in both studies.")
-    compare.add_argument("studies", nargs=2, metavar="RUNS_DIR", help="the conflict study's runs, then its control's")
+    compare.add_argument("studies", nargs=2, metavar="[STUDY=]RUNS_DIR",
+                         help="the conflict study's runs, then its control's; STUDY=RUNS_DIR takes exactly that "
+                              "study's runs, as grid --status counts them and labelled as the study's runs")
+    compare.add_argument("--also-in", action="append", default=[], dest="also_in", metavar="DIR",
+                         help="with STUDY=RUNS_DIR, a folder where some of the study's runs sit (repeatable)")
     compare.add_argument("--methods", default="SCG,CRT", help="the two method labels (default: SCG,CRT)")
     compare.add_argument("--seeds", help="comma-separated seeds (default: those both methods finished in both)")
     compare.add_argument("--merge", action="append", default=[], metavar="A=B",

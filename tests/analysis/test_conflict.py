@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from safe_curricula.analysis.study import study_runs
 from safe_curricula.experiment import packed, snapshots
 from safe_curricula.experiment.compact import compact_runs
 
@@ -58,6 +59,25 @@ def test_the_conflict_comparison_pairs_scg_and_currot_by_seed():
     difference = currot - scg
     assert cells[7] == f"{np.median(difference):.0f} [{difference.min():.0f}, {difference.max():.0f}]"
     assert cells[8] == f"{int((difference > 0).sum())} of 3"
+
+
+GOAL_ALSO_IN = [ROOT / "docs" / "results" / folder for folder in ("learner/runs", "scg_r3/goal_nscrt_runs")]
+
+
+def test_the_conflict_comparison_of_two_studies_takes_exactly_their_runs():
+    """``STUDY=RUNS_DIR``: goal_main's SCG is scg revision 6, whose runs were made as scg_guarded_mean."""
+    chosen = study_runs("goal_main", GOAL_RUNS, GOAL_ALSO_IN).configs
+    regret = {(config["curriculum"], config["seed"]): json.loads((path / "summary.json").read_text())["cv_regret"]
+              for path, config in chosen.items()}
+    also_in = [arg for folder in GOAL_ALSO_IN for arg in ("--also-in", str(folder))]
+    result = run_command("compare", f"goal_main={GOAL_RUNS}", f"goal_main={GOAL_RUNS}", "--seeds", "1,2,3", *also_in)
+    assert result.returncode == 0, result.stderr[-2000:]
+    rows = [line for line in result.stdout.splitlines() if line.startswith("| goal |")]
+    assert len(rows) == 2 and rows[0] == rows[1]
+    cells = [cell.strip() for cell in rows[0].strip("|").split("|")]
+    for cell, curriculum in ((cells[1], "scg"), (cells[2], "currot")):
+        values = np.array([regret[(curriculum, seed)] for seed in (1, 2, 3)])
+        assert cell == f"{np.median(values):.0f} [{values.min():.0f}, {values.max():.0f}]"
 
 
 def test_the_conflict_comparison_needs_two_known_labels():
