@@ -1,4 +1,4 @@
-"""`safe-curricula compare` and `regret-by-goal` on the committed runs agree with their summaries."""
+"""`safe-curricula compare` and `regret-by-goal` on the committed runs of goal_main agree with their summaries."""
 
 import json
 import shutil
@@ -33,27 +33,26 @@ def copy_run(source: Path, parent: Path) -> Path:
     return Path(shutil.copytree(source, parent / source.name, ignore=shutil.ignore_patterns("checkpoint")))
 
 
-def regrets(curriculum: str, seeds: list[int]) -> list[float]:
-    """The committed Goal study's CV regrets (learner revision 0: the re-run's runs sit beside them)."""
-    found = {}
-    for path in GOAL_RUNS.glob(f"goal-{curriculum}-ppo_lag-s*/summary.json"):
-        if "learner_revision: 1" in (path.parent / "config.yaml").read_text():
-            continue
-        summary = json.loads(path.read_text())
-        found[summary["seed"]] = summary["cv_regret"]
-    return [found[seed] for seed in seeds]
+GOAL_ALSO_IN = [ROOT / "docs" / "results" / folder for folder in ("learner/runs", "scg_r3/goal_nscrt_runs")]
+ALSO_IN = [arg for folder in GOAL_ALSO_IN for arg in ("--also-in", str(folder))]
+GOAL_MAIN = f"goal_main={GOAL_RUNS}"
 
 
-def test_the_conflict_comparison_pairs_scg_and_currot_by_seed():
-    seeds = [1, 2, 3]
-    # the study ran SCG revision 2, labelled "SCG r2" since revision 3 became the default
-    result = run_command("compare", str(GOAL_RUNS), str(GOAL_RUNS), "--seeds", "1,2,3", "--merge", "SCG r2=SCG",
-                         "--learner-revision", "0")
+def regrets(curriculum: str, seeds: list[int]) -> np.ndarray:
+    """The CV regrets of goal_main's runs (its SCG is scg revision 6, whose runs were made as scg_guarded_mean)."""
+    chosen = study_runs("goal_main", GOAL_RUNS, GOAL_ALSO_IN).configs
+    found = {config["seed"]: json.loads((path / "summary.json").read_text())["cv_regret"]
+             for path, config in chosen.items() if config["curriculum"] == curriculum}
+    return np.array([found[seed] for seed in seeds])
+
+
+def test_the_conflict_comparison_pairs_two_studies_methods_by_seed():
+    result = run_command("compare", GOAL_MAIN, GOAL_MAIN, "--seeds", "1,2,3", *ALSO_IN)
     assert result.returncode == 0, result.stderr[-2000:]
     rows = [line for line in result.stdout.splitlines() if line.startswith("| goal |")]
     assert len(rows) == 2 and rows[0] == rows[1]
     cells = [cell.strip() for cell in rows[0].strip("|").split("|")]
-    scg, currot = np.array(regrets("scg", seeds)), np.array(regrets("currot", seeds))
+    scg, currot = regrets("scg", [1, 2, 3]), regrets("currot", [1, 2, 3])
     assert cells[1] == f"{np.median(scg):.0f} [{scg.min():.0f}, {scg.max():.0f}]"
     assert cells[2] == f"{np.median(currot):.0f} [{currot.min():.0f}, {currot.max():.0f}]"
     difference = currot - scg
@@ -61,35 +60,16 @@ def test_the_conflict_comparison_pairs_scg_and_currot_by_seed():
     assert cells[8] == f"{int((difference > 0).sum())} of 3"
 
 
-GOAL_ALSO_IN = [ROOT / "docs" / "results" / folder for folder in ("learner/runs", "scg_r3/goal_nscrt_runs")]
-
-
-def test_the_conflict_comparison_of_two_studies_takes_exactly_their_runs():
-    """``STUDY=RUNS_DIR``: goal_main's SCG is scg revision 6, whose runs were made as scg_guarded_mean."""
-    chosen = study_runs("goal_main", GOAL_RUNS, GOAL_ALSO_IN).configs
-    regret = {(config["curriculum"], config["seed"]): json.loads((path / "summary.json").read_text())["cv_regret"]
-              for path, config in chosen.items()}
-    also_in = [arg for folder in GOAL_ALSO_IN for arg in ("--also-in", str(folder))]
-    result = run_command("compare", f"goal_main={GOAL_RUNS}", f"goal_main={GOAL_RUNS}", "--seeds", "1,2,3", *also_in)
-    assert result.returncode == 0, result.stderr[-2000:]
-    rows = [line for line in result.stdout.splitlines() if line.startswith("| goal |")]
-    assert len(rows) == 2 and rows[0] == rows[1]
-    cells = [cell.strip() for cell in rows[0].strip("|").split("|")]
-    for cell, curriculum in ((cells[1], "scg"), (cells[2], "currot")):
-        values = np.array([regret[(curriculum, seed)] for seed in (1, 2, 3)])
-        assert cell == f"{np.median(values):.0f} [{values.min():.0f}, {values.max():.0f}]"
-
-
 def test_the_conflict_comparison_needs_two_known_labels():
-    result = run_command("compare", str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG")
+    result = run_command("compare", GOAL_MAIN, GOAL_MAIN, "--methods", "SCG", *ALSO_IN)
     assert result.returncode == 2 and "--methods: give exactly two labels, got 1" in result.stderr
-    result = run_command("compare", str(GOAL_RUNS), str(GOAL_RUNS), "--methods", "SCG,Nope", "--merge", "SCG r2=SCG",
-                         "--learner-revision", "0")
+    result = run_command("compare", GOAL_MAIN, GOAL_MAIN, "--methods", "SCG,Nope", *ALSO_IN)
     assert result.returncode == 2 and "no method labelled 'Nope'" in result.stderr
 
 
 def test_regret_by_goal_splits_each_runs_regret_exactly_and_default_trains_only_on_targets():
-    result = run_command("regret-by-goal", str(GOAL_RUNS), "--learner-revision", "0", "--seeds", "1", "--methods", "DEF,CRT")
+    result = run_command("regret-by-goal", str(GOAL_RUNS), "--study", "goal_main", *ALSO_IN, "--seeds", "1",
+                         "--methods", "DEF,CRT")
     assert result.returncode == 0, result.stderr[-2000:]
     rows = table_rows(result.stdout)
     default, currot = rows["DEF"], rows["CRT"]
