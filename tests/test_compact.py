@@ -9,7 +9,8 @@ from layout_support import to_gzipped_logs, to_legacy_layout, to_plain_logs
 
 from safe_curricula.cli import main
 from safe_curricula.envs.registry import curriculum_task
-from safe_curricula.experiment import packed, snapshots
+from safe_curricula.experiment import manifest, packed, snapshots
+from safe_curricula.experiment.compact import REPACK_BACKUP, compact_runs
 from safe_curricula.experiment.lock import RunLock
 from safe_curricula.experiment.manifest import check_manifest, write_manifest
 
@@ -146,3 +147,34 @@ def test_a_packed_file_of_the_first_packing_is_repacked_once_and_stays_whole(tmp
     repacked = contents(run_dir)
     assert main(["compact", str(tmp_path / "study")]) == 0
     assert capsys.readouterr().out.endswith(", 0 repacked\n") and contents(run_dir) == repacked
+
+
+def test_a_compaction_stopped_between_a_repack_and_the_manifest_is_undone_by_the_next(tmp_path, trained, capsys,
+                                                                                      monkeypatch):
+    run_dir = shutil.copytree(trained[0], tmp_path / "study" / trained[0].name)
+    as_first_packing(run_dir, np.random.default_rng(1).uniform(-4, 4, size=(500, 3)).astype(np.float32))
+    before = contents(run_dir)
+
+    def stopped(*args, **kwargs):
+        raise KeyboardInterrupt  # as if the process ended after the repack
+
+    monkeypatch.setattr(manifest, "update_manifest", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        compact_runs(tmp_path / "study")
+    assert check_manifest(run_dir) and (run_dir / REPACK_BACKUP).is_file()  # the new file, the old manifest
+    monkeypatch.undo()
+    assert main(["compact", str(tmp_path / "study")]) == 0
+    assert capsys.readouterr().out.endswith(", 1 repacked\n")
+    assert not check_manifest(run_dir) and not (run_dir / REPACK_BACKUP).exists()
+    assert contents(run_dir) != before
+
+
+def test_a_backup_left_after_the_manifest_took_the_repacked_file_is_removed(tmp_path, trained, capsys):
+    run_dir = shutil.copytree(trained[0], tmp_path / "study" / trained[0].name)
+    as_first_packing(run_dir, np.random.default_rng(2).uniform(-4, 4, size=(500, 3)).astype(np.float32))
+    old = (run_dir / packed.FILENAME).read_bytes()
+    assert main(["compact", str(tmp_path / "study")]) == 0
+    repacked = contents(run_dir)
+    (run_dir / REPACK_BACKUP).write_bytes(old)  # as if stopped after the manifest, before the backup went
+    assert main(["compact", str(tmp_path / "study")]) == 0
+    assert contents(run_dir) == repacked and not (run_dir / REPACK_BACKUP).exists()

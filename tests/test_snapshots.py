@@ -296,6 +296,14 @@ def test_a_packing_stopped_before_it_deleted_the_records_is_finished_by_the_next
     assert not (run_dir / snapshots.FILENAME).exists() and (run_dir / packed.FILENAME).read_bytes() == packed_bytes
 
 
+def test_a_packing_stopped_by_code_without_the_bounds_is_finished_with_them(finished):
+    run_dir, saved = finished
+    packed.write(run_dir / packed.FILENAME, {i: packed.packed_form(arrays) for i, arrays in saved.items()})
+    first = (run_dir / packed.FILENAME).read_bytes()  # float32 particles, beside the records it was packed from
+    assert snapshots.pack(run_dir, BOUNDS[:, :1].repeat(3, axis=1)) == 3
+    assert not (run_dir / snapshots.FILENAME).exists() and (run_dir / packed.FILENAME).read_bytes() == first
+
+
 def test_a_packed_file_that_differs_from_the_records_keeps_them(finished):
     run_dir, saved = finished
     packed.write(run_dir / packed.FILENAME, {5: packed.packed_form(saved[5])})  # iterations 8 and 15 missing

@@ -196,8 +196,11 @@ def _compare(args: argparse.Namespace) -> int:
     also_in = [Path(folder) for folder in args.also_in]
     studies = []
     for item in args.studies:  # RUNS_DIR, or STUDY=RUNS_DIR: exactly that study's runs, as grid --status counts them
-        study, _, root = item.rpartition("=")
-        table = by_method(Path(root), labels, parse_merges(args.merge), args.learner_revision, study or None, also_in)
+        study, sep, root = item.partition("=")
+        if not sep or Path(item).is_dir():  # a folder whose name holds '=' is a RUNS_DIR
+            study, root = None, item
+        table = by_method(Path(root), labels, parse_merges(args.merge), args.learner_revision, study,
+                          also_in if study else [])
         studies.append((study_name(Path(root)), table))
     print(conflict_comparison(studies, labels, _seed_list(args.seeds) if args.seeds else None), end="")
     return 0

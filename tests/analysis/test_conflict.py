@@ -67,6 +67,15 @@ def test_the_conflict_comparison_needs_two_known_labels():
     assert result.returncode == 2 and "no method labelled 'Nope'" in result.stderr
 
 
+def test_a_runs_folder_whose_name_holds_an_equals_sign_is_a_runs_dir(tmp_path):
+    folder = tmp_path / "lr=3e-4"
+    for source in (next(GOAL_RUNS.glob("goal-default-ppo_lag-s1-*")), next(GOAL_RUNS.glob("goal-currot-ppo_lag-s1-*"))):
+        copy_run(source, folder)
+    result = run_command("compare", str(folder), str(folder), "--methods", "DEF,CRT")
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert len([line for line in result.stdout.splitlines() if line.startswith("| lr=3e-4 |")]) == 2
+
+
 def test_regret_by_goal_splits_each_runs_regret_exactly_and_default_trains_only_on_targets():
     result = run_command("regret-by-goal", str(GOAL_RUNS), "--study", "goal_main", *ALSO_IN, "--seeds", "1",
                          "--methods", "DEF,CRT")

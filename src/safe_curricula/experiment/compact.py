@@ -7,7 +7,9 @@ deletes a file). A finished run's logs are moved into its ``logs.zip`` and its
 snapshots packed into ``curriculum.npz`` (:func:`~safe_curricula.experiment.snapshots.pack`), as a
 run that finishes now does; a packed file of an earlier packing is repacked
 (:func:`~safe_curricula.experiment.snapshots.repack`: half-precision particles within the task's
-bounds). A run whose files differ from its manifest is left as it is.
+bounds); its old file is kept, hidden, until the manifest records the new one, so a compaction
+stopped in between is undone by the next one. A run whose files differ from its manifest is left
+as it is.
 
 It holds each run's lock while it works, so a run that a live process writes is left alone. An
 unfinished run that nobody writes is compacted too: its legacy checkpoint counts no snapshot
@@ -17,6 +19,7 @@ the ``.npz`` files.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,8 +29,13 @@ from safe_curricula.envs.registry import curriculum_task
 from safe_curricula.errors import UserError
 from safe_curricula.experiment import manifest, packed, snapshots
 from safe_curricula.experiment.config import load_yaml
-from safe_curricula.experiment.io import LOG_BUNDLE, bundle_logs, runs_below
+from safe_curricula.experiment.io import LOG_BUNDLE, atomic_write_bytes, bundle_logs, runs_below
 from safe_curricula.experiment.lock import RunLock
+
+
+#: a packed file as it was before its repack (hidden: no manifest covers it), kept until the
+#: manifest records the repacked file
+REPACK_BACKUP = f".{packed.FILENAME}.before-repack"
 
 
 @dataclass(frozen=True)
@@ -77,6 +85,7 @@ def compact_runs(root: Path) -> Compaction:
     for run_dir in runs:
         try:
             with RunLock(run_dir):
+                _finish_interrupted_repack(run_dir)
                 _refuse_damaged(run_dir)
                 result.moved += snapshots.migrate(run_dir)
                 result.bundled += _bundle_finished(run_dir)
@@ -85,6 +94,7 @@ def compact_runs(root: Path) -> Compaction:
                 result.repacked += repacked
                 # a finished run's files as compaction left them; a repacked file was rewritten on purpose
                 manifest.update_manifest(run_dir, rewritten=(packed.FILENAME,) if repacked else ())
+                (run_dir / REPACK_BACKUP).unlink(missing_ok=True)
         except UserError as exc:
             result.problems.append(f"run '{run_dir.name}' left as it is: {exc}")
     result.after = Footprint.of(root)
@@ -115,7 +125,25 @@ def _pack_finished(run_dir: Path) -> tuple[int, int]:
     bounds = _task_bounds(run_dir)
     if snapshots.pack(run_dir, bounds):
         return 1, 0
+    path = run_dir / packed.FILENAME
+    if not path.is_file() or packed.PackedSnapshots(path).packing >= packed.PACKING:
+        return 0, 0
+    atomic_write_bytes(run_dir / REPACK_BACKUP, path.read_bytes())
     return 0, int(snapshots.repack(run_dir, bounds))
+
+
+def _finish_interrupted_repack(run_dir: Path) -> None:
+    """After a compaction stopped between a repack and the manifest: keep the repacked file if the
+    manifest records it, else put the old file back (it repacks again); if the manifest records
+    neither, leave both for :func:`_refuse_damaged` to report."""
+    backup = run_dir / REPACK_BACKUP
+    if not backup.is_file():
+        return
+    current = run_dir / packed.FILENAME
+    if current.is_file() and manifest.recorded_as(run_dir, packed.FILENAME, current):
+        backup.unlink()
+    elif manifest.recorded_as(run_dir, packed.FILENAME, backup) is not False:
+        os.replace(backup, current)
 
 
 def _task_bounds(run_dir: Path) -> np.ndarray | None:

@@ -112,6 +112,19 @@ def check_manifest(run_dir: Path, ignore: Collection[str] = ()) -> list[str] | N
                        if name not in recorded and name not in ignore]
 
 
+def recorded_as(run_dir: Path, name: str, path: Path) -> bool | None:
+    """Whether the manifest records the bytes of ``path`` as the run's file ``name`` (a copy kept
+    while the file is rewritten); None for a run without a manifest."""
+    run_dir = Path(run_dir)
+    if not (run_dir / FILENAME).is_file():
+        return None
+    try:
+        entry = _recorded(run_dir).get(name)
+    except _BadManifest:
+        return False
+    return entry == _entry(Path(path))
+
+
 class _BadManifest(Exception):
     """``manifest.json`` cannot be read as a manifest; the message says why."""
 

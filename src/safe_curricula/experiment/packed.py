@@ -18,12 +18,14 @@ What is kept, and how finely:
 - floats as float32, except the training contexts as float16 (3 significant digits: what the
   context figures plot) and the particles as float16 wherever that keeps them on their side of
   every bound of the target box and the context space (:func:`task_bounds`); the particles that
-  half precision would move across one (or onto it) stay float32. The diagnostics and figures
-  test particles only against those bounds, so every such test answers as on the exact
-  particles; plain float16 moved 189 of 2.37 M committed particle positions across the target
-  box's boundary. The rest of a particle is the figures' 3 significant digits. This halves a
-  many-dimensional run's file (a d = 17 run's 1.9 MB particles and contexts: 1.25 MB of
-  particles become 0.62 MB). A packer that does not know the task keeps them float32.
+  half precision would move across one (or onto it) stay float32. So every test of a particle
+  against those bounds (in the target box, in the space) answers as on the float32 particles;
+  plain float16 moved 189 of 2.37 M committed particle positions across the target box's
+  boundary. What else reads particles reads them to the figures' 3 significant digits: the
+  squared W2 distance to the target moved by up to 9e-4 of itself on the committed maze runs,
+  which changed no run's freeze or stopped-short verdict. Half precision halves a run's particles
+  (a d = 17 run: 1.25 MB -> 0.62 MB, its whole file 1.9 -> 1.3 MB). A packer that does not know
+  the task keeps them float32, and such a file is not revisited.
 - integers and flags as they are.
 
 An array packed to half precision with exceptions is stored as float16 (``<name>``) plus the
@@ -96,7 +98,8 @@ def half_within_bounds(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
     """``values`` (n, d) rounded to float16 wherever that keeps every element on the same side of
     (or on) each of its column's ``bounds`` (k, d), and kept float32 elsewhere; as float32."""
     exact = values.astype(np.float32)
-    half = exact.astype(np.float16).astype(np.float32)
+    with np.errstate(over="ignore"):  # beyond float16's range: inf, which keeps no side, so stays float32
+        half = exact.astype(np.float16).astype(np.float32)
     wide_exact, wide_half = exact.astype(np.float64), half.astype(np.float64)
     keeps_side = np.isfinite(half) | ~np.isfinite(exact)
     for bound in np.asarray(bounds, dtype=np.float64):
@@ -136,7 +139,8 @@ def _as_half_with_exceptions(name: str, values: np.ndarray) -> dict[str, np.ndar
     """``values`` as float16 plus the elements float16 does not hold exactly, if that is the smaller."""
     if values.dtype != np.float32 or not values.size:
         return {}
-    half = values.astype(np.float16)
+    with np.errstate(over="ignore"):  # beyond float16's range: inf, an exception
+        half = values.astype(np.float16)
     inexact = np.flatnonzero(half.astype(np.float32) != values)  # NaN too: it is never equal
     if len(inexact) >= MAX_EXCEPTION_SHARE * values.size:
         return {}
@@ -166,7 +170,8 @@ class PackedSnapshots:
                 for name, value in found.items() if not name.endswith((EXACT_AT, EXACT))}
 
     def _with_exceptions(self, name: str, half: np.ndarray, at: np.ndarray, exact: np.ndarray | None) -> np.ndarray:
-        if exact is None or at.shape != exact.shape or (at.size and (at.min() < 0 or at.max() >= half.size)):
+        if (exact is None or half.dtype != np.float16 or exact.dtype != np.float32 or at.shape != exact.shape
+                or (at.size and (at.min() < 0 or at.max() >= half.size))):
             raise SnapshotError(f"'{self.path}' is corrupt: the exceptions of '{name}' do not fit it")
         values = half.astype(np.float32)
         values.reshape(-1)[at] = exact

@@ -275,21 +275,25 @@ def pack(run_dir: Path, bounds: np.ndarray | None = None) -> int:
 
     ``bounds`` (:func:`~safe_curricula.experiment.packed.task_bounds` of the run's task) are what
     the particles keep their side of at half precision; None keeps them float32. Every snapshot is
-    read before anything is written; the record file and legacy files are
-    deleted only once the packed file has been read back and every snapshot compared with its
-    packed form (names, and bits after the rounding). A packing stopped at any point loses
-    nothing: the next one compares the packed file with what is left and deletes that. Only a
-    finished run may be packed (nothing appends to it any more); the caller holds its lock.
+    read before anything is written; the record file and legacy files are deleted only once the
+    packed file has been read back and every snapshot compared with its packed form (names, and
+    bits after the rounding). A packing stopped at any point loses nothing: the next one compares
+    the packed file with what is left and deletes that (a file packed without the bounds, by an
+    earlier packing or a packer that did not know the task, counts too). Only a finished run may
+    be packed (nothing appends to it any more); the caller holds its lock.
     """
     run_dir = Path(run_dir)
-    originals = {iteration: packed.packed_form(s.arrays(), bounds)
-                 for iteration, s in _unpacked_snapshots(run_dir).items()}
-    if not originals:
+    unpacked = {iteration: s.arrays() for iteration, s in _unpacked_snapshots(run_dir).items()}
+    if not unpacked:
         return 0
+    originals = {iteration: packed.packed_form(arrays, bounds) for iteration, arrays in unpacked.items()}
     path = run_dir / packed.FILENAME
     if not path.is_file():
         packed.write(path, originals)
-    _check_packed(packed.PackedSnapshots(path), originals, "the unpacked snapshots are kept")
+    store = packed.PackedSnapshots(path)
+    if bounds is not None and not _holds(store, originals):
+        originals = {iteration: packed.packed_form(arrays) for iteration, arrays in unpacked.items()}
+    _check_packed(store, originals, "the unpacked snapshots are kept")
     with storage(run_dir):
         (run_dir / FILENAME).unlink(missing_ok=True)
         for npz in legacy_files(run_dir).values():
@@ -320,6 +324,11 @@ def repack(run_dir: Path, bounds: np.ndarray | None = None) -> bool:
     _check_packed(packed.PackedSnapshots(path, content), originals, "the earlier packing is kept")
     atomic_write_bytes(path, content)
     return True
+
+
+def _holds(store: packed.PackedSnapshots, originals: dict[int, dict[str, np.ndarray]]) -> bool:
+    return all(iteration in store.iterations and _same(original, store.arrays(iteration), widen=True)
+               for iteration, original in originals.items())
 
 
 def _check_packed(store: packed.PackedSnapshots, originals: dict[int, dict[str, np.ndarray]], kept: str) -> None:
