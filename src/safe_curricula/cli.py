@@ -256,7 +256,7 @@ def _report(args: argparse.Namespace) -> int:
         study = study_runs(args.study, Path(args.runs_dir), also_in)
     report = build_report(Path(args.runs_dir), out, band=args.band, reps=args.reps, seeds=seeds,
                           skip_bad=args.skip_bad_runs, methods=methods, merge=parse_merges(args.merge), study=study,
-                          also_in=also_in, learner_revision=args.learner_revision)
+                          also_in=also_in, learner_revision=args.learner_revision, link_figures=args.link_figures)
     for warning in report.warnings:
         print(f"safe-curricula: warning: {warning}", file=sys.stderr)
     print(f"report of {report.num_runs} runs: {report.html} (figures and {report.markdown.name} beside it)")
@@ -413,6 +413,9 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--band", choices=("minmax", "se"), default="minmax",
                         help="curve band over seeds: median with min-max (paper) or mean +- standard error")
     report.add_argument("--reps", type=int, default=2000, help="bootstrap resamples for the IQM intervals")
+    report.add_argument("--link-figures", action="store_true", dest="link_figures",
+                        help="the HTML links the PNGs beside it instead of embedding them (half the size; for a "
+                             "report kept with its PNGs, e.g. committed)")
     _selection_flags(report)
     _skip_bad_runs_flag(report)
     report.set_defaults(handler=_report)

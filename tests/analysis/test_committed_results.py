@@ -148,14 +148,15 @@ def test_the_report_files_are_committed(study, name):
 
 
 @STUDIES
-def test_the_page_embeds_every_committed_figure(study):
+def test_the_page_shows_every_committed_figure_from_beside_it(study):
+    """A committed report links its PNGs (``report --link-figures``): embedded, each would be committed twice."""
     figures = sorted((study.path / "report").glob("*.png"))
     expected = {f"{study.name}-{m}.png" for m in ("success", "return", "cost", "cv_regret", "cv_regret_reference",
                                           "cv_regret_eval", "final", "progression", "generalisation")}
     assert expected <= {f.name for f in figures}
     assert all(f.stat().st_size > 10_000 for f in figures)
     page = (study.path / "report" / "report.html").read_text()
-    assert len(re.findall(r"data:image/png;base64,", page)) == len(figures)
+    assert sorted(re.findall(r'<img alt="[^"]*" src="([^"]+)"', page)) == [f.name for f in figures]
 
 
 #: the results page's headline command, as the page gives it; the page must quote what it prints

@@ -1,6 +1,7 @@
 """The report renders every figure at its size, the tables and the self-contained page."""
 
 import csv
+import re
 import struct
 
 import numpy as np
@@ -65,6 +66,17 @@ def test_the_page_embeds_every_figure(report):
     page = report.html.read_text()
     assert page.count("data:image/png;base64,") == len(report.figures)
     assert "src=\"maze-" not in page  # nothing links to a file beside it
+
+
+def test_a_linked_page_shows_every_figure_from_beside_it(tmp_path):
+    runs = tmp_path / "runs"
+    for seed in (1, 2):
+        write_run(runs, "scg", seed, scale=1.0, particles=True)
+    linked = build_report(runs, tmp_path / "report", reps=50, link_figures=True)
+    page = linked.html.read_text()
+    assert "base64" not in page
+    assert sorted(re.findall(r'src="([^"]+)"', page)) == sorted(path.name for path in linked.figures)
+    assert all((linked.out_dir / path.name).is_file() for path in linked.figures)
 
 
 def test_per_run_csv(report):

@@ -3,7 +3,8 @@
 Every env gets its own section (scores of different envs are never pooled). The HTML embeds
 its figures, so the page can be mailed or archived on its own; the PNGs and ``report.md`` sit
 beside it for slides and notes, and ``final_metrics.csv`` holds the per-run numbers behind the
-tables for a user's own tools.
+tables for a user's own tools. A report kept with its PNGs (a committed study's) can link them
+instead (``link_figures``): embedded, each figure is stored twice, once in base64.
 """
 
 from __future__ import annotations
@@ -133,7 +134,7 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
                  seeds: Sequence[int] | None = None, skip_bad: bool = False,
                  methods: Sequence[str] | None = None, merge: Mapping[str, str] | None = None,
                  study: StudyRuns | None = None, also_in: Sequence[Path] = (),
-                 learner_revision: int | None = None) -> Report:
+                 learner_revision: int | None = None, link_figures: bool = False) -> Report:
     """Analyse every finished run under ``runs_dir`` (only ``seeds``, if given) into ``out_dir``.
 
     A seed selection keeps a comparison balanced while a grid is still running, and gives the
@@ -144,7 +145,8 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
     (:func:`~safe_curricula.analysis.study.study_runs`) keeps only a study's runs, each labelled by
     the study's config of it; ``also_in`` adds the runs of more folders (where some of a study's runs sit);
     ``learner_revision`` keeps only the runs of that learner revision (a folder re-run under a new
-    learner holds both).
+    learner holds both). ``link_figures``: the page refers to the PNGs beside it rather than
+    embedding them.
     """
     if seeds is not None and not seeds:
         raise UserError("the seed selection is empty")
@@ -167,7 +169,7 @@ def build_report(runs_dir: Path, out_dir: Path, band: str = "minmax", reps: int 
         scope = _scope_text(runs, seeds, methods, merge, notes.left_out, study, learner_revision)
         markdown.write_text(_markdown(sections, notes, scope))
         page = out_dir / "report.html"
-        page.write_text(_html(sections, notes, Path(runs_dir), scope, band))
+        page.write_text(_html(sections, notes, Path(runs_dir), scope, band, link_figures))
         table = _write_final_csv(out_dir / "final_metrics.csv", groups)
     return Report(out_dir, page, markdown, table, figures, [*notes.left_out, *notes.warnings], len(runs))
 
@@ -401,12 +403,13 @@ def _html_table(header: list[str], rows: list[list[str]]) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _embedded(title: str, path: Path) -> str:
-    data = base64.b64encode(path.read_bytes()).decode()
-    return f'<figure><img alt="{html.escape(title)}" src="data:image/png;base64,{data}"></figure>'
+def _figure(title: str, path: Path, link: bool) -> str:
+    """The figure as the page shows it: embedded as base64, or (``link``) the PNG beside the page."""
+    source = html.escape(path.name) if link else f"data:image/png;base64,{base64.b64encode(path.read_bytes()).decode()}"
+    return f'<figure><img alt="{html.escape(title)}" src="{source}"></figure>'
 
 
-def _html(sections: list[EnvSection], notes: Notes, runs_dir: Path, scope: str, band: str) -> str:
+def _html(sections: list[EnvSection], notes: Notes, runs_dir: Path, scope: str, band: str, link: bool) -> str:
     band_text = "median with min–max band" if band == "minmax" else "mean ± standard error band"
     body = [f"<h1>safe-curricula report</h1><p class=meta>{html.escape(scope)} from "
             f"<code>{html.escape(str(runs_dir))}</code>; curves: {band_text} over seeds.</p>",
@@ -414,9 +417,9 @@ def _html(sections: list[EnvSection], notes: Notes, runs_dir: Path, scope: str, 
     for section in sections:
         body += [f"<h2>{html.escape(section.env)}</h2>",
                  *(f"<h3>{html.escape(t.title)}</h3>{_html_table(t.header, t.rows)}" for t in section.tables),
-                 _embedded(*section.wide[0]),
-                 '<div class="curves">', *(_embedded(*figure) for figure in section.curves), "</div>",
-                 *(_embedded(*figure) for figure in section.wide[1:])]
+                 _figure(*section.wide[0], link),
+                 '<div class="curves">', *(_figure(*figure, link) for figure in section.curves), "</div>",
+                 *(_figure(*figure, link) for figure in section.wide[1:])]
     for title, lines in notes.sections():
         body += [f"<h2>{title}</h2><ul>", *(f"<li>{html.escape(text)}</li>" for text in lines), "</ul>"]
     return f"<!doctype html><html><head><meta charset=utf-8><title>safe-curricula report</title>" \
