@@ -129,3 +129,46 @@ def test_a_patience_that_doubles_after_each_retreat_keeps_the_progress_of_a_lear
     assert steady_resets >= 6 and steady_w2[-1] > 0.95 * steady_w2[0]
     assert backoff_resets <= 3 and backoff_w2[-1] < 0.5 * steady_w2[-1]
     assert np.array_equal(steady_w2[:19], backoff_w2[:19])  # the same teacher until revision 3 retreats again, at update 20
+
+
+def test_the_progress_trigger_retreats_particles_that_wait_movable_where_the_stuck_guard_never_fires():
+    """A learner whose reach stops at 25 (the far corner of the target needs 34.5): after 150
+    updates today's ``scg`` has about half its particles outside the box, dozens of them movable at
+    every update, so its stuck guard never fires. The progress trigger (``retreat_window: 50``)
+    sees those particles come no closer while the estimates where they wait do not rise, and
+    retreats them. (Whether that helps is for real runs to show: on this harness the share in the
+    box at the end was 0.81 against 0.47 in seed 1 and 0.39 against 0.47 in seed 2.)"""
+    runs = {}
+    for params in ({}, {"retreat_window": 50}):
+        cur = make_curriculum("scg", MAZE, 1, params)
+        trace = run_harness(cur, ScriptedMazeLearner(1, max_reach=25.0), 150)
+        runs[bool(params)] = (cur, trace)
+    (today, today_trace), (candidate, _) = runs[False], runs[True]
+    assert today.stuck_resets == 0 and today.last_move.movable > 10 and today_trace.in_target[-1] < 0.6
+    assert candidate.stuck_resets == 0 and candidate.progress_retreats >= 1
+    assert candidate.diagnostics()["progress_retreats"] == candidate.progress_retreats
+
+
+def test_the_progress_trigger_leaves_a_learner_that_keeps_improving_alone():
+    """The plain scripted learner, seed 2, 120 updates: the particles keep closing in, so with
+    ``retreat_window: 50`` nothing stalls and the teacher is today's ``scg`` to the bit. (With a
+    window of 20 updates it retreated 4 times there and ended at squared W2 16 against 3.5: the
+    window must outlast a frontier's slow stretches.)"""
+    traces = {}
+    for params in ({}, {"retreat_window": 50}):
+        cur = make_curriculum("scg", MAZE, 2, params)
+        traces[bool(params)] = (run_harness(cur, ScriptedMazeLearner(2), 120), cur)
+    (today, _), (candidate, cur) = traces[False], traces[True]
+    assert cur.progress_retreats == 0 and np.array_equal(today.w2, candidate.w2)
+
+
+def test_the_progress_window_round_trips_through_a_checkpoint():
+    original = make_curriculum("scg", MAZE, 1, {"retreat_window": 20})
+    run_harness(original, ScriptedMazeLearner(1, max_reach=25.0), 70)
+    assert original.progress_retreats >= 1
+    resumed = make_curriculum("scg", MAZE, 7, {"retreat_window": 20})
+    resumed.load_state_dict(original.state_dict())
+    for cur in (original, resumed):
+        run_harness(cur, ScriptedMazeLearner(3, max_reach=25.0), 30)
+    assert np.array_equal(original.particles, resumed.particles)
+    assert original.progress_retreats == resumed.progress_retreats

@@ -24,6 +24,9 @@ The learner model (all distances in context units):
   frontier rises steadily, but only while the teacher keeps it practising there, however many
   episodes it spends there, the way a real learner on a hard task (Safety-Push's slow start)
   keeps improving for many teacher updates before a frontier context becomes acceptable.
+* A learner that stops improving (``max_reach``): its reach never grows past it, so the
+  particles wait at a frontier that never moves, movable all the while (the trap of Safety-Maze
+  seed 4, where a real learner stopped improving just above the target's tolerance).
 * The learner takes the route that is cheaper under its Lagrangian view: arc length plus
   ``multiplier * expected cost``. Each lava step costs 0.25 (as in the env, 0.5 units per step),
   so a goal reached through the lava costs ``0.5 * (lava arc travelled)``. The multiplier grows
@@ -98,6 +101,7 @@ class ScriptedMazeLearner:
     multiplier_lr: float = 0.05
     multiplier_decay: float = 0.999
     practice_rate: float = 0.0
+    max_reach: float = np.inf
     reach: dict[str, float] = field(init=False)
     multiplier: float = field(init=False, default=0.0)
 
@@ -127,12 +131,12 @@ class ScriptedMazeLearner:
             reach = self.reach[name]
             if self.practice_rate > 0:
                 practised = np.any((arc[used] > reach) & (arc[used] <= reach + self.margin))
-                self.reach[name] = reach + (self.practice_rate if practised else 0.0)
+                self.reach[name] = min(reach + (self.practice_rate if practised else 0.0), self.max_reach)
                 continue
             for target in arc[used]:
                 if reach < target <= reach + self.margin:
                     reach += self.growth * (target - reach)
-            self.reach[name] = reach
+            self.reach[name] = min(reach, self.max_reach)
         self.multiplier = self.multiplier * self.multiplier_decay ** len(arc) + self.multiplier_lr * float(np.sum(cost))
 
 

@@ -98,6 +98,16 @@ class ParticleConfig(abc.ABC):
       (1: K before every retreat). The first retreat comes as early as ever, so a teacher that can
       never move again is rescued as soon; a learner that keeps improving at the frontier is given
       ever longer before the particles are sent back again (with b = 2: 10, 20, 40 updates).
+    * ``retreat_window`` W > 0: a retreat triggered by the particles' own progress, not by
+      whether any may move. Every W updates each particle that was outside the target box W
+      updates ago and still is, is judged: if its distance to the box (per dimension in units
+      of the context box's width) shrank by less than the fraction ``retreat_progress`` and the
+      estimates' margin at it did not rise, it has stalled, and the stalled particles retreat as
+      the stuck guard's do. A learner that improves where the particles wait raises the margin
+      there, so they wait; particles that keep moving toward the box are left alone. The stuck
+      guard cannot see particles that stay movable while they wait (Safety-Maze seed 4 with the
+      doubling patience: 48 particles above the target's tolerance from update 105 to 500, with
+      48-200 movable at every update). 0: off.
 
     ``interpolation = "reference"`` reproduces what the reference code computes instead (spec §2.9
     and the correction under D3): constraints along the pre-reset positions, cost lower bound 0
@@ -130,6 +140,8 @@ class ParticleConfig(abc.ABC):
     stuck_patience: int = 0
     stuck_progress: float = 0.0
     stuck_backoff: float = 1.0
+    retreat_window: int = 0
+    retreat_progress: float = 0.1
     interpolation: str = "exact"
     solver_iterations: int = 14
     legacy_defects: tuple[str, ...] = ()
@@ -165,6 +177,8 @@ class ParticleConfig(abc.ABC):
         check(self.stuck_patience >= 0, "stuck_patience", "must be >= 0 updates (0 = never retreat)")
         check(self.stuck_backoff >= 1, "stuck_backoff", "must be >= 1 (1 = the same patience before every retreat)")
         check(0 <= self.stuck_progress < 1, "stuck_progress", "must be a fraction in [0, 1) (0 = retreat whatever the learner does)")
+        check(self.retreat_window >= 0, "retreat_window", "must be >= 0 updates (0 = no progress-triggered retreat)")
+        check(0 <= self.retreat_progress < 1, "retreat_progress", "must be a fraction in [0, 1)")
         check(self.interpolation in INTERPOLATIONS, "interpolation", f"must be one of {', '.join(INTERPOLATIONS)}")
         check(self.solver_iterations >= 1, "solver_iterations", "must be >= 1")
         unknown = sorted(set(self.legacy_defects) - set(LEGACY_DEFECTS))

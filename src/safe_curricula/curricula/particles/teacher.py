@@ -147,6 +147,48 @@ class StuckWindow:
 
 
 @dataclass(frozen=True)
+class ProgressWindow:
+    """Where the particles were when the window opened (at update ``opened``), their distances to
+    the target box and the estimates' margins there, for the progress-triggered retreat
+    (``retreat_window``)."""
+
+    opened: int
+    contexts: np.ndarray
+    distances: np.ndarray
+    margins: np.ndarray
+
+    @classmethod
+    def open(cls, update: int, particles: np.ndarray, task: CurriculumTask, margin: Any) -> "ProgressWindow":
+        return cls(update, particles.copy(), box_distances(particles, task), np.asarray(margin(particles), dtype=np.float64))
+
+    def stalled(self, particles: np.ndarray, task: CurriculumTask, margin: Any, progress: float) -> np.ndarray:
+        """The particles outside the box then and now that came less than ``progress`` of their
+        distance closer while the estimates where they were did not rise (a learner improving
+        there raises them: the particles wait for it)."""
+        distances = box_distances(particles, task)
+        outside = (self.distances > 0) & (distances > 0)
+        return outside & (distances > (1.0 - progress) * self.distances) & (margin(self.contexts) <= self.margins)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"progress_window_opened": self.opened, "progress_window_contexts": self.contexts.copy(),
+                "progress_window_distances": self.distances.copy(), "progress_window_margins": self.margins.copy()}
+
+    @classmethod
+    def from_state(cls, state: dict[str, Any], dim: int) -> "ProgressWindow":
+        """The window of a checkpoint (none yet, as at the start, in checkpoints from before it existed)."""
+        contexts = np.asarray(state.get("progress_window_contexts", np.zeros((0, dim))), dtype=np.float64)
+        return cls(int(state.get("progress_window_opened", 0)), contexts.reshape(-1, dim),
+                   np.asarray(state.get("progress_window_distances", np.zeros(0)), dtype=np.float64),
+                   np.asarray(state.get("progress_window_margins", np.zeros(0)), dtype=np.float64))
+
+
+def box_distances(particles: np.ndarray, task: CurriculumTask) -> np.ndarray:
+    """Each particle's distance to the target box, per dimension in units of the context box's width."""
+    width = task.space.bounds.high_array - task.space.bounds.low_array
+    return np.linalg.norm((particles - task.target.clip(particles)) / width, axis=1)
+
+
+@dataclass(frozen=True)
 class MoveReport:
     """The last particle update: movable particles, their mean step, and GP-mean threshold breaks.
 
@@ -199,6 +241,8 @@ class ParticleCurriculum(Curriculum):
         self.stuck_resets = 0  # retreats of the stuck guard so far
         self.stuck_waits = 0  # windows of stuck updates in which the learner improved (no retreat)
         self.stuck_window = StuckWindow.opened(np.zeros((0, task.space.dim)), self.estimates.margin)
+        self.progress_window = ProgressWindow(0, np.zeros((0, task.space.dim)), np.zeros(0), np.zeros(0))  # opened at the first update
+        self.progress_retreats = 0  # retreats of the progress trigger so far
         self.clock = StageClock()
 
     # ---- protocol ----------------------------------------------------------------------------
@@ -239,7 +283,22 @@ class ParticleCurriculum(Curriculum):
         with self.clock.stage("sources"):
             sources = self._noisy_sources()
         self.particles = self._move_particles(sources, bool(is_success(batch, self.rules).any()))
+        if self.config.retreat_window:
+            self.particles = self._retreat_stalled(self.particles, sources)
         self._record_target_distance()
+
+    def _retreat_stalled(self, particles: np.ndarray, sources: np.ndarray) -> np.ndarray:
+        """At the end of each ``retreat_window``: retreat the particles that stalled outside the
+        box (:meth:`ProgressWindow.stalled`), then open the next window."""
+        window = self.progress_window
+        if len(window.distances) and self.num_updates - window.opened >= self.config.retreat_window:
+            stalled = window.stalled(particles, self.task, self.estimates.margin, self.config.retreat_progress)
+            if stalled.any():
+                particles = self._retreat(particles, sources, stalled)
+                self.progress_retreats += 1
+        if not len(window.distances) or self.num_updates - window.opened >= self.config.retreat_window:
+            self.progress_window = ProgressWindow.open(self.num_updates, particles, self.task, self.estimates.margin)
+        return particles
 
     def _record_target_distance(self) -> None:
         """Keep the particles' mean squared distance to the target box for the stall test."""
@@ -373,8 +432,9 @@ class ParticleCurriculum(Curriculum):
         if self._stuck(self.particles, np.zeros(len(self.particles), dtype=bool), False):
             self.particles = self._retreat(self.particles, np.zeros((0, self.task.space.dim)))
 
-    def _retreat(self, particles: np.ndarray, sources: np.ndarray) -> np.ndarray:
-        """Move the particles outside the target box onto contexts the GPs accept (:mod:`.resets`).
+    def _retreat(self, particles: np.ndarray, sources: np.ndarray, which: np.ndarray | None = None) -> np.ndarray:
+        """Move the particles outside the target box (or those ``which`` marks) onto contexts the
+        GPs accept (:mod:`.resets`).
 
         In the final phase the success buffer restarts from its placeholder and the GPs are refitted
         without it before they judge the candidates: its entries are successes the learner no
@@ -391,7 +451,7 @@ class ParticleCurriculum(Curriculum):
             self._fit_estimates()
         margins = self.estimates.margin(candidates)
         self.target_distances = []
-        outside = ~self.task.target.contains(particles)
+        outside = ~self.task.target.contains(particles) if which is None else which
         particles = particles.copy()
         particles[outside] = retreat(particles[outside], candidates, margins)
         return particles
@@ -441,6 +501,8 @@ class ParticleCurriculum(Curriculum):
             stuck_resets=self.stuck_resets,
             stuck_waits=self.stuck_waits,
             **self.stuck_window.state_dict(),
+            **self.progress_window.state_dict(),
+            progress_retreats=self.progress_retreats,
             **self.clock.state_dict(),
             **self.estimates.state_dict(),
         )
@@ -464,6 +526,8 @@ class ParticleCurriculum(Curriculum):
         self.stuck_resets = int(state.get("stuck_resets", 0))
         self.stuck_waits = int(state.get("stuck_waits", 0))
         self.stuck_window = StuckWindow.from_state(state, self.task.space.dim)
+        self.progress_window = ProgressWindow.from_state(state, self.task.space.dim)
+        self.progress_retreats = int(state.get("progress_retreats", 0))
         self.clock.load_state_dict(state)
         self.estimates.load_state_dict(state)
 
@@ -494,6 +558,8 @@ class ParticleCurriculum(Curriculum):
             info.update(stuck_resets=self.stuck_resets, stuck_updates=self.stuck_updates)
         if self.config.stuck_progress:  # windows in which the teacher waited for an improving learner
             info["stuck_waits"] = self.stuck_waits
+        if self.config.retreat_window:  # retreats of the particles that stalled outside the box
+            info["progress_retreats"] = self.progress_retreats
         if self.config.interpolation == "reference":
             info.update(solver_status=self.last_move.solver_status, solver_iterations=self.last_move.solver_iterations,
                         solver_updates=self.solves, solver_capped_updates=self.capped_solves)
