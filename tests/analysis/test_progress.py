@@ -1,4 +1,4 @@
-"""The particle freeze test, on synthetic records and on two committed Safety-Maze runs."""
+"""The particle freeze test, on synthetic records and on a committed Safety-Maze run."""
 
 from pathlib import Path
 
@@ -25,9 +25,11 @@ def test_a_stall_anywhere_outside_the_target_is_a_freeze():
     assert not froze(stalled, np.zeros(50), window=60)  # shorter than the window
 
 
-def test_committed_runs_scg_seed_3_froze_and_seed_1_did_not():
-    target = curriculum_task("maze").target
-    study = [run for run in RUNS.glob("maze-scg-ppo_lag-s*") if "learner_revision" not in (run / "config.yaml").read_text()]
-    frozen, moving = (run_progress(next(r for r in study if f"-s{s}-" in r.name), target) for s in (3, 1))
-    assert frozen.froze() and frozen.in_target[-1] == 0.0
+def test_a_committed_scg_run_of_today_did_not_freeze_and_ends_in_the_target_box():
+    """maze_main's SCG seed 1 (made as scg_guarded_mean). The committed runs that froze (learner
+    revision 0, scg@0) left the tree with the SCG-freeze finding (commit 8a650f21); the harness test
+    ``test_the_freeze_of_scg_exact_is_for_good_and_the_default_reaches_the_target`` freezes one."""
+    run = next(RUNS.glob("maze-scg_guarded_mean-ppo_lag-s1-*"))
+    moving = run_progress(run, curriculum_task("maze").target)
     assert not moving.froze() and moving.in_target[-1] == 1.0
+    assert moving.w2[-1] < 0.05 * moving.w2[0]
