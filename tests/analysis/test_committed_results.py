@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from safe_curricula.analysis.study import study_runs
 from safe_curricula.cli import main
@@ -27,17 +26,15 @@ class Study:
     """A committed study: its directory, its report's methods and every run's env-step budget.
 
     ``reported``: label -> the (curriculum, revision) pairs whose runs the report aggregates,
-    written out by hand. A study of today's defaults names its ``grid`` study (``study``) and the
-    folders where some of its runs sit (``also_in``, under docs/results): its runs are the ones
-    ``grid --status`` counts, each by the study's config (a run made as ``scg_guarded_mean`` counts
-    as ``scg`` revision 6). A study of an earlier learner revision is every run in its folder of
-    the pairs named (the report gets them from ``--merge`` and the revision labels).
+    written out by hand. ``study`` is its ``grid`` study and ``also_in`` the folders where some of
+    its runs sit (under docs/results): its runs are the ones ``grid --status`` counts, each by the
+    study's config (a run made as ``scg_guarded_mean`` counts as ``scg`` revision 6).
     """
 
     name: str
     reported: dict[str, list[tuple[str, int]]]
     budget: int
-    study: str = ""
+    study: str
     also_in: tuple[str, ...] = ()
 
     @property
@@ -47,19 +44,14 @@ class Study:
 
 #: Maze and Goal (``report --study``, learner revision 1): SCG is ``scg`` revision 6 (its runs are
 #: revision 3's, made as ``scg_guarded_mean``), NaiveSafeCURROT revision 4; Goal's DEFAULT runs are
-#: the learner study's, its NaiveSafeCURROT runs revision 2's evidence. NoConflict (learner revision
-#: 0): SCG and NaiveSafeCURROT ran at their revisions of then (2 and 1) under their own names.
+#: the learner study's, its NaiveSafeCURROT runs revision 2's evidence.
 TODAY = {"SCG": [("scg", 6)], "CRT": [("currot", 0)], "NSCRT": [("naive_safe_currot", 4)],
          "CRT4C": [("currot4cost", 0)], "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)],
          "SPDL": [("spdl", 0)], "GoalGAN": [("goal_gan", 0)]}
 MAZE = Study("maze", {**TODAY, "Uniform": [("uniform", 0)]}, budget=2_000_000, study="maze_main")
 GOAL = Study("goal", TODAY, budget=1_500_000, study="goal_main", also_in=("learner/runs", "scg_r3/goal_nscrt_runs"))
-GOAL_NOCONFLICT = Study("goal_noconflict", {
-    "SCG": [("scg", 2)], "CRT": [("currot", 0)], "NSCRT": [("naive_safe_currot", 1)], "CRT4C": [("currot4cost", 0)],
-    "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)], "SPDL": [("spdl", 0)],
-    "GoalGAN": [("goal_gan", 0)],
-}, budget=1_500_000)
-STUDIES = pytest.mark.parametrize("study", [MAZE, GOAL, GOAL_NOCONFLICT], ids=lambda study: study.name)
+#: NoConflict joins once its re-run is complete and reported (its learner-revision-0 report left the tree)
+STUDIES = pytest.mark.parametrize("study", [MAZE, GOAL], ids=lambda study: study.name)
 SUMMARY_KEYS = {  # report column -> summary.json entry
     "success": ("final_eval", "stochastic", "success"),
     "return": ("final_eval", "stochastic", "return"),
@@ -79,12 +71,8 @@ def _report_seeds(study: Study) -> list[int]:
 
 def _run_configs(study: Study) -> dict[Path, dict]:
     """Each run directory the report aggregates, with the config it is labelled by."""
-    if study.study:
-        also_in = [ROOT / "docs" / "results" / folder for folder in study.also_in]
-        return study_runs(study.study, study.path / "runs", also_in).configs
-    paths = sorted(path.parent for path in (study.path / "runs").glob("*/summary.json"))
-    configs = {path: yaml.safe_load((path / "config.yaml").read_text()) for path in paths}
-    return {path: config for path, config in configs.items() if not config.get("learner_revision")}
+    also_in = [ROOT / "docs" / "results" / folder for folder in study.also_in]
+    return study_runs(study.study, study.path / "runs", also_in).configs
 
 
 def _summaries(study: Study) -> dict[str, list[dict]]:
@@ -176,7 +164,7 @@ def test_the_results_page_quotes_the_headline_tables_as_they_regenerate(capsys, 
     assert (ROOT / "docs" / "results" / "headline.png").stat().st_size > 10_000
 
 
-@pytest.mark.parametrize("study", [MAZE, GOAL], ids=lambda study: study.name)
+@STUDIES
 def test_a_report_of_today_regenerates_identically_from_the_committed_runs(study, tmp_path, monkeypatch):
     monkeypatch.chdir(ROOT)
     also_in = [arg for folder in study.also_in for arg in ("--also-in", f"docs/results/{folder}")]
