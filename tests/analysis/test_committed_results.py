@@ -1,4 +1,4 @@
-"""The committed study reports (Safety-Maze, Safety-Goal, Goal-NoConflict) agree with the committed run summaries.
+"""The committed study reports (Safety-Maze, Safety-Goal) agree with the committed run summaries.
 
 The median table is recomputed here from ``summary.json`` files alone (json + numpy, none of the
 report code), so a report regenerated from other runs, or edited by hand, fails this test. A

@@ -1,14 +1,13 @@
 """``safe-curricula tables``: every table a study README quotes, recomputed from a study's runs, as markdown.
 
     safe-curricula tables docs/results/maze/runs --study maze_main      # exactly the study's runs
-    safe-curricula tables docs/results/goal/runs --learner-revision 0 --seeds 1,2,3 --methods SCG,CRT
-    safe-curricula tables docs/results/maze/runs --merge "SCG r0=SCG-Exact"
+    safe-curricula tables docs/results/goal/runs --learner-revision 0 --seeds 1,2,3 --merge "SCG r2=SCG" --methods SCG,CRT
 
 Methods are told apart as ``safe-curricula report`` tells them apart (``analysis.methods``): by
 curriculum, preset revision ("r1") and any setting that differs, so runs of one curriculum made
 with different code never mix. Only finished runs are read (``summary.json``, ``metrics.csv``).
 ``--merge "A=B"`` counts the runs of method A as method B, for a preset that reproduces an older
-revision bit for bit (``scg_exact`` is ``scg`` before revision 1: runs labelled "SCG r0").
+revision bit for bit (``scg_exact`` is ``scg`` before revision 1: its runs and those labelled "SCG r0" are one method).
 
 The comparison tables use the seeds that *every* listed method has finished, and say which; a
 method with other seeds too is not shown with more seeds than the others. Per method:

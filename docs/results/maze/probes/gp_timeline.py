@@ -1,7 +1,8 @@
 """Re-run a finished SCG/CURROT-family run to an iteration and print its return GP's timeline (finding 3).
 
 One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
-``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move. The runs behind its finding (learner revision 0) left
+the tree; commit ``8a650f21`` holds them (run it in a worktree of that commit).
 
     python docs/results/maze/probes/gp_timeline.py docs/results/maze/runs/maze-scg-ppo_lag-s7-52660b61 /tmp/scg-s7 60 [NUM_ENVS]
 

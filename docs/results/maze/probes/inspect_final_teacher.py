@@ -1,7 +1,8 @@
 """Open the teacher of a finished SCG/CURROT-family run at its final checkpoint.
 
 One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
-``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move. The runs behind its finding (learner revision 0) left
+the tree; commit ``8a650f21`` holds them (run it in a worktree of that commit).
 
 Used for the Safety-Maze study (see ../README.md) to see why particles stopped moving:
 

@@ -16,7 +16,8 @@ from safe_curricula.experiment.config import RunConfig
 from safe_curricula.experiment.io import read_log
 from safe_curricula.experiment.train import Trainer
 
-#: committed runs of curricula revised since: their revision-0 behaviour is this preset, bit for bit.
+#: runs of curricula revised since (the maze study's learner-revision-0 runs, at commit 8a650f21):
+#: their revision-0 behaviour is this preset, bit for bit.
 PRE_REVISION = {"scg": "scg_exact", "naive_safe_currot": "naive_safe_currot_exact"}
 
 NONDETERMINISTIC = ("wall_time", "steps_per_s")

@@ -1,7 +1,8 @@
 """When does a run's learner stop taking the lava shortcut to the top-left targets? (finding 2)
 
 One-off probe behind a finding of its README, kept to reproduce it; not a diagnostic (those are
-``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move.
+``safe_curricula.analysis``'s, e.g. ``safe-curricula diagnose``), so it may break when internals move. The runs behind its finding (learner revision 0) left
+the tree; commit ``8a650f21`` holds them (run it in a worktree of that commit).
 
 Usage: python docs/results/maze/probes/shortcut_cost_by_region.py [CURRICULUM]   (default: scg)
 
