@@ -125,11 +125,10 @@ def _pack_finished(run_dir: Path) -> tuple[int, int]:
     bounds = _task_bounds(run_dir)
     if snapshots.pack(run_dir, bounds):
         return 1, 0
-    path = run_dir / packed.FILENAME
-    if not path.is_file() or packed.PackedSnapshots(path).packing >= packed.PACKING:
-        return 0, 0
-    atomic_write_bytes(run_dir / REPACK_BACKUP, path.read_bytes())
-    return 0, int(snapshots.repack(run_dir, bounds))
+    def keep_old() -> None:  # only when a repack will replace the file
+        atomic_write_bytes(run_dir / REPACK_BACKUP, (run_dir / packed.FILENAME).read_bytes())
+
+    return 0, int(snapshots.repack(run_dir, bounds, before_replace=keep_old))
 
 
 def _finish_interrupted_repack(run_dir: Path) -> None:

@@ -29,7 +29,7 @@ import zipfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping
+from typing import Callable, Iterable, Mapping
 
 import numpy as np
 
@@ -303,7 +303,7 @@ def pack(run_dir: Path, bounds: np.ndarray | None = None) -> int:
     return len(originals)
 
 
-def repack(run_dir: Path, bounds: np.ndarray | None = None) -> bool:
+def repack(run_dir: Path, bounds: np.ndarray | None = None, before_replace: Callable[[], None] = lambda: None) -> bool:
     """Bring a packed file of an earlier packing into today's (:data:`~safe_curricula.experiment.packed.PACKING`);
     True if it did. A file whose arrays today's packing would keep as they are is left alone (a
     run without particles: rewriting it would change its bytes, not what it holds). The new bytes are read back and compared, snapshot by snapshot, with the packed
@@ -322,6 +322,7 @@ def repack(run_dir: Path, bounds: np.ndarray | None = None) -> bool:
         return False
     content = packed.encode(originals)
     _check_packed(packed.PackedSnapshots(path, content), originals, "the earlier packing is kept")
+    before_replace()  # e.g. keep the old file until the run's manifest records the new one
     atomic_write_bytes(path, content)
     return True
 
