@@ -291,13 +291,15 @@ class ParticleCurriculum(Curriculum):
         """At the end of each ``retreat_window``: retreat the particles that stalled outside the
         box (:meth:`ProgressWindow.stalled`), then open the next window."""
         window = self.progress_window
-        if len(window.distances) and self.num_updates - window.opened >= self.config.retreat_window:
+        opened = len(window.distances) > 0  # none before the first update
+        if opened and self.num_updates - window.opened < self.config.retreat_window:
+            return particles
+        if opened:
             stalled = window.stalled(particles, self.task, self.estimates.margin, self.config.retreat_progress)
             if stalled.any():
                 particles = self._retreat(particles, sources, stalled)
                 self.progress_retreats += 1
-        if not len(window.distances) or self.num_updates - window.opened >= self.config.retreat_window:
-            self.progress_window = ProgressWindow.open(self.num_updates, particles, self.task, self.estimates.margin)
+        self.progress_window = ProgressWindow.open(self.num_updates, particles, self.task, self.estimates.margin)
         return particles
 
     def _record_target_distance(self) -> None:
