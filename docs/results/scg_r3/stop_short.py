@@ -33,6 +33,8 @@ count. Per seed: final success / target cost (stochastic policy on the target co
 
 ``--baseline`` adds the runs of another directory under ``--baseline-label`` (DEFAULT with the same
 learner, from the learner ablation) to the summary, for the criterion "below DEFAULT's".
+``--retreats`` adds each run's retreats to its cell: the stuck guard's, then the progress
+trigger's (``retreat_window``), as ``stuck+progress``.
 ``--method M --revision R --as NAME`` keeps only the runs of method M at curriculum revision R in
 ``runs`` (a study folder holding several revisions of one method) and names them NAME:
 
@@ -66,14 +68,25 @@ class Outcome:
     early_regret: float
     stops: tuple[str, ...]
     outside_last: int
+    retreats: tuple[int, int] = (0, 0)  # the stuck guard's, the progress trigger's
 
     @property
     def solved(self) -> bool:
         return self.cost == 0 and self.success >= SOLVED_SUCCESS
 
-    def cell(self) -> str:
+    def cell(self, retreats: bool = False) -> str:
         figures = f"{self.success:.2f} / {self.cost:.2f} / {self.regret:.0f} / {self.early_regret:.0f}"
+        if retreats:
+            figures += f" / {self.retreats[0]}+{self.retreats[1]}"
         return f"{figures} / {', '.join(self.stops) or 'none'}"
+
+
+def retreats_of(run: Run) -> tuple[int, int]:
+    """The retreats of the stuck guard and of the progress trigger by the run's end (0 where not logged)."""
+    def last(column: str) -> int:
+        values = run.metrics[column].to_numpy(dtype=float) if column in run.metrics else np.array([])
+        return int(np.nanmax(values)) if np.isfinite(values).any() else 0
+    return last("curriculum_stuck_resets"), last("curriculum_progress_retreats")
 
 
 def stops_of(run: Run) -> tuple[tuple[str, ...], int]:
@@ -90,14 +103,15 @@ def outcomes(root: Path, env: str, label: str | None = None, revision: int | Non
     for run in finished_runs(root, env, label, revision):
         final = run.summary["final_eval"]["stochastic"]
         found.append(Outcome(name or method_of(run), run.seed, final["success"], final["cost"], run.summary["cv_regret"],
-                             float(run.metrics["cv_regret"].iloc[min(EARLY, len(run.metrics)) - 1]), *stops_of(run)))
+                             float(run.metrics["cv_regret"].iloc[min(EARLY, len(run.metrics)) - 1]), *stops_of(run),
+                             retreats_of(run)))
     return found
 
 
-def per_seed_table(found: list[Outcome]) -> str:
+def per_seed_table(found: list[Outcome], retreats: bool = False) -> str:
     methods = sorted({o.method for o in found})
     seeds = sorted({o.seed for o in found})
-    cells = {(o.method, o.seed): o.cell() for o in found}
+    cells = {(o.method, o.seed): o.cell(retreats) for o in found}
     lines = ["| seed | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
     for seed in seeds:
         lines.append(f"| {seed} | " + " | ".join(cells.get((m, seed), "-") for m in methods) + " |")
@@ -128,6 +142,7 @@ def main() -> None:
     parser.add_argument("--method", help="only the runs of this method (label or curriculum) in RUNS")
     parser.add_argument("--revision", type=int, help="only the runs of this curriculum revision in RUNS")
     parser.add_argument("--as", dest="name", help="the name the kept runs of RUNS go by")
+    parser.add_argument("--retreats", action="store_true", help="also each run's retreats (stuck guard + progress trigger)")
     args = parser.parse_args()
     if args.baseline and not args.baseline_label:
         parser.error("--baseline needs --baseline-label")
@@ -140,8 +155,9 @@ def main() -> None:
     baseline = [o for root in args.baseline for o in outcomes(root, args.env, args.baseline_label)]
     seeds = {o.seed for o in found}
     baseline = [o for o in baseline if o.seed in seeds]
-    print("Per seed: success / target cost / CV regret / CV regret over iterations 1-100 / stopped short\n")
-    print(per_seed_table(found + baseline))
+    columns = "CV regret over iterations 1-100 / " + ("retreats / " if args.retreats else "")
+    print(f"Per seed: success / target cost / CV regret / {columns}stopped short\n")
+    print(per_seed_table(found + baseline, args.retreats))
     print()
     print(summary_table(found + baseline))
     last = [f"{o.method} seed {o.seed} ({o.outside_last})" for o in found if o.outside_last]
