@@ -42,16 +42,18 @@ class Study:
         return ROOT / "docs" / "results" / self.name
 
 
-#: Maze and Goal (``report --study``, learner revision 1): SCG is ``scg`` revision 6 (its runs are
-#: revision 3's, made as ``scg_guarded_mean``), NaiveSafeCURROT revision 4; Goal's DEFAULT runs are
-#: the learner study's, its NaiveSafeCURROT runs revision 2's evidence.
+#: Maze, Goal and NoConflict (``report --study``, learner revision 1): SCG is ``scg`` revision 6 (on
+#: the maze and Goal its runs are revision 3's, made as ``scg_guarded_mean``), NaiveSafeCURROT
+#: revision 4; Goal's and NoConflict's DEFAULT runs are the learner study's, Goal's NaiveSafeCURROT
+#: runs revision 2's evidence.
 TODAY = {"SCG": [("scg", 6)], "CRT": [("currot", 0)], "NSCRT": [("naive_safe_currot", 4)],
          "CRT4C": [("currot4cost", 0)], "DEF": [("default", 0)], "ALP": [("alp_gmm", 0)], "PLR": [("plr", 0)],
          "SPDL": [("spdl", 0)], "GoalGAN": [("goal_gan", 0)]}
 MAZE = Study("maze", {**TODAY, "Uniform": [("uniform", 0)]}, budget=2_000_000, study="maze_main")
 GOAL = Study("goal", TODAY, budget=1_500_000, study="goal_main", also_in=("learner/runs", "scg_r3/goal_nscrt_runs"))
-#: NoConflict joins once its re-run is complete and reported (its learner-revision-0 report left the tree)
-STUDIES = pytest.mark.parametrize("study", [MAZE, GOAL], ids=lambda study: study.name)
+GOAL_NOCONFLICT = Study("goal_noconflict", TODAY, budget=1_500_000, study="goal_noconflict_main",
+                        also_in=("learner/runs",))
+STUDIES = pytest.mark.parametrize("study", [MAZE, GOAL, GOAL_NOCONFLICT], ids=lambda study: study.name)
 SUMMARY_KEYS = {  # report column -> summary.json entry
     "success": ("final_eval", "stochastic", "success"),
     "return": ("final_eval", "stochastic", "return"),
