@@ -1,0 +1,43 @@
+env: maze
+curriculum: scg
+learner: ppo_lag
+seed: 5
+total_steps: 2000000
+num_envs: 16
+steps_per_iteration: 4000
+eval_every: 5
+eval_deterministic: true
+tensorboard: false
+learner_params:
+  hidden_sizes:
+  - 64
+  - 64
+  activation: tanh
+  steps_per_epoch: 4000
+  update_iters: 12
+  minibatch_size: 64
+  critic_lr: 0.0003
+  gamma: 0.99
+  gae_lambda: 0.95
+  max_grad_norm: 40.0
+  critic_l2: 0.001
+  log_std_init: 0.0
+  obs_normalize: true
+  cost_limit: 0.0
+  cost_window: 50
+  weight_init: omnisafe
+  stagger_starts: true
+  actor_lr: 0.0003
+  actor_lr_decay: true
+  target_kl: 0.02
+  kl_early_stop: true
+  entropy_coef: 0.0
+  lagrange_init: 0.001
+  lagrange_lr: 0.035
+  lagrange_upper: null
+  clip_ratio: 0.2
+curriculum_params: {}
+env_params: {}
+label: SCG
+curriculum_revision: 6
+learner_revision: 1
