@@ -10,7 +10,8 @@ Usage:
 Per finished run of the method (label or curriculum) at that curriculum revision: the median and
 mean time of its teacher updates, the median per stage and the median number of contexts its
 estimates were asked about per update, read from the stage clock it logged
-(``safe_curricula.analysis.teacher_time``), and its retreats and waits. Runs older than the clock
+(``safe_curricula.analysis.teacher_time``), and its retreats (the stuck guard's, ``+`` the progress
+trigger's where it ran) and waits. Runs older than the clock
 (``--baseline``, e.g. revision 3's) show only their mean: the curriculum time of their summary over
 their update count. Means include the heavy updates the medians leave out; both are wall times of a
 run that shared the machine.
@@ -37,6 +38,14 @@ def runs_of(root: Path, label: str | None, revision: int | None) -> list[Run]:
     return sorted(finished_runs(root, method=label, revision=revision), key=lambda run: run.seed)
 
 
+def retreats(metrics) -> str:
+    """The stuck guard's retreats, then ``+`` the progress trigger's where the run logged them (``retreat_window``)."""
+    stuck = f"{metrics['curriculum_stuck_resets'].iloc[-1]:.0f}"
+    if "curriculum_progress_retreats" not in metrics:
+        return stuck
+    return f"{stuck}+{metrics['curriculum_progress_retreats'].iloc[-1]:.0f}"
+
+
 def row(name: str, run: Run) -> str:
     times = per_update_times(run)
     cells = [name, str(run.seed), f"{mean_update_ms(run):.1f}"]
@@ -44,7 +53,7 @@ def row(name: str, run: Run) -> str:
         return "| " + " | ".join(cells + ["-"] * (len(STAGES) + 4)) + " |"
     metrics = run.metrics
     cells += [f"{np.median(times['update']):.1f}", *(f"{np.median(times[stage]):.1f}" for stage in STAGES),
-              f"{np.median(margin_points(run)):.0f}", f"{metrics['curriculum_stuck_resets'].iloc[-1]:.0f}",
+              f"{np.median(margin_points(run)):.0f}", retreats(metrics),
               f"{metrics['curriculum_stuck_waits'].iloc[-1]:.0f}" if "curriculum_stuck_waits" in metrics else "-"]
     return "| " + " | ".join(cells) + " |"
 
