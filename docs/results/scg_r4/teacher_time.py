@@ -4,7 +4,7 @@ One study's tables as its README quotes them, kept to regenerate them; not a dia
 own runs: ``safe-curricula diagnose``, ``tables``, ``report``), so it may break when internals move.
 
 Usage:
-    python docs/results/scg_r4/teacher_time.py docs/results/maze/runs --method scg --revision 4 \
+    python docs/results/scg_r4/teacher_time.py docs/results/maze/runs [--env maze] --method scg --revision 4 \
         [--baseline docs/results/scg_r3/maze_runs --baseline docs/results/maze/runs --baseline-label SCG-GuardedMean]
 
 Per finished run of the method (label or curriculum) at that curriculum revision: the median and
@@ -33,9 +33,9 @@ from safe_curricula.errors import UserError
 STAGES = ("buffer", "fit", "sources", "resets", "move")
 
 
-def runs_of(root: Path, label: str | None, revision: int | None) -> list[Run]:
-    """Finished runs under ``root`` of method ``label`` at curriculum ``revision`` (when given), by seed."""
-    return sorted(finished_runs(root, method=label, revision=revision), key=lambda run: run.seed)
+def runs_of(root: Path, label: str | None, revision: int | None, env: str | None = None) -> list[Run]:
+    """Finished runs under ``root`` of method ``label`` at curriculum ``revision`` (and of ``env``, when given), by seed."""
+    return sorted(finished_runs(root, env, label, revision), key=lambda run: run.seed)
 
 
 def retreats(metrics) -> str:
@@ -64,6 +64,7 @@ def main() -> None:
     parser.add_argument("--method", help="only the runs of this method (label or curriculum)")
     parser.add_argument("--revision", type=int, help="only the runs of this curriculum revision")
     parser.add_argument("--as", dest="name", help="the name the runs go by (default: the method)")
+    parser.add_argument("--env", help="only the runs of this env (a folder may hold several)")
     parser.add_argument("--baseline", type=Path, action="append", default=[],
                         help="runs of an earlier revision, shown by their mean alone; repeatable")
     parser.add_argument("--baseline-label", help="the baseline runs' label (required with --baseline)")
@@ -71,8 +72,8 @@ def main() -> None:
     if args.baseline and not args.baseline_label:
         parser.error("--baseline needs --baseline-label")
     try:
-        main_runs = runs_of(args.runs, args.method, args.revision)
-        baseline = sorted((run for root in args.baseline for run in runs_of(root, args.baseline_label, None)),
+        main_runs = runs_of(args.runs, args.method, args.revision, args.env)
+        baseline = sorted((run for root in args.baseline for run in runs_of(root, args.baseline_label, None, args.env)),
                           key=lambda run: run.seed)
     except UserError as exc:
         sys.exit(f"error: {exc}")
