@@ -79,7 +79,7 @@ def test_a_damaged_snapshot_file_is_named_and_its_run_skipped(tmp_path):
 
 
 def test_particle_progress_and_the_maze_probe_read_both_layouts(tmp_path):
-    source = next((RESULTS / "maze" / "runs").glob("maze-scg-ppo_lag-s1-*"))
+    source = next((RESULTS / "maze" / "runs").glob("maze-scg_guarded_mean-ppo_lag-s1-*"))  # maze_main's SCG seed 1
     legacy, compact = both_layouts(source, tmp_path)
     target = curriculum_task("maze").target
     a, b = run_progress(legacy, target), run_progress(compact, target)
