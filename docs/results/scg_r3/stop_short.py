@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from safe_curricula.analysis.diagnose import END, finished_runs, method_of, stop_short
+from safe_curricula.analysis.diagnose import END, finished_runs, last_count, method_of, stop_short
 from safe_curricula.analysis.load import Run
 
 EARLY = 100
@@ -83,10 +83,7 @@ class Outcome:
 
 def retreats_of(run: Run) -> tuple[int, int]:
     """The retreats of the stuck guard and of the progress trigger by the run's end (0 where not logged)."""
-    def last(column: str) -> int:
-        values = run.metrics[column].to_numpy(dtype=float) if column in run.metrics else np.array([])
-        return int(np.nanmax(values)) if np.isfinite(values).any() else 0
-    return last("curriculum_stuck_resets"), last("curriculum_progress_retreats")
+    return (last_count(run, "curriculum_stuck_resets") or 0, last_count(run, "curriculum_progress_retreats") or 0)
 
 
 def stops_of(run: Run) -> tuple[tuple[str, ...], int]:

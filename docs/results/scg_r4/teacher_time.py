@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from safe_curricula.analysis.diagnose import finished_runs
+from safe_curricula.analysis.diagnose import finished_runs, last_count
 from safe_curricula.analysis.load import Run
 from safe_curricula.analysis.teacher_time import margin_points, mean_update_ms, per_update_times
 from safe_curricula.errors import UserError
@@ -38,12 +38,10 @@ def runs_of(root: Path, label: str | None, revision: int | None, env: str | None
     return sorted(finished_runs(root, env, label, revision), key=lambda run: run.seed)
 
 
-def retreats(metrics) -> str:
+def retreats(run: Run) -> str:
     """The stuck guard's retreats, then ``+`` the progress trigger's where the run logged them (``retreat_window``)."""
-    stuck = f"{metrics['curriculum_stuck_resets'].iloc[-1]:.0f}"
-    if "curriculum_progress_retreats" not in metrics:
-        return stuck
-    return f"{stuck}+{metrics['curriculum_progress_retreats'].iloc[-1]:.0f}"
+    stuck, progress = last_count(run, "curriculum_stuck_resets"), last_count(run, "curriculum_progress_retreats")
+    return f"{stuck}" if progress is None else f"{stuck}+{progress}"
 
 
 def row(name: str, run: Run) -> str:
@@ -53,7 +51,7 @@ def row(name: str, run: Run) -> str:
         return "| " + " | ".join(cells + ["-"] * (len(STAGES) + 4)) + " |"
     metrics = run.metrics
     cells += [f"{np.median(times['update']):.1f}", *(f"{np.median(times[stage]):.1f}" for stage in STAGES),
-              f"{np.median(margin_points(run)):.0f}", retreats(metrics),
+              f"{np.median(margin_points(run)):.0f}", retreats(run),
               f"{metrics['curriculum_stuck_waits'].iloc[-1]:.0f}" if "curriculum_stuck_waits" in metrics else "-"]
     return "| " + " | ".join(cells) + " |"
 
